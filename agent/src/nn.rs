@@ -1,0 +1,1 @@
+//! Dense multilayer perceptrons with hand-written backward passes and Adam.

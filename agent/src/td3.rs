@@ -1,0 +1,1 @@
+//! TD3 (Algorithm 1 of the report).

@@ -1,0 +1,1 @@
+//! Workspace root: owns the cross-crate tests and benchmarks.
