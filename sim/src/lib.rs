@@ -1,1 +1,16 @@
+//! Physics (rapier) and Gymnasium-shaped tasks: Fetch Reach, Push, PickAndPlace and Slide, with a
+//! mocap-style cartesian controller and the 5 cm sparse goal reward, and a planar half-cheetah.
+//!
+//! Every task implements [`Env`]; the Fetch tasks also implement [`GoalEnv`], whose
+//! [`GoalEnv::compute_rewards`] scores relabelled goals in batches for Hindsight Experience Replay.
+//! No neural network code lives here.
 
+pub mod env;
+pub mod error;
+pub mod fetch;
+pub mod model;
+pub mod rotations;
+
+pub use env::{Env, GoalEnv, GoalObservation, Info, Step};
+pub use error::SimError;
+pub use fetch::{FetchEnv, FetchTask, TaskKind};

@@ -1,0 +1,813 @@
+//! The Fetch tasks of gymnasium-robotics (`FetchReach`, `FetchPush`, `FetchPickAndPlace`, `FetchSlide`,
+//! version 4) on rapier.
+//!
+//! As in gymnasium-robotics there is one base task, [`FetchEnv`], and each task is a small set of
+//! differences ([`FetchTask`]: `has_object`, `block_gripper`, `target_in_the_air`, ranges, table).
+//!
+//! **The controller.** MuJoCo's tasks move a mocap body to `gripper + 0.05 * action[:3]` at the start of
+//! each 40 ms control period and let a soft weld pull the gripper link (and the 7-joint arm behind it)
+//! toward it. Here the arm is not simulated: the gripper link is one rotation-locked rigid body and the
+//! weld is the spring-damper `accel = k (target - x) - c v`, integrated implicitly in each physics
+//! substep. `k` and `c` were fitted to MuJoCo's gripper step response (free-space traces in
+//! `tests/data/mujoco`), which this spring reproduces to a fraction of a millimetre per step. The fingers
+//! are prismatic joints driven like MuJoCo's position actuators (`kp = 30000`, target = finger position +
+//! `action[3]`, clipped to `[0, 0.2]`), with MuJoCo's joint damping, and with the joint armature folded
+//! into each finger's mass.
+
+use crate::env::{Env, GoalEnv, GoalObservation, Info, Step};
+use crate::model::{self, FINGER_ARMATURE, GripperModel, PlacedShape, RigidModel, Shape};
+use crate::rotations::{mat2euler, quat_to_mat};
+use crate::SimError;
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
+use rapier3d::prelude::*;
+use std::str::FromStr;
+use std::sync::OnceLock;
+
+/// Seconds of simulated time per action (MuJoCo: 20 substeps of 2 ms).
+pub const CONTROL_DT: f32 = 0.04;
+/// Steps per episode (Gymnasium's `max_episode_steps` for the Fetch tasks).
+pub const EPISODE_STEPS: usize = 50;
+/// Largest gripper displacement per action (m), as `pos_ctrl *= 0.05` in gymnasium-robotics.
+pub const MAX_DISPLACEMENT: f32 = 0.05;
+/// Upper end of the finger actuators' control range (MuJoCo `ctrlrange="0 0.2"`).
+const FINGER_CTRL_MAX: f32 = 0.2;
+/// Finger actuator gain (MuJoCo `kp="30000"`).
+const FINGER_KP: f32 = 30000.0;
+/// Gravity (m/s²), as MuJoCo's default.
+const GRAVITY: f32 = -9.81;
+
+/// Which of the four Fetch tasks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum TaskKind {
+    /// `FetchReach-v4`: bring the gripper to a point.
+    Reach,
+    /// `FetchPush-v4`: push the block to a point on the table.
+    Push,
+    /// `FetchPickAndPlace-v4`: carry the block to a point on the table or in the air.
+    PickAndPlace,
+    /// `FetchSlide-v4`: hit the puck so it slides to a point out of reach.
+    Slide,
+}
+
+impl TaskKind {
+    /// All tasks, in the order the CLI lists them.
+    pub const ALL: [TaskKind; 4] = [TaskKind::Reach, TaskKind::Push, TaskKind::PickAndPlace, TaskKind::Slide];
+
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            TaskKind::Reach => "reach",
+            TaskKind::Push => "push",
+            TaskKind::PickAndPlace => "pick-place",
+            TaskKind::Slide => "slide",
+        }
+    }
+
+    /// The Gymnasium id of the MuJoCo task this one reproduces.
+    pub fn gym_id(self) -> &'static str {
+        match self {
+            TaskKind::Reach => "FetchReach-v4",
+            TaskKind::Push => "FetchPush-v4",
+            TaskKind::PickAndPlace => "FetchPickAndPlace-v4",
+            TaskKind::Slide => "FetchSlide-v4",
+        }
+    }
+}
+
+impl FromStr for TaskKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        TaskKind::ALL.into_iter().find(|k| k.name() == s).ok_or_else(|| {
+            let names: Vec<_> = TaskKind::ALL.iter().map(|k| k.name()).collect();
+            format!("unknown Fetch task '{s}' (expected one of: {})", names.join(", "))
+        })
+    }
+}
+
+/// The differences between the Fetch tasks, named as gymnasium-robotics' `MujocoFetchEnv` arguments.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FetchTask {
+    /// Which task.
+    pub kind: TaskKind,
+    /// A block (or puck) is on the table and the goal is its position.
+    pub has_object: bool,
+    /// The fingers are held closed.
+    pub block_gripper: bool,
+    /// Half of the goals are lifted up to 0.45 m above the table.
+    pub target_in_the_air: bool,
+    /// Added to every sampled goal.
+    pub target_offset: [f32; 3],
+    /// Half-width of the square the object's start is sampled from, around the gripper.
+    pub obj_range: f32,
+    /// Half-width of the cube goals are sampled from, around the gripper.
+    pub target_range: f32,
+    /// Success radius (m).
+    pub distance_threshold: f32,
+    /// The grip site after MuJoCo's reset (the arm's initial joint angles and its 10-step settle).
+    pub initial_gripper_pos: [f32; 3],
+    /// Centre of the table box.
+    pub table_center: [f32; 3],
+    /// The table model.
+    pub table_urdf: &'static str,
+    /// Friction coefficient of the table (MuJoCo geom friction, combined by maximum as MuJoCo does).
+    pub table_friction: f32,
+    /// The object model.
+    pub object_urdf: &'static str,
+    /// Friction of the object.
+    pub object_friction: f32,
+}
+
+impl FetchTask {
+    /// The task of that kind with gymnasium-robotics' settings.
+    pub fn new(kind: TaskKind) -> Self {
+        let base = FetchTask {
+            kind,
+            has_object: true,
+            block_gripper: false,
+            target_in_the_air: false,
+            target_offset: [0.0; 3],
+            obj_range: 0.15,
+            target_range: 0.15,
+            distance_threshold: 0.05,
+            initial_gripper_pos: [1.341_935, 0.749_101, 0.534_724],
+            table_center: [1.3, 0.75, 0.2],
+            table_urdf: robots::TABLE_URDF,
+            table_friction: 1.0,
+            object_urdf: robots::BLOCK_URDF,
+            object_friction: 1.0,
+        };
+        match kind {
+            TaskKind::Reach => FetchTask {
+                has_object: false,
+                block_gripper: true,
+                target_in_the_air: true,
+                initial_gripper_pos: [1.341_835, 0.749_101, 0.534_724],
+                ..base
+            },
+            TaskKind::Push => FetchTask { block_gripper: true, initial_gripper_pos: [1.345_541, 0.749_024, 0.413_617], ..base },
+            TaskKind::PickAndPlace => FetchTask { target_in_the_air: true, ..base },
+            TaskKind::Slide => FetchTask {
+                block_gripper: true,
+                target_offset: [0.4, 0.0, 0.0],
+                obj_range: 0.1,
+                target_range: 0.3,
+                initial_gripper_pos: [0.992_730, 0.749_041, 0.412_661],
+                table_center: [1.324_419, 0.750_184, 0.2],
+                table_urdf: robots::SLIDE_TABLE_URDF,
+                table_friction: 0.1,
+                object_urdf: robots::PUCK_URDF,
+                object_friction: 0.1,
+                ..base
+            },
+        }
+    }
+}
+
+/// Physics settings of the Fetch scenes. The defaults are the ones the MuJoCo cross-check was run with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FetchPhysics {
+    /// rapier steps per action (each of `CONTROL_DT / substeps` seconds).
+    pub substeps: usize,
+    /// rapier's solver iterations per step (its internal substeps).
+    pub solver_iterations: usize,
+    /// Weld stiffness `k` (1/s²): acceleration per metre of gripper-to-mocap error.
+    pub weld_stiffness: f32,
+    /// Weld damping `c` (1/s): acceleration per m/s of gripper velocity.
+    pub weld_damping: f32,
+    /// Mass the weld moves (kg): the gripper link plus what the arm adds in contact. Large, because the
+    /// weld in MuJoCo drags the whole arm and the block barely slows it.
+    pub gripper_mass: f32,
+    /// The arm's drift under a mocap reset onto the gripper every step (gravity on the stretched or folded
+    /// arm, which the simulated gripper does not feel): drift velocity (m/s) = `drift_weights` times
+    /// `[dx, dy, dz, dx², dz²]`, `d` the gripper's offset from its reset position.
+    pub drift_weights: [[f32; 5]; 3],
+}
+
+impl Default for FetchPhysics {
+    fn default() -> Self {
+        // Fitted to MuJoCo's free-space traces by tools/mujoco_traces/fit_weld.py.
+        FetchPhysics {
+            substeps: 4,
+            solver_iterations: 4,
+            weld_stiffness: 5329.6,
+            weld_damping: 187.15,
+            gripper_mass: 200.0,
+            drift_weights: [
+                [-0.25386, 0.004797, -0.009461, -0.427259, -0.108227],
+                [-0.000519, 0.01879, 0.003189, 0.005071, -0.008892],
+                [0.0353, -0.003468, 0.045023, -0.436652, -0.272735],
+            ],
+        }
+    }
+}
+
+/// The parsed models, read once per process.
+struct Models {
+    gripper: GripperModel,
+}
+
+fn models() -> &'static Models {
+    static MODELS: OnceLock<Models> = OnceLock::new();
+    MODELS.get_or_init(|| Models {
+        // The embedded model is checked by tests; failing here is a build defect, not user input.
+        gripper: model::gripper_from_urdf("fetch.urdf", robots::FETCH_URDF).expect("embedded fetch.urdf is valid"),
+    })
+}
+
+/// Gripper link frame to world frame for the fixed, downward gripper orientation (MuJoCo's mocap quaternion
+/// `(1, 0, 1, 0)`: a quarter turn about y, so the link's x axis points down).
+fn gripper_to_world(v: [f32; 3]) -> Vector {
+    Vector::new(v[2], v[1], -v[0])
+}
+
+const ROBOT_GROUP: Group = Group::GROUP_1;
+const SCENE_GROUP: Group = Group::GROUP_2;
+
+/// The state the rapier world holds between steps.
+struct Scene {
+    world: PhysicsWorld,
+    gripper: RigidBodyHandle,
+    fingers: [RigidBodyHandle; 2],
+    finger_joints: [ImpulseJointHandle; 2],
+    finger_axes: [Vector; 2],
+    finger_origins: [Vector; 2],
+    object: Option<RigidBodyHandle>,
+}
+
+/// A Fetch task on rapier, with Gymnasium-Robotics' observations, reward and reset distribution.
+pub struct FetchEnv {
+    task: FetchTask,
+    physics: FetchPhysics,
+    scene: Scene,
+    rng: Xoshiro256PlusPlus,
+    goal: [f32; 3],
+    elapsed_steps: usize,
+    height_offset: f32,
+    object_model: RigidModel,
+    table_model: RigidModel,
+}
+
+fn cuboid_half_extents(shape: &PlacedShape) -> [f32; 3] {
+    match shape.shape {
+        Shape::Cuboid { half_extents } => half_extents,
+        Shape::Cylinder { radius, half_height } => [radius, radius, half_height],
+    }
+}
+
+fn collider_for(shape: &PlacedShape) -> ColliderBuilder {
+    match shape.shape {
+        Shape::Cuboid { half_extents: h } => ColliderBuilder::cuboid(h[0], h[1], h[2]),
+        // rapier's cylinders stand along y; URDF's along z.
+        Shape::Cylinder { radius, half_height } => ColliderBuilder::cylinder(half_height, radius)
+            .rotation(Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0)),
+    }
+    .translation(Vector::new(shape.offset[0], shape.offset[1], shape.offset[2]))
+}
+
+impl FetchEnv {
+    /// The task with default physics.
+    pub fn new(kind: TaskKind) -> Self {
+        Self::with_physics(FetchTask::new(kind), FetchPhysics::default())
+    }
+
+    /// A task with explicit physics settings.
+    pub fn with_physics(task: FetchTask, physics: FetchPhysics) -> Self {
+        let object_model = model::rigid_from_urdf("object", task.object_urdf).expect("embedded object model is valid");
+        let table_model = model::rigid_from_urdf("table", task.table_urdf).expect("embedded table model is valid");
+        let height_offset = task.table_center[2] + cuboid_half_extents(&table_model.collider)[2]
+            + cuboid_half_extents(&object_model.collider)[2];
+        let mut env = FetchEnv {
+            scene: build_scene(&task, &physics, &object_model, &table_model, None),
+            task,
+            physics,
+            rng: Xoshiro256PlusPlus::seed_from_u64(0),
+            goal: [0.0; 3],
+            elapsed_steps: 0,
+            height_offset,
+            object_model,
+            table_model,
+        };
+        env.reset(Some(0));
+        env
+    }
+
+    /// The task's settings.
+    pub fn task(&self) -> &FetchTask {
+        &self.task
+    }
+
+    /// The physics settings.
+    pub fn physics(&self) -> &FetchPhysics {
+        &self.physics
+    }
+
+    /// The goal of the current episode.
+    pub fn goal(&self) -> [f32; 3] {
+        self.goal
+    }
+
+    /// Height of the object's centre resting on the table (the goal height of on-table goals).
+    pub fn height_offset(&self) -> f32 {
+        self.height_offset
+    }
+
+    /// Resets like [`Env::reset`], but with the object's start and the goal optionally prescribed; what is
+    /// not given is sampled from the generator as reset does (object first, then goal).
+    pub fn reset_to(
+        &mut self,
+        seed: Option<u64>,
+        object_xy: Option<[f32; 2]>,
+        goal: Option<[f32; 3]>,
+    ) -> Result<GoalObservation, SimError> {
+        if let Some(seed) = seed {
+            self.rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        }
+        if let Some(xy) = object_xy {
+            if !self.task.has_object {
+                return Err(SimError::InvalidState(format!("{} has no object to place", self.task.kind.name())));
+            }
+            self.check_on_table(xy)?;
+        }
+        if let Some(g) = goal {
+            if !g.iter().all(|v| v.is_finite()) {
+                return Err(SimError::InvalidState("the goal must be finite".into()));
+            }
+        }
+        let initial = self.task.initial_gripper_pos;
+        let object = if self.task.has_object {
+            let sampled = self.sample_object_xy();
+            Some(object_xy.unwrap_or(sampled))
+        } else {
+            None
+        };
+        let sampled_goal = self.sample_goal();
+        self.goal = goal.unwrap_or(sampled_goal);
+        let object_pos = object.map(|xy| [xy[0], xy[1], self.height_offset]);
+        self.scene = build_scene(&self.task, &self.physics, &self.object_model, &self.table_model, object_pos);
+        self.elapsed_steps = 0;
+        debug_assert!(initial.iter().all(|v| v.is_finite()));
+        Ok(self.observe())
+    }
+
+    fn check_on_table(&self, xy: [f32; 2]) -> Result<(), SimError> {
+        let table = cuboid_half_extents(&self.table_model.collider);
+        let object = cuboid_half_extents(&self.object_model.collider);
+        let c = self.task.table_center;
+        let inside = |v: f32, centre: f32, half: f32| v.is_finite() && (v - centre).abs() <= half - object[0];
+        if inside(xy[0], c[0], table[0]) && inside(xy[1], c[1], table[1]) {
+            Ok(())
+        } else {
+            Err(SimError::InvalidState(format!(
+                "object position ({}, {}) is off the table (x in [{:.3}, {:.3}], y in [{:.3}, {:.3}])",
+                xy[0],
+                xy[1],
+                c[0] - table[0] + object[0],
+                c[0] + table[0] - object[0],
+                c[1] - table[1] + object[1],
+                c[1] + table[1] - object[1]
+            )))
+        }
+    }
+
+    fn sample_object_xy(&mut self) -> [f32; 2] {
+        let g = self.task.initial_gripper_pos;
+        let r = self.task.obj_range;
+        // gymnasium-robotics rejects starts closer than 10 cm to the gripper.
+        loop {
+            let xy = [g[0] + self.rng.random_range(-r..r), g[1] + self.rng.random_range(-r..r)];
+            if ((xy[0] - g[0]).powi(2) + (xy[1] - g[1]).powi(2)).sqrt() >= 0.1 {
+                return xy;
+            }
+        }
+    }
+
+    fn sample_goal(&mut self) -> [f32; 3] {
+        let g = self.task.initial_gripper_pos;
+        let r = self.task.target_range;
+        let mut goal = [0.0f32; 3];
+        for i in 0..3 {
+            goal[i] = g[i] + self.rng.random_range(-r..r) + self.task.target_offset[i];
+        }
+        if self.task.has_object {
+            goal[2] = self.height_offset;
+            if self.task.target_in_the_air && self.rng.random::<f32>() < 0.5 {
+                goal[2] += self.rng.random_range(0.0..0.45);
+            }
+        }
+        goal
+    }
+
+    fn body(&self, handle: RigidBodyHandle) -> &RigidBody {
+        &self.scene.world.bodies[handle]
+    }
+
+    /// The grip site's position (the observed gripper position).
+    pub fn gripper_pos(&self) -> [f32; 3] {
+        let site = gripper_to_world(models().gripper.grip_site);
+        to_array(self.body(self.scene.gripper).translation() + site)
+    }
+
+    /// The finger joint positions (right, left), in metres of opening.
+    pub fn finger_positions(&self) -> [f32; 2] {
+        let gripper = self.body(self.scene.gripper).translation();
+        [0, 1].map(|i| {
+            let finger = self.body(self.scene.fingers[i]).translation();
+            (finger - gripper - self.scene.finger_origins[i]).dot(self.scene.finger_axes[i])
+        })
+    }
+
+    fn finger_velocities(&self) -> [f32; 2] {
+        let gripper = self.body(self.scene.gripper).linvel();
+        [0, 1].map(|i| (self.body(self.scene.fingers[i]).linvel() - gripper).dot(self.scene.finger_axes[i]))
+    }
+
+    /// The object's position, if the task has one.
+    pub fn object_pos(&self) -> Option<[f32; 3]> {
+        self.scene.object.map(|h| to_array(self.body(h).translation()))
+    }
+
+    /// World poses of the simulated bodies (gripper link, right finger, left finger, object), as
+    /// translation and quaternion `(w, x, y, z)`: what a viewer draws.
+    pub fn body_poses(&self) -> Vec<([f32; 3], [f32; 4])> {
+        let mut handles = vec![self.scene.gripper, self.scene.fingers[0], self.scene.fingers[1]];
+        handles.extend(self.scene.object);
+        handles
+            .into_iter()
+            .map(|h| {
+                let body = self.body(h);
+                let q = body.rotation();
+                (to_array(body.translation()), [q.w, q.x, q.y, q.z])
+            })
+            .collect()
+    }
+
+    fn observe(&self) -> GoalObservation {
+        let dt = CONTROL_DT;
+        let grip_pos = self.gripper_pos();
+        let grip_vel = self.body(self.scene.gripper).linvel() * dt;
+        let fingers = self.finger_positions();
+        let finger_vel = self.finger_velocities().map(|v| v * dt);
+        let mut observation = Vec::with_capacity(if self.task.has_object { 25 } else { 10 });
+        observation.extend_from_slice(&grip_pos);
+        let achieved_goal = if let Some(handle) = self.scene.object {
+            let body = self.body(handle);
+            let pos = to_array(body.translation());
+            let q = body.rotation();
+            let rot = mat2euler(quat_to_mat(q.w, q.x, q.y, q.z));
+            let velp = body.linvel() * dt - grip_vel;
+            let velr = body.angvel() * dt;
+            observation.extend_from_slice(&pos);
+            observation.extend_from_slice(&[pos[0] - grip_pos[0], pos[1] - grip_pos[1], pos[2] - grip_pos[2]]);
+            observation.extend_from_slice(&fingers);
+            observation.extend_from_slice(&rot);
+            observation.extend_from_slice(&to_array(velp));
+            observation.extend_from_slice(&to_array(velr));
+            pos
+        } else {
+            observation.extend_from_slice(&fingers);
+            grip_pos
+        };
+        observation.extend_from_slice(&to_array(grip_vel));
+        observation.extend_from_slice(&finger_vel);
+        GoalObservation { observation, achieved_goal, desired_goal: self.goal }
+    }
+
+    fn is_unstable(&self) -> bool {
+        self.scene.world.bodies.iter().any(|(_, b)| {
+            let p = b.translation();
+            let v = b.linvel();
+            !(p.is_finite() && v.is_finite()) || p.length() > 20.0 || v.length() > 50.0
+        })
+    }
+
+    fn distance(a: &[f32], b: &[f32]) -> f32 {
+        a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f32>().sqrt()
+    }
+}
+
+fn to_array(v: Vector) -> [f32; 3] {
+    [v.x, v.y, v.z]
+}
+
+fn build_scene(
+    task: &FetchTask,
+    physics: &FetchPhysics,
+    object_model: &RigidModel,
+    table_model: &RigidModel,
+    object_pos: Option<[f32; 3]>,
+) -> Scene {
+    let gripper_model = &models().gripper;
+    let mut world = PhysicsWorld::new();
+    world.gravity = Vector::new(0.0, 0.0, GRAVITY);
+    world.integration_parameters.dt = CONTROL_DT / physics.substeps as f32;
+    world.integration_parameters.num_solver_iterations = physics.solver_iterations;
+
+    let robot_groups = InteractionGroups::new(ROBOT_GROUP, SCENE_GROUP, InteractionTestMode::And);
+    let scene_groups = InteractionGroups::new(SCENE_GROUP, Group::ALL, InteractionTestMode::And);
+    let site = gripper_to_world(gripper_model.grip_site);
+    let p = task.initial_gripper_pos;
+    let gripper_origin = Vector::new(p[0], p[1], p[2]) - site;
+
+    let gripper = world.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(gripper_origin)
+            .lock_rotations()
+            .gravity_scale(0.0)
+            .additional_mass(physics.gripper_mass)
+            .can_sleep(false),
+    );
+    let palm = &gripper_model.palm;
+    let palm_half = gripper_to_world(cuboid_half_extents(palm)).abs();
+    world.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(palm_half.x, palm_half.y, palm_half.z)
+            .translation(gripper_to_world(palm.offset))
+            .density(0.0)
+            .friction(1.0)
+            .friction_combine_rule(CoefficientCombineRule::Max)
+            .collision_groups(robot_groups),
+        gripper,
+        &mut world.bodies,
+    );
+
+    let mut fingers = [gripper; 2];
+    let mut finger_joints = Vec::with_capacity(2);
+    let mut finger_axes = [Vector::ZERO; 2];
+    let mut finger_origins = [Vector::ZERO; 2];
+    for (i, finger) in gripper_model.fingers.iter().enumerate() {
+        let origin = gripper_to_world(finger.origin);
+        let axis = gripper_to_world(finger.axis);
+        let body = world.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(gripper_origin + origin)
+                .lock_rotations()
+                .gravity_scale(0.0)
+                .additional_mass(finger.mass + FINGER_ARMATURE)
+                .can_sleep(false),
+        );
+        let half = gripper_to_world(cuboid_half_extents(&finger.collider)).abs();
+        world.colliders.insert_with_parent(
+            ColliderBuilder::cuboid(half.x, half.y, half.z)
+                .translation(gripper_to_world(finger.collider.offset))
+                .density(0.0)
+                .friction(1.0)
+                .friction_combine_rule(CoefficientCombineRule::Max)
+                .collision_groups(robot_groups),
+            body,
+            &mut world.bodies,
+        );
+        let range = if task.block_gripper { [0.0, 0.0] } else { finger.range };
+        let joint = PrismaticJointBuilder::new(axis)
+            .local_anchor1(origin)
+            .local_anchor2(Vector::ZERO)
+            .limits(range)
+            .motor_model(MotorModel::ForceBased)
+            .motor_position(0.0, if task.block_gripper { 0.0 } else { FINGER_KP }, finger.damping)
+            .motor_max_force(Real::MAX);
+        finger_joints.push(world.impulse_joints.insert(gripper, body, joint, true));
+        fingers[i] = body;
+        finger_axes[i] = axis;
+        finger_origins[i] = origin;
+    }
+
+    let table_half = cuboid_half_extents(&table_model.collider);
+    let table = world.bodies.insert(
+        RigidBodyBuilder::fixed().translation(Vector::new(task.table_center[0], task.table_center[1], task.table_center[2])),
+    );
+    world.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(table_half[0], table_half[1], table_half[2])
+            .friction(task.table_friction)
+            .friction_combine_rule(CoefficientCombineRule::Max)
+            .collision_groups(scene_groups),
+        table,
+        &mut world.bodies,
+    );
+    // MuJoCo's floor plane at z = 0, as a thick slab.
+    let floor = world.bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(0.8, 0.75, -0.5)));
+    world.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(5.0, 5.0, 0.5).friction(1.0).collision_groups(scene_groups),
+        floor,
+        &mut world.bodies,
+    );
+
+    let object = object_pos.map(|pos| {
+        let shape = &object_model.collider;
+        // MuJoCo's free-joint damping (0.01 N s/m and N m s/rad) as rapier's per-mass damping rates.
+        let h = cuboid_half_extents(shape);
+        let inertia = object_model.mass * (h[0] * h[0] + h[2] * h[2]) / 3.0;
+        let body = world.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(pos[0], pos[1], pos[2]))
+                .linear_damping(0.01 / object_model.mass)
+                .angular_damping(0.01 / inertia)
+                .can_sleep(false),
+        );
+        world.colliders.insert_with_parent(
+            collider_for(&PlacedShape { shape: shape.shape, offset: [0.0; 3] })
+                .mass(object_model.mass)
+                .friction(task.object_friction)
+                .friction_combine_rule(CoefficientCombineRule::Max)
+                .collision_groups(scene_groups),
+            body,
+            &mut world.bodies,
+        );
+        body
+    });
+
+    Scene {
+        world,
+        gripper,
+        fingers,
+        finger_joints: [finger_joints[0], finger_joints[1]],
+        finger_axes,
+        finger_origins,
+        object,
+    }
+}
+
+impl Env for FetchEnv {
+    type Observation = GoalObservation;
+
+    fn action_dim(&self) -> usize {
+        4
+    }
+
+    fn observation_dim(&self) -> usize {
+        if self.task.has_object { 25 } else { 10 }
+    }
+
+    fn max_episode_steps(&self) -> usize {
+        EPISODE_STEPS
+    }
+
+    fn reset(&mut self, seed: Option<u64>) -> GoalObservation {
+        self.reset_to(seed, None, None).expect("sampled start states are valid")
+    }
+
+    fn step(&mut self, action: &[f32]) -> Step<GoalObservation> {
+        assert_eq!(action.len(), 4, "Fetch actions have 4 components");
+        // NaN actions count as 0, like a zeroed command, rather than poisoning the physics.
+        let a = [0, 1, 2, 3].map(|i| if action[i].is_nan() { 0.0 } else { action[i].clamp(-1.0, 1.0) });
+        let scene = &mut self.scene;
+        let gripper_pos = scene.world.bodies[scene.gripper].translation();
+        let target = gripper_pos + Vector::new(a[0], a[1], a[2]) * MAX_DISPLACEMENT;
+        if !self.task.block_gripper {
+            let fingers = self.finger_positions();
+            let scene = &mut self.scene;
+            for i in 0..2 {
+                let target = (fingers[i] + a[3]).clamp(0.0, FINGER_CTRL_MAX);
+                let damping = models().gripper.fingers[i].damping;
+                if let Some(joint) = scene.world.impulse_joints.get_mut(scene.finger_joints[i], false) {
+                    joint.data.set_motor_position(JointAxis::LinX, target, FINGER_KP, damping);
+                }
+            }
+        }
+        let scene = &mut self.scene;
+        let h = scene.world.integration_parameters.dt;
+        let (k, c) = (self.physics.weld_stiffness, self.physics.weld_damping);
+        let p = self.task.initial_gripper_pos;
+        let reset_site = Vector::new(p[0], p[1], p[2]);
+        let site = gripper_to_world(models().gripper.grip_site);
+        let w = &self.physics.drift_weights;
+        for _ in 0..self.physics.substeps {
+            let body = &scene.world.bodies[scene.gripper];
+            let (x, v) = (body.translation(), body.linvel());
+            let d = x + site - reset_site;
+            let features = [d.x, d.y, d.z, d.x * d.x, d.z * d.z];
+            let drift = |row: &[f32; 5]| row.iter().zip(&features).map(|(w, f)| w * f).sum::<f32>();
+            let v_drift = Vector::new(drift(&w[0]), drift(&w[1]), drift(&w[2]));
+            // Implicit Euler of the weld spring-damper: stable for any substep length.
+            let v_next = (v + (target - x) * (h * k) + v_drift * (h * c)) / (1.0 + h * c + h * h * k);
+            for i in 0..2 {
+                // Carry the fingers along so that the joints start each solve satisfied; only their
+                // motion along the slide axis is their own.
+                let finger = &mut scene.world.bodies[scene.fingers[i]];
+                let axis = scene.finger_axes[i];
+                let along = (finger.linvel() - v).dot(axis);
+                finger.set_linvel(v_next + axis * along, false);
+            }
+            scene.world.bodies[scene.gripper].set_linvel(v_next, false);
+            scene.world.step();
+        }
+        self.elapsed_steps += 1;
+        let observation = self.observe();
+        let unstable = self.is_unstable();
+        let reward = self.compute_reward(&observation.achieved_goal, &observation.desired_goal);
+        let is_success = Self::distance(&observation.achieved_goal, &observation.desired_goal) < self.task.distance_threshold;
+        Step {
+            observation,
+            reward,
+            terminated: unstable,
+            truncated: self.elapsed_steps >= EPISODE_STEPS,
+            info: Info { is_success, unstable },
+        }
+    }
+}
+
+impl GoalEnv for FetchEnv {
+    fn compute_reward(&self, achieved: &[f32], desired: &[f32]) -> f32 {
+        if Self::distance(achieved, desired) > self.task.distance_threshold { -1.0 } else { 0.0 }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn observation_layout_matches_gymnasium_robotics() {
+        let mut env = FetchEnv::new(TaskKind::PickAndPlace);
+        let obs = env.reset(Some(3));
+        assert_eq!(obs.observation.len(), 25);
+        let grip = &obs.observation[0..3];
+        let object = &obs.observation[3..6];
+        for i in 0..3 {
+            assert!((obs.observation[6 + i] - (object[i] - grip[i])).abs() < 1e-6);
+            assert!((grip[i] - env.task().initial_gripper_pos[i]).abs() < 1e-5);
+        }
+        assert_eq!(obs.achieved_goal, [object[0], object[1], object[2]]);
+        let reach = FetchEnv::new(TaskKind::Reach).reset(Some(3));
+        assert_eq!(reach.observation.len(), 10);
+        assert_eq!(reach.achieved_goal, [reach.observation[0], reach.observation[1], reach.observation[2]]);
+    }
+
+    #[test]
+    fn same_seed_same_episode() {
+        let run = |seed| {
+            let mut env = FetchEnv::new(TaskKind::Push);
+            let mut obs = vec![env.reset(Some(seed))];
+            for t in 0..20 {
+                let a = [(t as f32 * 0.3).sin(), (t as f32 * 0.2).cos(), -0.5, 0.0];
+                obs.push(env.step(&a).observation);
+            }
+            obs
+        };
+        assert_eq!(run(7), run(7));
+        assert_ne!(run(7)[0].desired_goal, run(8)[0].desired_goal);
+    }
+
+    #[test]
+    fn reset_distribution_respects_gymnasium_rules() {
+        let mut env = FetchEnv::new(TaskKind::PickAndPlace);
+        let g = env.task().initial_gripper_pos;
+        let (mut in_air, n) = (0, 400);
+        for seed in 0..n {
+            let obs = env.reset(Some(seed));
+            let o = obs.achieved_goal;
+            let d = ((o[0] - g[0]).powi(2) + (o[1] - g[1]).powi(2)).sqrt();
+            assert!(d >= 0.1 && (o[0] - g[0]).abs() <= 0.15 && (o[1] - g[1]).abs() <= 0.15);
+            let goal = obs.desired_goal;
+            assert!(goal[2] >= env.height_offset() - 1e-6 && goal[2] <= env.height_offset() + 0.45);
+            if goal[2] > env.height_offset() + 1e-6 {
+                in_air += 1;
+            }
+        }
+        let fraction = in_air as f32 / n as f32;
+        assert!((0.4..0.6).contains(&fraction), "in-air fraction {fraction}");
+    }
+
+    #[test]
+    fn batch_rewards_use_the_five_centimetre_threshold() {
+        let env = FetchEnv::new(TaskKind::Reach);
+        let achieved = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0];
+        let desired = [0.049, 0.0, 0.0, 0.0, 0.051, 0.0, 1.0, 1.0, 1.0];
+        let mut out = [9.0; 3];
+        env.compute_rewards(&achieved, &desired, &mut out);
+        assert_eq!(out, [0.0, -1.0, 0.0]);
+    }
+
+    #[test]
+    fn episode_truncates_after_fifty_steps() {
+        let mut env = FetchEnv::new(TaskKind::Reach);
+        env.reset(Some(1));
+        for t in 1..=EPISODE_STEPS {
+            let step = env.step(&[0.1, 0.0, 0.0, 0.0]);
+            assert_eq!(step.truncated, t == EPISODE_STEPS);
+            assert!(!step.terminated);
+        }
+    }
+
+    #[test]
+    fn object_off_the_table_is_rejected() {
+        let mut env = FetchEnv::new(TaskKind::Push);
+        let err = env.reset_to(Some(0), Some([2.0, 0.75]), None).unwrap_err();
+        assert!(err.to_string().contains("off the table"), "{err}");
+        assert!(env.reset_to(Some(0), Some([1.3, 0.75]), None).is_ok());
+    }
+
+    #[test]
+    fn fingers_open_and_close() {
+        let mut env = FetchEnv::new(TaskKind::PickAndPlace);
+        env.reset(Some(0));
+        for _ in 0..3 {
+            env.step(&[0.0, 0.0, 0.0, 1.0]);
+        }
+        let open = env.finger_positions();
+        assert!(open.iter().all(|q| (q - 0.05).abs() < 0.003), "{open:?}");
+        for _ in 0..5 {
+            env.step(&[0.0, 0.0, 0.0, -1.0]);
+        }
+        let closed = env.finger_positions();
+        assert!(closed.iter().all(|q| *q < 0.003), "{closed:?}");
+    }
+}
