@@ -1,6 +1,8 @@
 //! Argument parsing (clap) and the dispatch of every `agent` subcommand.
 
+use crate::config::TrainConfig;
 use crate::csvio::{read_actions, Table};
+use crate::run::{read_config, Progress, RunDir};
 use crate::error::{CliError, CliResult};
 use crate::expert::{run_episode, PickPlaceExpert, PushExpert};
 use crate::rollout::rollout_fetch;
@@ -22,6 +24,16 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Train TD3 + HER on FetchReach.
+    Reach(TrainArgs),
+    /// Train TD3 + HER on FetchPush.
+    Push(TrainArgs),
+    /// Train TD3 + HER on FetchPickAndPlace.
+    PickPlace(TrainArgs),
+    /// Train TD3 + HER on FetchSlide.
+    Slide(TrainArgs),
+    /// Evaluate a run's saved policy; the last line is `success_rate: X`.
+    Eval(EvalArgs),
     /// Replay an action sequence open-loop and write the trace.
     Rollout(RolloutArgs),
     /// Run a scripted pick-and-place or push expert; the last line is `success_rate: X`.
@@ -171,6 +183,242 @@ fn default_threads() -> u64 {
     std::thread::available_parallelism().map_or(1, |n| n.get().min(2) as u64)
 }
 
+/// All cores.
+fn all_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+fn parse_hidden(text: &str) -> Result<Vec<usize>, String> {
+    text.split(',')
+        .map(|w| w.trim().parse::<usize>().ok().filter(|w| *w > 0).ok_or_else(|| format!("--hidden: '{w}' is not a positive width")))
+        .collect()
+}
+
+/// Training flags. Each overrides the task's default (shown in brackets), all of which are written to the
+/// run's `config.json`.
+#[derive(Args, Debug, Default)]
+struct TrainArgs {
+    /// Epochs to train [2 for reach, 100 otherwise].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    epochs: Option<u64>,
+    /// Seed of everything [0].
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Run folder [runs/<task>-<seed>-<utc time>].
+    #[arg(long, conflicts_with = "resume")]
+    out: Option<PathBuf>,
+    /// Continue the run in this folder from its last checkpoint (other flags must agree with its config).
+    #[arg(long)]
+    resume: Option<PathBuf>,
+    /// Cycles per epoch [50].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    cycles: Option<u64>,
+    /// Episodes per cycle [16].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    episodes_per_cycle: Option<u64>,
+    /// Optimisation steps P per episode [40].
+    #[arg(long)]
+    updates_per_episode: Option<u64>,
+    /// Uniformly random steps at the start [25000].
+    #[arg(long)]
+    random_steps: Option<u64>,
+    /// Evaluation episodes per epoch [10].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    eval_episodes: Option<u64>,
+    /// HER relabels k per transition, `future` strategy [4].
+    #[arg(long)]
+    her_k: Option<u64>,
+    /// Replay capacity in transitions [1000000].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    buffer_size: Option<u64>,
+    /// Mini-batch size N [128].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=65536))]
+    batch_size: Option<u64>,
+    /// Environments in lockstep [16].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+    envs: Option<u64>,
+    /// Threads [all cores].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=256))]
+    threads: Option<u64>,
+    /// Algorithm [td3].
+    #[arg(long, value_enum)]
+    algo: Option<AlgoName>,
+    /// Hidden layer widths, comma-separated [256,256].
+    #[arg(long, value_parser = parse_hidden)]
+    hidden: Option<Vec<usize>>,
+    /// Actor learning rate [0.0003].
+    #[arg(long)]
+    actor_lr: Option<f32>,
+    /// Critic learning rate [0.0003].
+    #[arg(long)]
+    critic_lr: Option<f32>,
+    /// Discount gamma [0.99].
+    #[arg(long)]
+    discount: Option<f32>,
+    /// Soft update tau [0.005].
+    #[arg(long)]
+    tau: Option<f32>,
+    /// Target policy smoothing noise sigma_a [0.2].
+    #[arg(long)]
+    policy_noise: Option<f32>,
+    /// Noise clip c [0.5].
+    #[arg(long)]
+    noise_clip: Option<f32>,
+    /// Policy delay d [2].
+    #[arg(long)]
+    policy_delay: Option<u32>,
+    /// Exploration noise sigma_beta [0.1].
+    #[arg(long)]
+    exploration_noise: Option<f32>,
+    /// L2 penalty on actions in the actor loss [0].
+    #[arg(long)]
+    action_l2: Option<f32>,
+    /// Normaliser eps [0.01].
+    #[arg(long)]
+    norm_eps: Option<f32>,
+    /// Normaliser clip z [5].
+    #[arg(long)]
+    norm_clip: Option<f32>,
+}
+
+/// Algorithms on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum AlgoName {
+    /// TD3 (twin critics, target smoothing, delayed actor).
+    Td3,
+    /// DDPG (TD3's three changes off), as the HER authors used.
+    Ddpg,
+}
+
+#[derive(Args, Debug)]
+struct EvalArgs {
+    /// Run folder holding config.json and checkpoint.safetensors.
+    #[arg(long)]
+    run: PathBuf,
+    /// Episodes to evaluate.
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
+    episodes: u64,
+    /// Seed of the first evaluation episode.
+    #[arg(long, default_value_t = 1 << 41)]
+    seed: u64,
+}
+
+/// Applies the given flags to `config`. With `strict`, a flag that differs from `config` is an error
+/// (resuming a run must not change it).
+fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> CliResult<()> {
+    fn set<T: PartialEq + std::fmt::Debug + Clone>(slot: &mut T, value: Option<T>, flag: &str, strict: bool) -> CliResult<()> {
+        if let Some(v) = value {
+            if strict && *slot != v {
+                return Err(CliError(format!("{flag} {v:?} conflicts with the run's recorded value {:?}", slot)));
+            }
+            *slot = v;
+        }
+        Ok(())
+    }
+    let us = |v: Option<u64>| v.map(|v| v as usize);
+    set(&mut config.epochs, us(args.epochs), "--epochs", strict)?;
+    set(&mut config.seed, args.seed, "--seed", strict)?;
+    set(&mut config.cycles_per_epoch, us(args.cycles), "--cycles", strict)?;
+    set(&mut config.episodes_per_cycle, us(args.episodes_per_cycle), "--episodes-per-cycle", strict)?;
+    set(&mut config.updates_per_episode, us(args.updates_per_episode), "--updates-per-episode", strict)?;
+    set(&mut config.random_steps, us(args.random_steps), "--random-steps", strict)?;
+    set(&mut config.eval_episodes, us(args.eval_episodes), "--eval-episodes", strict)?;
+    set(&mut config.her_k, us(args.her_k), "--her-k", strict)?;
+    set(&mut config.buffer_size, us(args.buffer_size), "--buffer-size", strict)?;
+    set(&mut config.batch_size, us(args.batch_size), "--batch-size", strict)?;
+    set(&mut config.envs, us(args.envs), "--envs", strict)?;
+    set(&mut config.threads, us(args.threads), "--threads", strict)?;
+    let algo = args.algo.map(|a| match a {
+        AlgoName::Td3 => crate::td3::Algo::Td3,
+        AlgoName::Ddpg => crate::td3::Algo::Ddpg,
+    });
+    let td3 = &mut config.td3;
+    set(&mut td3.algo, algo, "--algo", strict)?;
+    set(&mut td3.hidden, args.hidden.clone(), "--hidden", strict)?;
+    set(&mut td3.actor_lr, args.actor_lr, "--actor-lr", strict)?;
+    set(&mut td3.critic_lr, args.critic_lr, "--critic-lr", strict)?;
+    set(&mut td3.discount, args.discount, "--discount", strict)?;
+    set(&mut td3.tau, args.tau, "--tau", strict)?;
+    set(&mut td3.policy_noise, args.policy_noise, "--policy-noise", strict)?;
+    set(&mut td3.noise_clip, args.noise_clip, "--noise-clip", strict)?;
+    set(&mut td3.policy_delay, args.policy_delay, "--policy-delay", strict)?;
+    set(&mut td3.exploration_noise, args.exploration_noise, "--exploration-noise", strict)?;
+    set(&mut td3.action_l2, args.action_l2, "--action-l2", strict)?;
+    set(&mut config.norm_eps, args.norm_eps, "--norm-eps", strict)?;
+    set(&mut config.norm_clip, args.norm_clip, "--norm-clip", strict)?;
+    config.validate().map_err(CliError)
+}
+
+/// `YYYYMMDD-HHMMSS` in UTC, for default run folder names.
+fn utc_stamp() -> String {
+    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!("{year:04}{month:02}{day:02}-{:02}{:02}{:02}", rem / 3600, rem % 3600 / 60, rem % 60)
+}
+
+fn train(task: &str, args: TrainArgs) -> CliResult<()> {
+    let (mut run, config, resuming) = match &args.resume {
+        Some(dir) => {
+            let (run, mut config) = RunDir::open(dir)?;
+            if config.task != task {
+                return Err(CliError::file(dir, None, format!("is a {} run, not {task}", config.task)));
+            }
+            apply_flags(&args, &mut config, true)?;
+            (run, config, true)
+        }
+        None => {
+            let mut config = TrainConfig::for_task(task);
+            apply_flags(&args, &mut config, false)?;
+            let out = args.out.clone().unwrap_or_else(|| {
+                PathBuf::from("runs").join(format!("{task}-{}-{}", config.seed, utc_stamp()))
+            });
+            (RunDir::create(&out, &config)?, config, false)
+        }
+    };
+    let _ = ctrlc::set_handler(|| crate::her::INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst));
+    let mut trainer = crate::her::HerTrainer::new(config.clone())?;
+    if resuming {
+        let checkpoint = run.path().join(crate::checkpoint::CHECKPOINT_FILE);
+        if checkpoint.exists() {
+            trainer.restore(&checkpoint)?;
+        }
+        run.truncate_progress(trainer.epoch())?;
+    }
+    println!("run: {}", run.path().display());
+    let mut progress = Progress::new(config.epochs, config.cycles_per_epoch, trainer.epoch());
+    let result = trainer.train(&run, &mut progress);
+    progress.finish();
+    result
+}
+
+fn eval(args: EvalArgs) -> CliResult<()> {
+    let config = read_config(&args.run)?;
+    let kind: TaskKind = config.task.parse().map_err(|e: String| CliError::file(&args.run, None, e))?;
+    let checkpoint = args.run.join(crate::checkpoint::CHECKPOINT_FILE);
+    if !checkpoint.exists() {
+        return Err(CliError::file(&args.run, None, "has no checkpoint yet (no epoch finished)"));
+    }
+    let probe = FetchEnv::new(kind);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
+    let mut agent = crate::her::GoalAgent::new(&config, probe.observation_dim(), probe.action_dim(), &mut rng);
+    agent.load(&checkpoint)?;
+    let (success, mean_return) = crate::her::evaluate(&agent, kind, args.episodes as usize, all_cores(), args.seed);
+    println!("episodes: {}", args.episodes);
+    println!("mean_return: {mean_return:.3}");
+    println!("success_rate: {success:.3}");
+    Ok(())
+}
+
 /// Parses `args` and runs the subcommand.
 pub fn run<I, T>(args: I) -> CliResult<()>
 where
@@ -190,6 +438,11 @@ where
         }
     };
     match cli.command {
+        Command::Reach(args) => train("reach", args),
+        Command::Push(args) => train("push", args),
+        Command::PickPlace(args) => train("pick-place", args),
+        Command::Slide(args) => train("slide", args),
+        Command::Eval(args) => eval(args),
         Command::Rollout(args) => rollout(args),
         Command::Expert(args) => expert(args),
         Command::Crosscheck(args) => crosscheck(args),

@@ -778,6 +778,44 @@ mod tests {
     }
 
     #[test]
+    fn actor_loss_value_and_descent_with_action_l2() {
+        // The actor loss is -mean Q1(s, pi(s)) + l2 * mean((pi(s) / max_action)^2), evaluated with
+        // critic 1 after its step, and one small actor step must lower it (checks the chain rule
+        // through the critic, the max_action scaling and the penalty's gradient).
+        let mut rng = StdRng::seed_from_u64(15);
+        let cfg = Td3Config { action_l2: 0.7, max_action: 1.5, actor_lr: 1e-4, ..small_config() };
+        let mut agent = Td3::new(3, 2, cfg, &mut rng);
+        let b = random_batch(&mut rng, 40, 3, 2);
+        agent.update(&b, &mut rng);
+        let actor0 = agent.actor.clone();
+        let stats = agent.update(&b, &mut rng);
+        let loss_of = |actor: &Mlp| -> f64 {
+            let u = actor.predict(&b.obs, b.len);
+            let a: Vec<f32> = u.iter().map(|u| u * 1.5).collect();
+            let mut cin = vec![0.0; b.len * 5];
+            concat_rows(&b.obs, 3, &a, 2, &mut cin);
+            let q = agent.critic1.predict(&cin, b.len);
+            -q.iter().map(|&q| q as f64).sum::<f64>() / b.len as f64
+                + 0.7 * u.iter().map(|&u| (u as f64).powi(2)).sum::<f64>() / (b.len * 2) as f64
+        };
+        let before = loss_of(&actor0);
+        assert!((stats.actor_loss.unwrap() as f64 - before).abs() < 1e-5, "{stats:?} vs {before}");
+        let after = loss_of(&agent.actor);
+        assert!(after < before, "actor step raised the loss: {before} -> {after}");
+    }
+
+    #[test]
+    fn single_transition_batch() {
+        // One row: the second half is empty and must contribute nothing.
+        let mut rng = StdRng::seed_from_u64(14);
+        let mut agent = Td3::new(3, 2, small_config(), &mut rng);
+        let b = random_batch(&mut rng, 1, 3, 2);
+        agent.update(&b, &mut rng);
+        let stats = agent.update(&b, &mut rng);
+        assert!(stats.actor_loss.is_some_and(f32::is_finite) && stats.critic_loss.is_finite());
+    }
+
+    #[test]
     fn named_parameters_round_trip() {
         let mut rng = StdRng::seed_from_u64(12);
         let a = Td3::new(4, 2, small_config(), &mut rng);

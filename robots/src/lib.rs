@@ -17,3 +17,10 @@ pub const BLOCK_URDF: &str = include_str!("../urdf/block.urdf");
 
 /// The puck of FetchSlide.
 pub const PUCK_URDF: &str = include_str!("../urdf/puck.urdf");
+
+/// Gymnasium's planar HalfCheetah (`HalfCheetah-v5`, `half_cheetah.xml`): torso with head, back and front thigh,
+/// shin and foot, as capsules with the masses, centres of mass and inertias MuJoCo derives from them
+/// (density 1000 scaled to 14 kg), joint ranges and damping, and the motor gears as each joint's `effort`. The
+/// planar root is MuJoCo's `rootx`/`rootz`/`rooty` chain; the joint stiffness and armature URDF has no field for
+/// are comments there and a table in `sim::cheetah`.
+pub const HALF_CHEETAH_URDF: &str = include_str!("../urdf/half_cheetah.urdf");

@@ -5,12 +5,14 @@
 //! [`GoalEnv::compute_rewards`] scores relabelled goals in batches for Hindsight Experience Replay.
 //! No neural network code lives here.
 
+pub mod cheetah;
 pub mod env;
 pub mod error;
 pub mod fetch;
 pub mod model;
 pub mod rotations;
 
+pub use cheetah::{CheetahConfig, HalfCheetahEnv};
 pub use env::{Env, GoalEnv, GoalObservation, Info, Step};
 pub use error::SimError;
 pub use fetch::{FetchEnv, FetchTask, TaskKind};

@@ -1,0 +1,147 @@
+//! Checkpoints as safetensors files that PyTorch's `safetensors` also opens: every network (online and
+//! target), the Adam moments, the normaliser statistics as tensors; the step counters, generator states
+//! and the run's configuration as string metadata. Written atomically (temporary file, flush, rename), so
+//! the last good checkpoint survives a crash mid-write.
+
+use crate::csvio::write_atomic;
+use crate::error::{CliError, CliResult};
+use crate::normalizer::Normalizer;
+use crate::td3::Td3;
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// File name of the checkpoint inside a run folder.
+pub const CHECKPOINT_FILE: &str = "checkpoint.safetensors";
+
+/// Everything a checkpoint holds besides the tensors: counters and generator states, as JSON strings.
+pub type Metadata = HashMap<String, String>;
+
+fn f32_bytes(values: &[f32]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+fn f64_bytes(values: &[f64]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+/// The agent's learnable state: the TD3 networks and optimisers, and the normalisers (none for tasks
+/// without goals: the cheetah feeds raw observations, as sfujim/TD3 does).
+pub struct AgentState<'a> {
+    /// Networks and optimisers.
+    pub td3: &'a Td3,
+    /// Normalisers by name (`obs`, `goal`).
+    pub normalizers: Vec<(&'static str, &'a Normalizer)>,
+}
+
+/// Writes a checkpoint to `path` atomically.
+pub fn save(path: &Path, state: &AgentState, metadata: Metadata) -> CliResult<()> {
+    let mut tensors: Vec<(String, Dtype, Vec<usize>, Vec<u8>)> = Vec::new();
+    for (name, shape, values) in state.td3.named_parameters() {
+        tensors.push((name, Dtype::F32, shape, f32_bytes(values)));
+    }
+    for (name, opt) in [
+        ("actor", &state.td3.actor_opt),
+        ("critic1", &state.td3.critic1_opt),
+        ("critic2", &state.td3.critic2_opt),
+    ] {
+        tensors.push((format!("adam.{name}.m"), Dtype::F32, vec![opt.first_moment().len()], f32_bytes(opt.first_moment())));
+        tensors.push((format!("adam.{name}.v"), Dtype::F32, vec![opt.second_moment().len()], f32_bytes(opt.second_moment())));
+    }
+    let mut metadata = metadata;
+    metadata.insert("total_it".into(), state.td3.total_it.to_string());
+    for (name, opt) in [
+        ("actor", &state.td3.actor_opt),
+        ("critic1", &state.td3.critic1_opt),
+        ("critic2", &state.td3.critic2_opt),
+    ] {
+        metadata.insert(format!("adam.{name}.step"), opt.step_count().to_string());
+    }
+    for (name, norm) in &state.normalizers {
+        let (sum, sum_sq, count) = norm.sums();
+        tensors.push((format!("norm.{name}.sum"), Dtype::F64, vec![sum.len()], f64_bytes(sum)));
+        tensors.push((format!("norm.{name}.sum_sq"), Dtype::F64, vec![sum_sq.len()], f64_bytes(sum_sq)));
+        metadata.insert(format!("norm.{name}.count"), format!("{count}"));
+    }
+    let views: Vec<(String, TensorView)> = tensors
+        .iter()
+        .map(|(name, dtype, shape, bytes)| {
+            (name.clone(), TensorView::new(*dtype, shape.clone(), bytes).expect("tensor sizes match their shapes"))
+        })
+        .collect();
+    let bytes = safetensors::serialize(views, Some(metadata))
+        .map_err(|e| CliError::file(path, None, format!("cannot serialise checkpoint: {e}")))?;
+    write_atomic(path, &bytes)
+}
+
+fn read_f32(path: &Path, view: &TensorView, name: &str) -> CliResult<Vec<f32>> {
+    if view.dtype() != Dtype::F32 {
+        return Err(CliError::file(path, None, format!("tensor '{name}' must be F32, found {:?}", view.dtype())));
+    }
+    Ok(view.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+}
+
+fn read_f64(path: &Path, view: &TensorView, name: &str) -> CliResult<Vec<f64>> {
+    if view.dtype() != Dtype::F64 {
+        return Err(CliError::file(path, None, format!("tensor '{name}' must be F64, found {:?}", view.dtype())));
+    }
+    Ok(view.data().chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect())
+}
+
+/// A metadata value parsed as `T`, naming the checkpoint and key when missing or malformed.
+pub fn meta<T: std::str::FromStr>(path: &Path, metadata: &Metadata, key: &str) -> CliResult<T> {
+    metadata
+        .get(key)
+        .ok_or_else(|| CliError::file(path, None, format!("checkpoint lacks '{key}'")))?
+        .parse()
+        .map_err(|_| CliError::file(path, None, format!("checkpoint has a malformed '{key}'")))
+}
+
+/// Reads a checkpoint into `td3` and the named normalisers (built with the run's configuration, so
+/// shapes are checked); returns the metadata.
+pub fn load(path: &Path, td3: &mut Td3, normalizers: &mut [(&'static str, &mut Normalizer)]) -> CliResult<Metadata> {
+    let bytes = std::fs::read(path).map_err(|e| CliError::file(path, None, format!("cannot read checkpoint: {e}")))?;
+    let tensors = SafeTensors::deserialize(&bytes)
+        .map_err(|e| CliError::file(path, None, format!("not a valid safetensors file: {e}")))?;
+    let (_, header) = SafeTensors::read_metadata(&bytes)
+        .map_err(|e| CliError::file(path, None, format!("not a valid safetensors file: {e}")))?;
+    let metadata: Metadata = header.metadata().clone().unwrap_or_default();
+    let tensor = |name: &str| {
+        tensors.tensor(name).map_err(|_| CliError::file(path, None, format!("checkpoint lacks tensor '{name}'")))
+    };
+    let names: Vec<(String, Vec<usize>)> =
+        td3.named_parameters().into_iter().map(|(name, shape, _)| (name, shape)).collect();
+    for (name, shape) in names {
+        let view = tensor(&name)?;
+        if view.shape() != shape.as_slice() {
+            return Err(CliError::file(
+                path,
+                None,
+                format!("tensor '{name}' has shape {:?}, this run needs {:?}", view.shape(), shape),
+            ));
+        }
+        let values = read_f32(path, &view, &name)?;
+        td3.load_parameter(&name, &shape, &values).map_err(|e| CliError::file(path, None, e.0))?;
+    }
+    td3.total_it = meta(path, &metadata, "total_it")?;
+    for name in ["actor", "critic1", "critic2"] {
+        let m = read_f32(path, &tensor(&format!("adam.{name}.m"))?, name)?;
+        let v = read_f32(path, &tensor(&format!("adam.{name}.v"))?, name)?;
+        let step: u64 = meta(path, &metadata, &format!("adam.{name}.step"))?;
+        let opt = match name {
+            "actor" => &mut td3.actor_opt,
+            "critic1" => &mut td3.critic1_opt,
+            _ => &mut td3.critic2_opt,
+        };
+        opt.set_state(&m, &v, step).map_err(|e| CliError::file(path, None, format!("adam.{name}: {}", e.0)))?;
+    }
+    for (name, norm) in normalizers.iter_mut() {
+        let sum = read_f64(path, &tensor(&format!("norm.{name}.sum"))?, name)?;
+        let sum_sq = read_f64(path, &tensor(&format!("norm.{name}.sum_sq"))?, name)?;
+        let count: f64 = meta(path, &metadata, &format!("norm.{name}.count"))?;
+        if !norm.set_sums(&sum, &sum_sq, count) {
+            return Err(CliError::file(path, None, format!("normaliser '{name}' does not fit this task")));
+        }
+    }
+    Ok(metadata)
+}

@@ -1,0 +1,131 @@
+//! Every hyper-parameter of a training run, in one struct with a default and a doc comment each (as
+//! CleanRL does). It is written to the run's `config.json` and is what `--resume` and `agent eval` read.
+
+use crate::td3::Td3Config;
+use serde::{Deserialize, Serialize};
+
+/// The settings of one training run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Task: `reach`, `push`, `pick-place`, `slide` or `half-cheetah`.
+    pub task: String,
+    /// Seed of everything: networks, environments, exploration, replay sampling.
+    pub seed: u64,
+    /// Goal tasks: epochs to train (report: 2 for reach, 100 for pick-and-place).
+    pub epochs: usize,
+    /// Goal tasks: cycles per epoch (report: 50).
+    pub cycles_per_epoch: usize,
+    /// Goal tasks: episodes per cycle (report: 16).
+    pub episodes_per_cycle: usize,
+    /// Goal tasks: optimisation steps P per collected episode (report: 40).
+    pub updates_per_episode: usize,
+    /// Cheetah: environment steps to train (report: 200,000).
+    pub steps: usize,
+    /// Cheetah: environment steps between evaluations (TD3 protocol: 5,000).
+    pub eval_every: usize,
+    /// First environment steps with uniformly random actions ("random start"; report: 25,000).
+    pub random_steps: usize,
+    /// Episodes per evaluation with the deterministic policy (report: 10).
+    pub eval_episodes: usize,
+    /// HER: relabelled goals per real transition, `future` strategy (report: k = 4).
+    pub her_k: usize,
+    /// Replay capacity in transitions (1e6).
+    pub buffer_size: usize,
+    /// Mini-batch size N (report: 256; 128 with HER).
+    pub batch_size: usize,
+    /// Normaliser floor eps of sigma (report: 1e-2).
+    pub norm_eps: f32,
+    /// Normaliser clip z (report: 5).
+    pub norm_clip: f32,
+    /// Environments stepped in lockstep, their actions computed in one forward pass. Episodes are
+    /// collected this many at a time, followed by their `updates_per_episode` updates each.
+    pub envs: usize,
+    /// Worker threads for rollouts and updates (1 or 2 are used by the update).
+    pub threads: usize,
+    /// TD3 (or DDPG) hyper-parameters.
+    pub td3: Td3Config,
+}
+
+impl TrainConfig {
+    /// The defaults for a task (the report's settings).
+    pub fn for_task(task: &str) -> Self {
+        let cheetah = task == "half-cheetah";
+        TrainConfig {
+            task: task.to_string(),
+            seed: 0,
+            epochs: match task {
+                "reach" => 2,
+                _ => 100,
+            },
+            cycles_per_epoch: 50,
+            episodes_per_cycle: 16,
+            updates_per_episode: 40,
+            steps: 200_000,
+            eval_every: 5_000,
+            random_steps: 25_000,
+            eval_episodes: 10,
+            her_k: 4,
+            buffer_size: 1_000_000,
+            batch_size: if cheetah { 256 } else { 128 },
+            norm_eps: 1e-2,
+            norm_clip: 5.0,
+            envs: if cheetah { 1 } else { 16 },
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            td3: Td3Config::default(),
+        }
+    }
+
+    /// Checks ranges; the message names the offending flag.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("--epochs", self.epochs),
+            ("--cycles", self.cycles_per_epoch),
+            ("--episodes-per-cycle", self.episodes_per_cycle),
+            ("--steps", self.steps),
+            ("--eval-every", self.eval_every),
+            ("--eval-episodes", self.eval_episodes),
+            ("--buffer-size", self.buffer_size),
+            ("--batch-size", self.batch_size),
+            ("--envs", self.envs),
+            ("--threads", self.threads),
+        ];
+        for (flag, value) in positive {
+            if value == 0 {
+                return Err(format!("{flag} must be at least 1"));
+            }
+        }
+        let unit = [("--tau", self.td3.tau), ("--discount", self.td3.discount)];
+        for (flag, value) in unit {
+            if !(value > 0.0 && value <= 1.0) {
+                return Err(format!("{flag} must be in (0, 1], got {value}"));
+            }
+        }
+        let non_negative = [
+            ("--exploration-noise", self.td3.exploration_noise),
+            ("--policy-noise", self.td3.policy_noise),
+            ("--noise-clip", self.td3.noise_clip),
+            ("--action-l2", self.td3.action_l2),
+        ];
+        for (flag, value) in non_negative {
+            if !(value >= 0.0 && value.is_finite()) {
+                return Err(format!("{flag} must be a non-negative number, got {value}"));
+            }
+        }
+        for (flag, value) in [("--actor-lr", self.td3.actor_lr), ("--critic-lr", self.td3.critic_lr)] {
+            if !(value > 0.0 && value.is_finite()) {
+                return Err(format!("{flag} must be positive, got {value}"));
+            }
+        }
+        if !(self.norm_eps > 0.0 && self.norm_clip > 0.0) {
+            return Err("--norm-eps and --norm-clip must be positive".into());
+        }
+        if self.td3.policy_delay == 0 {
+            return Err("--policy-delay must be at least 1".into());
+        }
+        if self.td3.hidden.is_empty() || self.td3.hidden.contains(&0) {
+            return Err("--hidden needs one or more positive layer widths".into());
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,380 @@
+//! TD3 + HER on the Fetch tasks: Algorithm 2 of the report with TD3 (Algorithm 1) as the off-policy
+//! learner, on the report's schedule (section 2.2): epochs of `cycles_per_epoch` cycles of
+//! `episodes_per_cycle` episodes, `updates_per_episode` optimisation steps per episode, random actions
+//! for the first `random_steps` steps, and an evaluation of the deterministic policy after each epoch.
+//!
+//! Episodes are collected `envs` at a time in lockstep, so one forward pass computes every
+//! environment's action and the physics of the environments runs on all threads.
+
+use crate::checkpoint::{self, AgentState, CHECKPOINT_FILE};
+use crate::config::TrainConfig;
+use crate::error::{CliError, CliResult};
+use crate::normalizer::Normalizer;
+use crate::replay::{Episode, GoalBatch, HerBuffer, GOAL_DIM};
+use crate::run::{Progress, RunDir};
+use crate::td3::{Batch, Td3};
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
+use rand_distr::StandardNormal;
+use sim::{Env, FetchEnv, GoalObservation, TaskKind};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// The trained policy: TD3's actor behind the observation and goal normalisers.
+pub struct GoalAgent {
+    /// Networks and optimisers.
+    pub td3: Td3,
+    /// Normaliser of observations.
+    pub obs_norm: Normalizer,
+    /// Normaliser of goals (fed relabelled goals too).
+    pub goal_norm: Normalizer,
+    obs_dim: usize,
+}
+
+impl GoalAgent {
+    /// A fresh agent for a task's dimensions.
+    pub fn new(config: &TrainConfig, obs_dim: usize, action_dim: usize, rng: &mut Xoshiro256PlusPlus) -> Self {
+        let mut td3 = Td3::new(obs_dim + GOAL_DIM, action_dim, config.td3.clone(), rng);
+        td3.set_threads(config.threads.min(2));
+        GoalAgent {
+            td3,
+            obs_norm: Normalizer::new(obs_dim, config.norm_eps, config.norm_clip),
+            goal_norm: Normalizer::new(GOAL_DIM, config.norm_eps, config.norm_clip),
+            obs_dim,
+        }
+    }
+
+    /// Network input rows `[norm(obs), norm(goal)]` for `n` observations and goals.
+    pub fn inputs(&self, obs: &[f32], goals: &[f32], out: &mut Vec<f32>) {
+        let (o, n) = (self.obs_dim, goals.len() / GOAL_DIM);
+        out.resize(n * (o + GOAL_DIM), 0.0);
+        for i in 0..n {
+            let row = &mut out[i * (o + GOAL_DIM)..(i + 1) * (o + GOAL_DIM)];
+            let (obs_part, goal_part) = row.split_at_mut(o);
+            self.obs_norm.normalize_into(&obs[i * o..(i + 1) * o], obs_part);
+            self.goal_norm.normalize_into(&goals[i * GOAL_DIM..(i + 1) * GOAL_DIM], goal_part);
+        }
+    }
+
+    /// Deterministic actions for a batch of goal observations.
+    pub fn act(&self, observations: &[GoalObservation]) -> Vec<f32> {
+        let obs: Vec<f32> = observations.iter().flat_map(|o| o.observation.iter().copied()).collect();
+        let goals: Vec<f32> = observations.iter().flat_map(|o| o.desired_goal).collect();
+        let mut input = Vec::new();
+        self.inputs(&obs, &goals, &mut input);
+        self.td3.act(&input)
+    }
+
+    /// The checkpoint view of this agent.
+    pub fn state(&self) -> AgentState<'_> {
+        AgentState { td3: &self.td3, normalizers: vec![("obs", &self.obs_norm), ("goal", &self.goal_norm)] }
+    }
+
+    /// Loads a checkpoint written by [`GoalAgent::state`].
+    pub fn load(&mut self, path: &std::path::Path) -> CliResult<checkpoint::Metadata> {
+        checkpoint::load(path, &mut self.td3, &mut [("obs", &mut self.obs_norm), ("goal", &mut self.goal_norm)])
+    }
+}
+
+/// Set by Ctrl-C: training stops at the next episode boundary, saves and exits cleanly.
+pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Evaluation seeds are disjoint from training seeds and the same every epoch, so epochs compare.
+const EVAL_SEED_BASE: u64 = 1 << 40;
+
+/// Runs `f` over `items` on up to `threads` scoped threads, in contiguous chunks. The result does not
+/// depend on the thread count: each item owns its state.
+fn par_for_each<T: Send>(items: &mut [T], threads: usize, f: impl Fn(usize, &mut T) + Sync) {
+    if threads <= 1 || items.len() <= 1 {
+        items.iter_mut().enumerate().for_each(|(i, item)| f(i, item));
+        return;
+    }
+    let chunk = items.len().div_ceil(threads);
+    std::thread::scope(|scope| {
+        for (c, part) in items.chunks_mut(chunk).enumerate() {
+            let f = &f;
+            scope.spawn(move || part.iter_mut().enumerate().for_each(|(i, item)| f(c * chunk + i, item)));
+        }
+    });
+}
+
+/// One environment of the rollout, with its own generator for exploration.
+struct Worker {
+    env: FetchEnv,
+    rng: Xoshiro256PlusPlus,
+    obs: GoalObservation,
+    episode: Episode,
+    unstable: bool,
+}
+
+/// Evaluates `agent` over `episodes` episodes (seeds `EVAL_SEED_BASE + i`); returns success rate and
+/// mean return. Success is counted at the last step, as gymnasium-robotics evaluations do.
+pub fn evaluate(agent: &GoalAgent, kind: TaskKind, episodes: usize, threads: usize, seed_base: u64) -> (f64, f64) {
+    let mut envs: Vec<(FetchEnv, GoalObservation, f64, bool)> = (0..episodes)
+        .map(|i| {
+            let mut env = FetchEnv::new(kind);
+            let obs = env.reset(Some(seed_base + i as u64));
+            (env, obs, 0.0, false)
+        })
+        .collect();
+    let horizon = envs[0].0.max_episode_steps();
+    for _ in 0..horizon {
+        let observations: Vec<GoalObservation> = envs.iter().map(|e| e.1.clone()).collect();
+        let actions = agent.act(&observations);
+        par_for_each(&mut envs, threads, |i, (env, obs, ret, success)| {
+            let step = env.step(&actions[i * 4..(i + 1) * 4]);
+            *ret += step.reward as f64;
+            *success = step.info.is_success;
+            *obs = step.observation;
+        });
+    }
+    let n = episodes as f64;
+    (envs.iter().filter(|e| e.3).count() as f64 / n, envs.iter().map(|e| e.2).sum::<f64>() / n)
+}
+
+/// Mutable state of a training run: everything a checkpoint restores.
+pub struct HerTrainer {
+    config: TrainConfig,
+    kind: TaskKind,
+    agent: GoalAgent,
+    buffer: HerBuffer,
+    workers: Vec<Worker>,
+    /// Replay sampling, update noise and normaliser relabelling.
+    rng: Xoshiro256PlusPlus,
+    env_steps: u64,
+    episodes: u64,
+    updates: u64,
+    epoch: usize,
+}
+
+/// The reset seed of training episode `index` of a run (SplitMix64 of both, so nearby seeds and indices
+/// give unrelated episodes).
+fn episode_seed(seed: u64, index: u64) -> u64 {
+    let mut z = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(index).wrapping_add(0x632B_E59B_D9B4_E019);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+impl HerTrainer {
+    /// A fresh run.
+    pub fn new(config: TrainConfig) -> CliResult<Self> {
+        let kind: TaskKind = config.task.parse().map_err(CliError)?;
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(config.seed);
+        let probe = FetchEnv::new(kind);
+        let (obs_dim, action_dim, horizon) = (probe.observation_dim(), probe.action_dim(), probe.max_episode_steps());
+        let agent = GoalAgent::new(&config, obs_dim, action_dim, &mut rng);
+        let workers = (0..config.envs)
+            .map(|i| {
+                let mut env = FetchEnv::new(kind);
+                let obs = env.reset(Some(episode_seed(config.seed, i as u64)));
+                Worker { env, rng: Xoshiro256PlusPlus::seed_from_u64(0), obs, episode: Episode::default(), unstable: false }
+            })
+            .collect();
+        Ok(HerTrainer {
+            buffer: HerBuffer::new(obs_dim, action_dim, horizon, config.buffer_size),
+            kind,
+            agent,
+            workers,
+            rng,
+            env_steps: 0,
+            episodes: 0,
+            updates: 0,
+            epoch: 0,
+            config,
+        })
+    }
+
+    /// The agent being trained.
+    pub fn agent(&self) -> &GoalAgent {
+        &self.agent
+    }
+
+    /// Collects one episode in every worker; returns how many episodes were unstable (dropped).
+    fn collect(&mut self) -> usize {
+        let random = self.env_steps < self.config.random_steps as u64;
+        let noise = self.config.td3.exploration_noise * self.config.td3.max_action;
+        let max_action = self.config.td3.max_action;
+        let horizon = self.workers[0].env.max_episode_steps();
+        for (i, w) in self.workers.iter_mut().enumerate() {
+            // Each episode's start and exploration come from its index alone, so a resumed run
+            // continues exactly and the thread count does not matter.
+            let seed = episode_seed(self.config.seed, self.episodes + i as u64);
+            w.obs = w.env.reset(Some(seed));
+            w.rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
+            w.episode.clear();
+            w.unstable = false;
+            w.episode.obs.extend_from_slice(&w.obs.observation);
+            w.episode.achieved.extend_from_slice(&w.obs.achieved_goal);
+        }
+        for _ in 0..horizon {
+            let means = if random {
+                Vec::new()
+            } else {
+                let observations: Vec<GoalObservation> = self.workers.iter().map(|w| w.obs.clone()).collect();
+                self.agent.act(&observations)
+            };
+            par_for_each(&mut self.workers, self.config.threads, |i, w| {
+                let action: [f32; 4] = std::array::from_fn(|j| {
+                    if random {
+                        w.rng.random_range(-max_action..max_action)
+                    } else {
+                        let n: f32 = w.rng.sample(StandardNormal);
+                        (means[i * 4 + j] + noise * n).clamp(-max_action, max_action)
+                    }
+                });
+                let step = w.env.step(&action);
+                w.unstable |= step.info.unstable;
+                w.episode.goals.extend_from_slice(&w.obs.desired_goal);
+                w.episode.actions.extend_from_slice(&action);
+                w.episode.obs.extend_from_slice(&step.observation.observation);
+                w.episode.achieved.extend_from_slice(&step.observation.achieved_goal);
+                w.obs = step.observation;
+            });
+        }
+        self.env_steps += (horizon * self.workers.len()) as u64;
+        self.episodes += self.workers.len() as u64;
+        let mut unstable = 0;
+        let mut relabelled = GoalBatch::default();
+        for w in &mut self.workers {
+            if w.unstable {
+                // A physics blow-up never enters the replay buffer.
+                unstable += 1;
+            } else {
+                self.buffer.store(&w.episode);
+                self.buffer.sample_latest(self.config.her_k, &w.env, &mut self.rng, &mut relabelled);
+                self.agent.obs_norm.update(&relabelled.obs);
+                self.agent.goal_norm.update(&relabelled.goals);
+            }
+        }
+        self.agent.obs_norm.recompute();
+        self.agent.goal_norm.recompute();
+        unstable
+    }
+
+    /// Runs `n` optimisation steps; returns summed (critic loss, actor loss, actor updates, mean Q).
+    fn optimise(&mut self, n: usize, sample: &mut GoalBatch, batch: &mut Batch, inputs: &mut Vec<f32>) -> (f64, f64, u64, f64) {
+        let (mut critic, mut actor, mut actor_n, mut q) = (0.0, 0.0, 0u64, 0.0);
+        if self.buffer.episodes() == 0 {
+            return (critic, actor, actor_n, q);
+        }
+        let input_dim = self.agent.obs_dim + GOAL_DIM;
+        for _ in 0..n {
+            self.buffer.sample(self.config.batch_size, self.config.her_k, &self.workers[0].env, &mut self.rng, sample);
+            batch.resize(self.config.batch_size, input_dim, 4);
+            self.agent.inputs(&sample.obs, &sample.goals, inputs);
+            batch.obs.copy_from_slice(inputs);
+            self.agent.inputs(&sample.next_obs, &sample.goals, inputs);
+            batch.next_obs.copy_from_slice(inputs);
+            batch.actions.copy_from_slice(&sample.actions);
+            batch.rewards.copy_from_slice(&sample.rewards);
+            // Fetch episodes end only by the time limit: always bootstrap.
+            batch.not_done.fill(1.0);
+            let stats = self.agent.td3.update(batch, &mut self.rng);
+            critic += stats.critic_loss as f64;
+            q += stats.mean_q as f64;
+            if let Some(a) = stats.actor_loss {
+                actor += a as f64;
+                actor_n += 1;
+            }
+            self.updates += 1;
+        }
+        (critic, actor, actor_n, q)
+    }
+
+    fn metadata(&self) -> checkpoint::Metadata {
+        let mut m = checkpoint::Metadata::new();
+        m.insert("config".into(), serde_json::to_string(&self.config).expect("config serialises"));
+        m.insert("epoch".into(), self.epoch.to_string());
+        m.insert("env_steps".into(), self.env_steps.to_string());
+        m.insert("episodes".into(), self.episodes.to_string());
+        m.insert("updates".into(), self.updates.to_string());
+        m.insert("rng".into(), serde_json::to_string(&self.rng).expect("rng serialises"));
+        m
+    }
+
+    /// Trains from the current epoch to `config.epochs`, logging to `run` after each epoch.
+    pub fn train(&mut self, run: &RunDir, progress: &mut Progress) -> CliResult<()> {
+        let mut sample = GoalBatch::default();
+        let mut batch = Batch::new(self.config.batch_size, self.agent.obs_dim + GOAL_DIM, 4);
+        let mut inputs = Vec::new();
+        let started = Instant::now();
+        let episodes_per_collect = self.workers.len();
+        let collects_per_cycle = self.config.episodes_per_cycle.div_ceil(episodes_per_collect);
+        while self.epoch < self.config.epochs {
+            let (mut critic, mut actor, mut actor_n, mut q, mut n) = (0.0, 0.0, 0u64, 0.0, 0u64);
+            let mut unstable = 0;
+            for cycle in 0..self.config.cycles_per_epoch {
+                for _ in 0..collects_per_cycle {
+                    unstable += self.collect();
+                    let updates = self.config.updates_per_episode * episodes_per_collect;
+                    let (c, a, an, mq) = self.optimise(updates, &mut sample, &mut batch, &mut inputs);
+                    critic += c;
+                    actor += a;
+                    actor_n += an;
+                    q += mq;
+                    n += updates as u64;
+                    if INTERRUPTED.load(Ordering::SeqCst) {
+                        progress.message("interrupted: the last complete epoch's checkpoint is kept");
+                        return Ok(());
+                    }
+                }
+                progress.tick(self.epoch, cycle + 1, self.config.cycles_per_epoch);
+            }
+            let (success, mean_return) =
+                evaluate(&self.agent, self.kind, self.config.eval_episodes, self.config.threads, EVAL_SEED_BASE);
+            self.epoch += 1;
+            let wall = run.elapsed_before() + started.elapsed().as_secs_f64();
+            let nf = n.max(1) as f64;
+            let row = [
+                self.epoch as f64,
+                self.env_steps as f64,
+                self.updates as f64,
+                success,
+                mean_return,
+                critic / nf,
+                if actor_n > 0 { actor / actor_n as f64 } else { f64::NAN },
+                q / nf,
+                wall,
+            ];
+            self.guard_finite(&row)?;
+            checkpoint::save(&run.path().join(CHECKPOINT_FILE), &self.agent.state(), self.metadata())?;
+            run.append_progress(&row)?;
+            progress.epoch_done(self.epoch, self.config.epochs, success, mean_return, self.env_steps, wall, unstable);
+        }
+        Ok(())
+    }
+
+    /// Non-finite losses or weights stop the run before they are saved over the last good checkpoint.
+    fn guard_finite(&self, row: &[f64]) -> CliResult<()> {
+        let losses_ok = row[5].is_finite() && (row[6].is_nan() || row[6].is_finite()) && row[7].is_finite();
+        let weights_ok = self.agent.td3.named_parameters().iter().all(|(_, _, v)| v.iter().all(|x| x.is_finite()));
+        if losses_ok && weights_ok {
+            Ok(())
+        } else {
+            Err(CliError(format!(
+                "training diverged in epoch {} (non-finite loss or weights); the checkpoint of epoch {} is kept",
+                self.epoch,
+                self.epoch - 1
+            )))
+        }
+    }
+
+    /// Restores a run from its checkpoint (weights, optimisers, normalisers, counters, generator).
+    /// The replay buffer starts empty unless it was saved.
+    pub fn restore(&mut self, path: &std::path::Path) -> CliResult<()> {
+        let metadata = self.agent.load(path)?;
+        self.epoch = checkpoint::meta(path, &metadata, "epoch")?;
+        self.env_steps = checkpoint::meta(path, &metadata, "env_steps")?;
+        self.episodes = checkpoint::meta(path, &metadata, "episodes")?;
+        self.updates = checkpoint::meta(path, &metadata, "updates")?;
+        let rng = metadata.get("rng").ok_or_else(|| CliError::file(path, None, "checkpoint lacks 'rng'"))?;
+        self.rng = serde_json::from_str(rng).map_err(|_| CliError::file(path, None, "checkpoint has a malformed 'rng'"))?;
+        Ok(())
+    }
+
+    /// Epochs completed.
+    pub fn epoch(&self) -> usize {
+        self.epoch
+    }
+}

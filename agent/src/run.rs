@@ -1,0 +1,154 @@
+//! A run folder (`config.json`, `progress.csv`, `checkpoint.safetensors`) and what a person watching a run
+//! sees: a progress bar with ETA on a terminal, plain log lines otherwise, and one summary line per epoch.
+
+use crate::config::TrainConfig;
+use crate::csvio::{append_row, write_atomic, Table};
+use crate::error::{CliError, CliResult};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+/// The columns of `progress.csv`; those that do not apply to a task stay empty.
+pub const PROGRESS_COLUMNS: [&str; 9] =
+    ["epoch", "env_steps", "updates", "success_rate", "mean_return", "critic_loss", "actor_loss", "mean_q", "wall_s"];
+
+/// File names inside a run folder.
+pub const CONFIG_FILE: &str = "config.json";
+/// See [`CONFIG_FILE`].
+pub const PROGRESS_FILE: &str = "progress.csv";
+
+/// A run folder being written.
+pub struct RunDir {
+    path: PathBuf,
+    elapsed_before: f64,
+}
+
+impl RunDir {
+    /// Creates a new run folder and writes its `config.json`. Fails if the folder already holds a run.
+    pub fn create(path: &Path, config: &TrainConfig) -> CliResult<Self> {
+        if path.join(CONFIG_FILE).exists() {
+            return Err(CliError::file(path, None, "already holds a run (use --resume to continue it)"));
+        }
+        std::fs::create_dir_all(path).map_err(|e| CliError::file(path, None, format!("cannot create: {e}")))?;
+        let json = serde_json::to_string_pretty(config).expect("config serialises");
+        write_atomic(&path.join(CONFIG_FILE), json.as_bytes())?;
+        Ok(RunDir { path: path.to_path_buf(), elapsed_before: 0.0 })
+    }
+
+    /// Opens an existing run: its configuration, and the folder positioned to continue after `epochs`
+    /// completed rows (rows of later epochs, written after the checkpoint, are dropped).
+    pub fn open(path: &Path) -> CliResult<(Self, TrainConfig)> {
+        let config = read_config(path)?;
+        Ok((RunDir { path: path.to_path_buf(), elapsed_before: 0.0 }, config))
+    }
+
+    /// Keeps the first `rows` rows of `progress.csv` (those the checkpoint covers) and remembers their
+    /// wall time, so a resumed run neither duplicates nor loses rows.
+    pub fn truncate_progress(&mut self, rows: usize) -> CliResult<()> {
+        let file = self.path.join(PROGRESS_FILE);
+        if !file.exists() {
+            if rows == 0 {
+                return Ok(());
+            }
+            return Err(CliError::file(&file, None, format!("missing, but the checkpoint is at epoch {rows}")));
+        }
+        let mut table = Table::read(&file, true)?;
+        if table.rows.len() < rows {
+            return Err(CliError::file(
+                &file,
+                None,
+                format!("has {} rows, but the checkpoint is at epoch {rows}", table.rows.len()),
+            ));
+        }
+        table.rows.truncate(rows);
+        let wall = table.column_index("wall_s").and_then(|i| table.rows.last().map(|r| r[i]));
+        self.elapsed_before = wall.filter(|w| w.is_finite()).unwrap_or(0.0);
+        table.write(&file)
+    }
+
+    /// The folder.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Wall time of earlier sessions of this run (resumed runs).
+    pub fn elapsed_before(&self) -> f64 {
+        self.elapsed_before
+    }
+
+    /// Appends one complete row to `progress.csv`.
+    pub fn append_progress(&self, row: &[f64]) -> CliResult<()> {
+        append_row(&self.path.join(PROGRESS_FILE), &PROGRESS_COLUMNS, row)
+    }
+}
+
+/// Reads a run's `config.json`, naming the file in errors.
+pub fn read_config(run: &Path) -> CliResult<TrainConfig> {
+    if !run.is_dir() {
+        return Err(CliError::file(run, None, "no such run folder"));
+    }
+    let file = run.join(CONFIG_FILE);
+    let text = std::fs::read_to_string(&file).map_err(|e| CliError::file(&file, None, format!("cannot read: {e}")))?;
+    let config: TrainConfig = serde_json::from_str(&text)
+        .map_err(|e| CliError::file(&file, Some(e.line() as u64), format!("bad config: {e}")))?;
+    config.validate().map_err(|e| CliError::file(&file, None, e))?;
+    Ok(config)
+}
+
+/// Progress reporting for a run.
+pub struct Progress {
+    bar: Option<ProgressBar>,
+    units_per_epoch: usize,
+}
+
+impl Progress {
+    /// A progress display over `epochs` epochs of `units_per_epoch` units (cycles), starting at
+    /// `start_epoch`. Draws a bar only when stdout is a terminal.
+    pub fn new(epochs: usize, units_per_epoch: usize, start_epoch: usize) -> Self {
+        let bar = std::io::stdout().is_terminal().then(|| {
+            let bar = ProgressBar::new((epochs * units_per_epoch) as u64);
+            bar.set_style(
+                ProgressStyle::with_template("{elapsed_precise} [{wide_bar}] {percent}% ETA {eta_precise} {msg}")
+                    .expect("valid template"),
+            );
+            bar.set_position((start_epoch * units_per_epoch) as u64);
+            bar
+        });
+        Progress { bar, units_per_epoch }
+    }
+
+    /// One unit of `epoch` done.
+    pub fn tick(&mut self, epoch: usize, unit: usize, _units: usize) {
+        if let Some(bar) = &self.bar {
+            bar.set_position((epoch * self.units_per_epoch + unit) as u64);
+        }
+    }
+
+    /// Prints a line above the bar.
+    pub fn message(&self, line: &str) {
+        match &self.bar {
+            Some(bar) => bar.println(line),
+            None => println!("{line}"),
+        }
+    }
+
+    /// The one-line summary of an epoch.
+    #[allow(clippy::too_many_arguments)]
+    pub fn epoch_done(&mut self, epoch: usize, epochs: usize, success: f64, mean_return: f64, env_steps: u64, wall: f64, unstable: usize) {
+        let unstable = if unstable > 0 { format!(" unstable_episodes {unstable}") } else { String::new() };
+        let line = format!(
+            "epoch {epoch}/{epochs} success_rate {success:.3} mean_return {mean_return:.2} env_steps {env_steps} wall_s {wall:.1}{unstable}"
+        );
+        if let Some(bar) = &self.bar {
+            bar.set_message(format!("success {success:.2}"));
+        }
+        self.message(&line);
+    }
+
+    /// Removes the bar.
+    pub fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
