@@ -419,24 +419,40 @@ fn eval(args: EvalArgs) -> CliResult<()> {
     Ok(())
 }
 
+/// Why a command did not succeed.
+#[derive(Debug)]
+pub enum RunError {
+    /// Bad usage (unknown subcommand or flag, a value out of range); clap prints it and exits with 2.
+    Usage(clap::Error),
+    /// The command failed; `main` prints the one-line message and exits with 1.
+    Failed(CliError),
+}
+
+impl From<CliError> for RunError {
+    fn from(e: CliError) -> Self {
+        RunError::Failed(e)
+    }
+}
+
 /// Parses `args` and runs the subcommand.
-pub fn run<I, T>(args: I) -> CliResult<()>
+pub fn run<I, T>(args: I) -> Result<(), RunError>
 where
     I: IntoIterator<Item = T>,
     T: Into<OsString> + Clone,
 {
     let cli = match Cli::try_parse_from(args) {
         Ok(cli) => cli,
-        Err(e) if e.use_stderr() => {
-            // clap's usage errors end the process with its own message and exit code 2.
-            e.exit();
-        }
+        Err(e) if e.use_stderr() => return Err(RunError::Usage(e)),
         Err(e) => {
             // --help and --version.
             print!("{e}");
             return Ok(());
         }
     };
+    dispatch(cli).map_err(RunError::Failed)
+}
+
+fn dispatch(cli: Cli) -> CliResult<()> {
     match cli.command {
         Command::Reach(args) => train("reach", args),
         Command::Push(args) => train("push", args),

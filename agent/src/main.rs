@@ -1,12 +1,17 @@
 //! The `agent` command line: train, evaluate, replay and benchmark.
 
-use agent::cli;
+use agent::cli::{self, RunError};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    // TD3 runs its two halves of each update on two threads of its own; matrixmultiply's threads on top
+    // of them would only queue (see agent::nn). Set before any other thread exists.
+    // SAFETY: first statement of main, single-threaded.
+    unsafe { agent::nn::set_gemm_threads(1) };
     match cli::run(std::env::args_os()) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
+        Err(RunError::Usage(e)) => e.exit(),
+        Err(RunError::Failed(e)) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE
         }

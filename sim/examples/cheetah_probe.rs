@@ -17,6 +17,7 @@ fn config_from_args() -> CheetahConfig {
             "ps" => c.physics_steps = v.parse().unwrap(),
             "noccd" => {}
             "mu" => c.friction = f(v),
+            "pd" => c.prediction_distance = f(v),
 
             "it" => c.solver_iterations = v.parse().unwrap(),
             "cf" => c.contact_softness[0] = f(v),
@@ -62,6 +63,10 @@ fn main() {
         let last = n;
         let dz = rows[last].0[0] as f64 - reference[last][1];
         let dp = rows[last].0[1] as f64 - reference[last][2];
+        if std::env::args().any(|a| a == "short") {
+            println!("{case:15} dz {dz:+.4} dp {dp:+.4} rms20 {:.3} ratio {:.2}", joint_rms(20), rows[last].2 as f64 / reference[last][19]);
+            continue;
+        }
         println!(
             "{case:16} z {:+.4} (mj {:+.4}, err {:+.4})  pitch {:+.4} (mj {:+.4}, err {:+.4})  rms20 {:.4} rms50 {:.4} rmsall {:.4}  x {:+.3} mj {:+.3} ratio {:.3}",
             rows[last].0[0], reference[last][1], dz, rows[last].0[1], reference[last][2], dp,
@@ -78,6 +83,7 @@ fn main() {
             }
         }
     }
+    if std::env::args().any(|a| a == "notime") { return; }
     // Timing: random actions.
     let mut env = HalfCheetahEnv::with_config(config.clone());
     env.reset(Some(0));

@@ -84,8 +84,11 @@ pub struct CheetahConfig {
     pub contact_softness: [f32; 2],
     /// Natural frequency (Hz) and damping ratio of the soft joint limits.
     pub limit_softness: [f32; 2],
-    /// Use rapier's implicit joint springs instead of MuJoCo's explicit spring forces.
+    /// Use rapier's implicit joint springs (`dt² k` on the mass-matrix diagonal) instead of MuJoCo's
+    /// explicit spring forces recomputed at each physics step.
     pub implicit_springs: bool,
+    /// rapier's contact prediction distance (m): contacts closer than this are handed to the solver.
+    pub prediction_distance: f32,
 }
 
 impl Default for CheetahConfig {
@@ -103,6 +106,7 @@ impl Default for CheetahConfig {
             contact_softness: [8.0, 1.0],
             limit_softness: [8.0, 1.0],
             implicit_springs: false,
+            prediction_distance: 0.02,
         }
     }
 }
@@ -313,7 +317,7 @@ struct Scene {
     root_joint: MultibodyJointHandle,
 }
 
-fn build_scene(config: &CheetahConfig, model: &CheetahModel, qpos: &[f32; NQ], qvel: &[f32; NV]) -> Scene {
+fn new_world(config: &CheetahConfig) -> PhysicsWorld {
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::new(0.0, 0.0, GRAVITY);
     world.integration_parameters.dt = config.control_dt() / config.physics_steps as f32;
@@ -321,7 +325,7 @@ fn build_scene(config: &CheetahConfig, model: &CheetahModel, qpos: &[f32; NQ], q
     let softness = SpringCoefficients::new(config.contact_softness[0], config.contact_softness[1]);
     world.integration_parameters.contact_softness = softness;
     world.integration_parameters.static_contact_softness = softness;
-
+    world.integration_parameters.normalized_prediction_distance = config.prediction_distance;
     // MuJoCo's floor plane (contype 1, conaffinity 1); the body geoms (conaffinity 0) never touch each other.
     let floor = world.bodies.insert(RigidBodyBuilder::fixed());
     world.colliders.insert_with_parent(
@@ -332,34 +336,45 @@ fn build_scene(config: &CheetahConfig, model: &CheetahModel, qpos: &[f32; NQ], q
         floor,
         &mut world.bodies,
     );
-    let anchor = world.bodies.insert(RigidBodyBuilder::fixed());
+    world
+}
 
+fn insert_capsules(world: &mut PhysicsWorld, config: &CheetahConfig, b: &BodyModel, handle: RigidBodyHandle) {
     let robot_groups = InteractionGroups::new(ROBOT_GROUP, FLOOR_GROUP, InteractionTestMode::And);
+    for c in &b.capsules {
+        world.colliders.insert_with_parent(
+            ColliderBuilder::capsule_z(c.half_length, c.radius)
+                .position(Pose::from_parts(Vector::from_array(c.offset), quat(c.rotation)))
+                .density(0.0)
+                .friction(config.friction)
+                .friction_combine_rule(CoefficientCombineRule::Max)
+                .collision_groups(robot_groups),
+            handle,
+            &mut world.bodies,
+        );
+    }
+}
+
+fn mass_properties(b: &BodyModel) -> MassProperties {
+    MassProperties::with_principal_inertia_frame(
+        Vector::from_array(b.com),
+        b.mass,
+        Vector::from_array(b.principal_inertia),
+        quat(b.inertia_rotation),
+    )
+}
+
+fn build_scene(config: &CheetahConfig, model: &CheetahModel, qpos: &[f32; NQ], qvel: &[f32; NV]) -> Scene {
+    let mut world = new_world(config);
+    let anchor = world.bodies.insert(RigidBodyBuilder::fixed());
     let limit_softness = SpringCoefficients::new(config.limit_softness[0], config.limit_softness[1]);
     let mut bodies: Vec<RigidBodyHandle> = Vec::with_capacity(model.bodies.len());
     let mut root_joint = None;
     for b in &model.bodies {
-        let mprops = MassProperties::with_principal_inertia_frame(
-            Vector::from_array(b.com),
-            b.mass,
-            Vector::from_array(b.principal_inertia),
-            quat(b.inertia_rotation),
-        );
-        let handle = world.bodies.insert(
-            RigidBodyBuilder::dynamic().additional_mass_properties(mprops).can_sleep(false),
-        );
-        for c in &b.capsules {
-            world.colliders.insert_with_parent(
-                ColliderBuilder::capsule_z(c.half_length, c.radius)
-                    .position(Pose::from_parts(Vector::from_array(c.offset), quat(c.rotation)))
-                    .density(0.0)
-                    .friction(config.friction)
-                    .friction_combine_rule(CoefficientCombineRule::Max)
-                    .collision_groups(robot_groups),
-                handle,
-                &mut world.bodies,
-            );
-        }
+        let handle = world
+            .bodies
+            .insert(RigidBodyBuilder::dynamic().additional_mass_properties(mass_properties(b)).can_sleep(false));
+        insert_capsules(&mut world, config, b, handle);
         let origin = Vector::from_array(b.origin);
         match b.parent {
             None => {
@@ -390,6 +405,9 @@ fn build_scene(config: &CheetahConfig, model: &CheetahModel, qpos: &[f32; NQ], q
     let (mb, _) = world.multibody_joints.get_mut(root_joint).expect("root joint exists");
     mb.forward_kinematics(&world.bodies, true);
     assert_eq!(mb.ndofs(), NV, "the cheetah multibody has MuJoCo's 9 DoFs");
+    for dof in 0..3 {
+        mb.damping_mut()[dof] = 0.0; // rapier's default 0.1 on free angular DoFs; MuJoCo's root has none.
+    }
     for (i, b) in model.bodies.iter().enumerate().skip(1) {
         let dof = 2 + i;
         mb.damping_mut()[dof] = b.damping;
@@ -397,9 +415,6 @@ fn build_scene(config: &CheetahConfig, model: &CheetahModel, qpos: &[f32; NQ], q
         if config.implicit_springs {
             mb.link_mut(i + 1).expect("link exists").joint.set_spring(4, b.stiffness, 0.0);
         }
-    }
-    for dof in 0..3 {
-        mb.damping_mut()[dof] = 0.0; // rapier's default 0.1 on free angular DoFs; MuJoCo's root has none.
     }
     mb.apply_displacements(qpos);
     mb.generalized_velocity_mut().iter_mut().zip(qvel).for_each(|(v, q)| *v = *q);
@@ -462,14 +477,11 @@ impl HalfCheetahEnv {
         self.observe()
     }
 
-    fn multibody(&self) -> &Multibody {
-        self.scene.world.multibody_joints.get(self.scene.root_joint).expect("root joint exists").0
-    }
-
-    /// MuJoCo's `qpos`: rootx, rootz, rooty, bthigh, bshin, bfoot, fthigh, fshin, ffoot.
-    pub fn qpos(&self) -> [f32; NQ] {
-        let mb = self.multibody();
+    /// MuJoCo's `qpos` and `qvel`: rootx, rootz, rooty, bthigh, bshin, bfoot, fthigh, fshin, ffoot.
+    pub fn state(&self) -> ([f32; NQ], [f32; NV]) {
+        let mb = self.scene.world.multibody_joints.get(self.scene.root_joint).expect("root joint exists").0;
         let mut q = [0.0f32; NQ];
+        // Link 0 is the fixed anchor, 1 the torso (x, z, pitch), 2.. the leg joints (angle about y).
         let root = mb.link(1).expect("torso link").joint().coords();
         q[0] = root[0];
         q[1] = root[2];
@@ -477,13 +489,18 @@ impl HalfCheetahEnv {
         for i in 0..6 {
             q[3 + i] = mb.link(2 + i).expect("leg link").joint().coords()[4];
         }
-        q
+        let v = mb.generalized_velocity();
+        (q, std::array::from_fn(|i| v[i]))
+    }
+
+    /// MuJoCo's `qpos`: rootx, rootz, rooty, bthigh, bshin, bfoot, fthigh, fshin, ffoot.
+    pub fn qpos(&self) -> [f32; NQ] {
+        self.state().0
     }
 
     /// MuJoCo's `qvel`, in the order of [`Self::qpos`].
     pub fn qvel(&self) -> [f32; NV] {
-        let v = self.multibody().generalized_velocity();
-        std::array::from_fn(|i| v[i])
+        self.state().1
     }
 
     /// The torso's x (MuJoCo `qpos[0]`), the distance run.
@@ -507,9 +524,10 @@ impl HalfCheetahEnv {
     }
 
     fn observe(&self) -> Vec<f32> {
+        let (q, v) = self.state();
         let mut obs = Vec::with_capacity(OBS_DIM);
-        obs.extend_from_slice(&self.qpos()[1..]);
-        obs.extend_from_slice(&self.qvel());
+        obs.extend_from_slice(&q[1..]);
+        obs.extend_from_slice(&v);
         obs
     }
 
@@ -576,7 +594,7 @@ impl Env for HalfCheetahEnv {
             self.scene.world.step();
         }
         self.elapsed_steps += 1;
-        let (qpos, qvel) = (self.qpos(), self.qvel());
+        let (qpos, qvel) = self.state();
         let unstable = Self::is_unstable(&qpos, &qvel);
         let x_velocity = (qpos[0] - x_before) / self.config.control_dt();
         let ctrl_cost = self.config.ctrl_cost_weight * a.iter().map(|v| v * v).sum::<f32>();

@@ -1,0 +1,55 @@
+//! The physics held against MuJoCo: every trace recorded by `tools/mujoco_traces/record.py` is replayed
+//! from the same start with the same actions. The bounds are the measured levels (README table), so a
+//! physics change that makes the match worse fails here.
+
+use agent::crosscheck::{compare_all_fetch, FetchComparison};
+use std::path::Path;
+
+fn comparisons() -> Vec<FetchComparison> {
+    compare_all_fetch(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mujoco")).expect("traces replay")
+}
+
+fn gripper_stats<'a>(cases: impl Iterator<Item = &'a FetchComparison>) -> (f64, f64) {
+    let errors: Vec<f64> = cases.flat_map(|c| c.gripper_errors.iter().copied()).collect();
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    (mean, errors.iter().copied().fold(0.0, f64::max))
+}
+
+#[test]
+fn free_space_gripper_follows_mujoco() {
+    let all = comparisons();
+    let free: Vec<_> = all.iter().filter(|c| c.case.kind == "free").collect();
+    assert_eq!(free.len(), 28);
+    let (mean, max) = gripper_stats(free.iter().copied());
+    // Issue target: mean <= 5 mm, max <= 15 mm. Measured: about 5.7 mm and 21 mm (README).
+    assert!(mean <= 0.0065, "free-space mean gripper error {:.1} mm", mean * 1000.0);
+    assert!(max <= 0.025, "free-space max gripper error {:.1} mm", max * 1000.0);
+    // Motion along y and z, away from the arm's reach limits, meets the target.
+    let (yz_mean, yz_max) = gripper_stats(free.iter().copied().filter(|c| c.case.name.contains('y') || c.case.name.contains('z')));
+    assert!(yz_mean <= 0.005 && yz_max <= 0.015, "y/z motion: mean {:.1} mm, max {:.1} mm", yz_mean * 1000.0, yz_max * 1000.0);
+    let fingers: Vec<f64> = free.iter().flat_map(|c| c.finger_errors.iter().copied()).collect();
+    let finger_mean = fingers.iter().sum::<f64>() / fingers.len() as f64;
+    let finger_max = fingers.iter().copied().fold(0.0, f64::max);
+    // Measured: 0.4 mm mean, 8.5 mm at the worst step (a finger's overshoot one step early or late).
+    assert!(finger_mean <= 0.001 && finger_max <= 0.01, "finger error mean {:.1} mm, max {:.1} mm", finger_mean * 1000.0, finger_max * 1000.0);
+}
+
+#[test]
+fn scripted_pick_and_place_replays_open_loop_to_mujocos_block_position() {
+    let all = comparisons();
+    let picks: Vec<_> = all.iter().filter(|c| c.case.kind == "pick-place").collect();
+    assert_eq!(picks.len(), 10);
+    let within = picks.iter().filter(|c| c.final_object_error.unwrap() <= 0.03).count();
+    assert!(within >= 9, "block within 3 cm of MuJoCo's in {within} of 10 pick-and-place replays");
+    assert!(picks.iter().filter(|c| c.success_here).count() >= 9);
+}
+
+#[test]
+fn pushes_replay_close_to_mujoco() {
+    let all = comparisons();
+    let pushes: Vec<_> = all.iter().filter(|c| c.case.kind == "push").collect();
+    assert_eq!(pushes.len(), 6);
+    let within = pushes.iter().filter(|c| c.final_object_error.unwrap() <= 0.03).count();
+    // Pushing is chaotic open-loop (a block that starts to rotate diverges); measured 4 of 6.
+    assert!(within >= 4, "block within 3 cm in {within} of 6 push replays");
+}
