@@ -1,1 +1,30 @@
-fn main() {}
+//! Criterion benchmarks of one environment step with random actions (resets at episode ends), per task.
+//! `cargo bench --bench env_step`; `agent bench env` gives the same figure as one line.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
+use sim::{Env, FetchEnv, TaskKind};
+
+fn env_step(c: &mut Criterion) {
+    let mut group = c.benchmark_group("env_step");
+    for kind in TaskKind::ALL {
+        let mut env = FetchEnv::new(kind);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
+        env.reset(Some(0));
+        group.bench_function(kind.gym_id(), |b| {
+            b.iter(|| {
+                let action: [f32; 4] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+                let step = env.step(&action);
+                if step.truncated || step.terminated {
+                    env.reset(None);
+                }
+                step.reward
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, env_step);
+criterion_main!(benches);

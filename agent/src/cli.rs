@@ -210,7 +210,7 @@ struct TrainArgs {
     /// Continue the run in this folder from its last checkpoint (other flags must agree with its config).
     #[arg(long)]
     resume: Option<PathBuf>,
-    /// Cycles per epoch [50].
+    /// Cycles per epoch [10 for reach, 50 otherwise].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     cycles: Option<u64>,
     /// Episodes per cycle [16].
@@ -398,6 +398,7 @@ fn train(task: &str, args: TrainArgs) -> CliResult<()> {
     let mut progress = Progress::new(config.epochs, config.cycles_per_epoch, trainer.epoch());
     let result = trainer.train(&run, &mut progress);
     progress.finish();
+    println!("{}", trainer.profile().summary());
     result
 }
 

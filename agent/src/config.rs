@@ -14,7 +14,7 @@ pub struct TrainConfig {
     pub seed: u64,
     /// Goal tasks: epochs to train (report: 2 for reach, 100 for pick-and-place).
     pub epochs: usize,
-    /// Goal tasks: cycles per epoch (report: 50).
+    /// Goal tasks: cycles per epoch (report: 50; reach defaults to 10).
     pub cycles_per_epoch: usize,
     /// Goal tasks: episodes per cycle (report: 16).
     pub episodes_per_cycle: usize,
@@ -58,7 +58,9 @@ impl TrainConfig {
                 "reach" => 2,
                 _ => 100,
             },
-            cycles_per_epoch: 50,
+            // Reach is solved within a few cycles (success 1.0 after 5 cycles, measured): a 10-cycle
+            // epoch keeps `agent reach --epochs 1` under a minute. The report's epoch is `--cycles 50`.
+            cycles_per_epoch: if task == "reach" { 10 } else { 50 },
             episodes_per_cycle: 16,
             updates_per_episode: 40,
             steps: 200_000,

@@ -4,9 +4,9 @@
 
 use crate::csvio::{read_actions, Table};
 use crate::error::{CliError, CliResult};
-use crate::rollout::rollout_fetch;
+use crate::rollout::{rollout_cheetah, rollout_fetch};
 use serde::Deserialize;
-use sim::{Env, FetchEnv, TaskKind};
+use sim::{CheetahConfig, Env, FetchEnv, HalfCheetahEnv, TaskKind};
 use std::path::Path;
 
 /// One recorded trace, as listed in `manifest.json`.
@@ -167,3 +167,133 @@ pub fn fetch_details(comparisons: &[FetchComparison]) -> String {
         })
         .collect()
 }
+
+/// How one half-cheetah trace replayed here compares with MuJoCo's (`HalfCheetah-v5`, reset noise 0).
+#[derive(Debug, Clone)]
+pub struct CheetahComparison {
+    /// The trace.
+    pub case: TraceCase,
+    /// Steps replayed.
+    pub steps: usize,
+    /// Torso height offset `rootz` (m) at the last step, here and in MuJoCo.
+    pub rootz: [f64; 2],
+    /// Torso pitch `rooty` (rad) at the last step, here and in MuJoCo.
+    pub rooty: [f64; 2],
+    /// RMS of the six leg joint angles' difference (rad) over the first 20 steps (or fewer).
+    pub joint_rms_20: f64,
+    /// The same over the whole trace.
+    pub joint_rms_all: f64,
+    /// Torso x (m) at the last step, here and in MuJoCo.
+    pub x: [f64; 2],
+}
+
+impl CheetahComparison {
+    /// Settled torso height error (m), here minus MuJoCo.
+    pub fn height_error(&self) -> f64 {
+        self.rootz[0] - self.rootz[1]
+    }
+
+    /// Settled pitch error (rad), here minus MuJoCo.
+    pub fn pitch_error(&self) -> f64 {
+        self.rooty[0] - self.rooty[1]
+    }
+
+    /// Distance run here over MuJoCo's (negative: opposite directions).
+    pub fn distance_ratio(&self) -> f64 {
+        self.x[0] / self.x[1]
+    }
+}
+
+/// Replays one half-cheetah trace with the default physics and compares it.
+pub fn compare_cheetah(dir: &Path, case: &TraceCase) -> CliResult<CheetahComparison> {
+    compare_cheetah_with(dir, case, CheetahConfig::default())
+}
+
+/// [`compare_cheetah`] with explicit settings (for tuning the physics).
+pub fn compare_cheetah_with(dir: &Path, case: &TraceCase, config: CheetahConfig) -> CliResult<CheetahComparison> {
+    if case.env != "half-cheetah" {
+        return Err(CliError(format!("trace '{}' is a {} trace, not half-cheetah", case.name, case.env)));
+    }
+    let mut env = HalfCheetahEnv::with_config(config);
+    let actions = read_actions(&dir.join(format!("{}.actions.csv", case.name)), env.action_dim())?;
+    let reference_path = dir.join(format!("{}.trace.csv", case.name));
+    let reference = Table::read(&reference_path, false)?;
+    let ours = rollout_cheetah(&mut env, 0, false, &actions)?;
+    if reference.columns != ours.columns || reference.rows.len() != ours.rows.len() {
+        return Err(CliError::file(&reference_path, None, "trace does not have the half-cheetah's columns and rows"));
+    }
+    let last = reference.rows.len() - 1;
+    let pair = |name: &str| {
+        let i = reference.column_index(name).expect("trace column");
+        [ours.rows[last][i], reference.rows[last][i]]
+    };
+    // obs_0 = rootz, obs_1 = rooty, obs_2..obs_7 = bthigh, bshin, bfoot, fthigh, fshin, ffoot.
+    let joints: Vec<String> = (2..8).map(|i| format!("obs_{i}")).collect();
+    let rms = |steps: usize| {
+        let sq: Vec<f64> = (1..=steps.min(last))
+            .flat_map(|t| {
+                let (a, b) = (columns(&ours, t, &joints), columns(&reference, t, &joints));
+                a.into_iter().zip(b).map(|(x, y)| (x - y) * (x - y)).collect::<Vec<_>>()
+            })
+            .collect();
+        mean(sq.into_iter()).sqrt()
+    };
+    Ok(CheetahComparison {
+        case: case.clone(),
+        steps: last,
+        rootz: pair("obs_0"),
+        rooty: pair("obs_1"),
+        joint_rms_20: rms(20),
+        joint_rms_all: rms(last),
+        x: pair("x"),
+    })
+}
+
+/// Replays every half-cheetah trace of the manifest.
+pub fn compare_all_cheetah(dir: &Path) -> CliResult<Vec<CheetahComparison>> {
+    load_manifest(dir)?
+        .iter()
+        .filter(|c| c.env == "half-cheetah")
+        .map(|c| compare_cheetah(dir, c))
+        .collect()
+}
+
+/// The cheetah cross-check as markdown: one row per trace, with the done-when of the trace's kind
+/// (stand: settled height within 2 cm and pitch within 0.05 rad of MuJoCo's; gait: joint-angle RMS over the
+/// first 20 steps at most 0.15 rad and, for traces of 300 steps, torso x at the end in MuJoCo's direction
+/// and within 50 % of its distance).
+pub fn cheetah_report(comparisons: &[CheetahComparison]) -> String {
+    let mut out = String::from(
+        "| trace | kind | steps | rootz here / MuJoCo (m) | rooty here / MuJoCo (rad) | joint RMS 20 steps / all (rad) | x here / MuJoCo (m) | done-when |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+    );
+    for c in comparisons {
+        let verdict = if c.case.kind == "stand" {
+            let ok = c.height_error().abs() <= 0.02 && c.pitch_error().abs() <= 0.05;
+            format!(
+                "{} (height {:+.1} mm, pitch {:+.3} rad)",
+                if ok { "met" } else { "not met" },
+                c.height_error() * 1000.0,
+                c.pitch_error()
+            )
+        } else {
+            let ratio = c.distance_ratio();
+            let rms = if c.joint_rms_20 <= 0.15 { "met" } else { "not met" };
+            let distance = if c.steps < 300 {
+                "n/a (under 300 steps)"
+            } else if (0.5..=1.5).contains(&ratio) {
+                "met"
+            } else {
+                "not met"
+            };
+            format!("RMS {rms}, distance {distance} (ratio {ratio:.2})")
+        };
+        out.push_str(&format!(
+            "| {} | {} | {} | {:.4} / {:.4} | {:.3} / {:.3} | {:.3} / {:.3} | {:.2} / {:.2} | {verdict} |\n",
+            c.case.name, c.case.kind, c.steps, c.rootz[0], c.rootz[1], c.rooty[0], c.rooty[1], c.joint_rms_20,
+            c.joint_rms_all, c.x[0], c.x[1]
+        ));
+    }
+    out
+}
+

@@ -104,8 +104,8 @@ impl Table {
     }
 }
 
-/// One CSV row of numbers, newline-terminated; NaN is written as an empty cell. Integers print without a
-/// decimal point; other values with enough digits to round-trip an f32.
+/// One CSV row of numbers, newline-terminated; NaN is written as an empty cell. Each value is written in
+/// the shortest form that reads back exactly (as f32 when it is one, which all simulator values are).
 pub fn format_row(row: &[f64]) -> String {
     let mut out = String::new();
     for (i, v) in row.iter().enumerate() {
@@ -115,10 +115,10 @@ pub fn format_row(row: &[f64]) -> String {
         if v.is_nan() {
             continue;
         }
-        if v.fract() == 0.0 && v.abs() < 1e15 {
-            out.push_str(&format!("{}", *v as i64));
+        if (*v as f32) as f64 == *v {
+            out.push_str(&format!("{}", *v as f32));
         } else {
-            out.push_str(&format!("{:.9}", v).trim_end_matches('0').to_string());
+            out.push_str(&format!("{v}"));
         }
     }
     out.push('\n');
@@ -222,10 +222,11 @@ mod tests {
 
     #[test]
     fn rows_round_trip_and_nan_is_empty() {
-        let row = format_row(&[3.0, 0.1234567, f64::NAN, -1.0]);
-        assert_eq!(row, "3,0.1234567,,-1\n");
-        let table = Table::parse(Path::new("p.csv"), &format!("a,b,c,d\n{row}"), true).unwrap();
+        let row = format_row(&[3.0, 0.1234567, f64::NAN, -1.0, 0.7f32 as f64]);
+        assert_eq!(row, "3,0.1234567,,-1,0.7\n");
+        let table = Table::parse(Path::new("p.csv"), &format!("a,b,c,d,e\n{row}"), true).unwrap();
         assert_eq!(table.rows[0][1], 0.1234567);
+        assert_eq!(table.rows[0][4] as f32, 0.7f32);
         assert!(table.rows[0][2].is_nan());
     }
 

@@ -132,6 +132,53 @@ pub fn evaluate(agent: &GoalAgent, kind: TaskKind, episodes: usize, threads: usi
     (envs.iter().filter(|e| e.3).count() as f64 / n, envs.iter().map(|e| e.2).sum::<f64>() / n)
 }
 
+/// Where a run's wall time goes, accumulated over the run (`agent` prints it at the end).
+#[derive(Debug, Clone, Default)]
+pub struct Profile {
+    /// Stepping the environments (rapier), resets included.
+    pub physics: f64,
+    /// The actor's forward pass for exploration actions.
+    pub policy: f64,
+    /// Storing episodes and feeding the normalisers.
+    pub storage: f64,
+    /// Drawing and relabelling mini-batches.
+    pub sampling: f64,
+    /// Normalising mini-batches into network inputs.
+    pub normalisation: f64,
+    /// TD3 updates: forward, backward, Adam, target updates.
+    pub updates: f64,
+    /// End-of-epoch evaluation.
+    pub evaluation: f64,
+    /// Checkpoint and progress writes.
+    pub checkpoint: f64,
+}
+
+impl Profile {
+    /// One line of percentages.
+    pub fn summary(&self) -> String {
+        let parts = [
+            ("physics", self.physics),
+            ("policy_forward", self.policy),
+            ("episode_storage", self.storage),
+            ("replay_sampling", self.sampling),
+            ("normalisation", self.normalisation),
+            ("td3_updates", self.updates),
+            ("evaluation", self.evaluation),
+            ("checkpoint", self.checkpoint),
+        ];
+        let total: f64 = parts.iter().map(|p| p.1).sum::<f64>().max(1e-9);
+        let shares: Vec<String> = parts.iter().map(|(n, t)| format!("{n} {:.1}%", 100.0 * t / total)).collect();
+        format!("profile ({total:.1} s): {}", shares.join(", "))
+    }
+}
+
+fn timed<T>(slot: &mut f64, f: impl FnOnce() -> T) -> T {
+    let start = Instant::now();
+    let out = f();
+    *slot += start.elapsed().as_secs_f64();
+    out
+}
+
 /// Mutable state of a training run: everything a checkpoint restores.
 pub struct HerTrainer {
     config: TrainConfig,
@@ -145,6 +192,7 @@ pub struct HerTrainer {
     episodes: u64,
     updates: u64,
     epoch: usize,
+    profile: Profile,
 }
 
 /// The reset seed of training episode `index` of a run (SplitMix64 of both, so nearby seeds and indices
@@ -181,6 +229,7 @@ impl HerTrainer {
             episodes: 0,
             updates: 0,
             epoch: 0,
+            profile: Profile::default(),
             config,
         })
     }
@@ -196,6 +245,7 @@ impl HerTrainer {
         let noise = self.config.td3.exploration_noise * self.config.td3.max_action;
         let max_action = self.config.td3.max_action;
         let horizon = self.workers[0].env.max_episode_steps();
+        let physics_start = Instant::now();
         for (i, w) in self.workers.iter_mut().enumerate() {
             // Each episode's start and exploration come from its index alone, so a resumed run
             // continues exactly and the thread count does not matter.
@@ -207,12 +257,13 @@ impl HerTrainer {
             w.episode.obs.extend_from_slice(&w.obs.observation);
             w.episode.achieved.extend_from_slice(&w.obs.achieved_goal);
         }
+        let mut policy_time = 0.0;
         for _ in 0..horizon {
             let means = if random {
                 Vec::new()
             } else {
                 let observations: Vec<GoalObservation> = self.workers.iter().map(|w| w.obs.clone()).collect();
-                self.agent.act(&observations)
+                timed(&mut policy_time, || self.agent.act(&observations))
             };
             par_for_each(&mut self.workers, self.config.threads, |i, w| {
                 let action: [f32; 4] = std::array::from_fn(|j| {
@@ -234,6 +285,9 @@ impl HerTrainer {
         }
         self.env_steps += (horizon * self.workers.len()) as u64;
         self.episodes += self.workers.len() as u64;
+        self.profile.policy += policy_time;
+        self.profile.physics += physics_start.elapsed().as_secs_f64() - policy_time;
+        let storage_start = Instant::now();
         let mut unstable = 0;
         let mut relabelled = GoalBatch::default();
         for w in &mut self.workers {
@@ -249,6 +303,7 @@ impl HerTrainer {
         }
         self.agent.obs_norm.recompute();
         self.agent.goal_norm.recompute();
+        self.profile.storage += storage_start.elapsed().as_secs_f64();
         unstable
     }
 
@@ -259,18 +314,23 @@ impl HerTrainer {
             return (critic, actor, actor_n, q);
         }
         let input_dim = self.agent.obs_dim + GOAL_DIM;
+        let profile = &mut self.profile;
         for _ in 0..n {
-            self.buffer.sample(self.config.batch_size, self.config.her_k, &self.workers[0].env, &mut self.rng, sample);
-            batch.resize(self.config.batch_size, input_dim, 4);
-            self.agent.inputs(&sample.obs, &sample.goals, inputs);
-            batch.obs.copy_from_slice(inputs);
-            self.agent.inputs(&sample.next_obs, &sample.goals, inputs);
-            batch.next_obs.copy_from_slice(inputs);
-            batch.actions.copy_from_slice(&sample.actions);
-            batch.rewards.copy_from_slice(&sample.rewards);
-            // Fetch episodes end only by the time limit: always bootstrap.
-            batch.not_done.fill(1.0);
-            let stats = self.agent.td3.update(batch, &mut self.rng);
+            timed(&mut profile.sampling, || {
+                self.buffer.sample(self.config.batch_size, self.config.her_k, &self.workers[0].env, &mut self.rng, sample)
+            });
+            timed(&mut profile.normalisation, || {
+                batch.resize(self.config.batch_size, input_dim, 4);
+                self.agent.inputs(&sample.obs, &sample.goals, inputs);
+                batch.obs.copy_from_slice(inputs);
+                self.agent.inputs(&sample.next_obs, &sample.goals, inputs);
+                batch.next_obs.copy_from_slice(inputs);
+                batch.actions.copy_from_slice(&sample.actions);
+                batch.rewards.copy_from_slice(&sample.rewards);
+                // Fetch episodes end only by the time limit: always bootstrap.
+                batch.not_done.fill(1.0);
+            });
+            let stats = timed(&mut profile.updates, || self.agent.td3.update(batch, &mut self.rng));
             critic += stats.critic_loss as f64;
             q += stats.mean_q as f64;
             if let Some(a) = stats.actor_loss {
@@ -321,8 +381,9 @@ impl HerTrainer {
                 }
                 progress.tick(self.epoch, cycle + 1, self.config.cycles_per_epoch);
             }
-            let (success, mean_return) =
-                evaluate(&self.agent, self.kind, self.config.eval_episodes, self.config.threads, EVAL_SEED_BASE);
+            let (success, mean_return) = timed(&mut self.profile.evaluation, || {
+                evaluate(&self.agent, self.kind, self.config.eval_episodes, self.config.threads, EVAL_SEED_BASE)
+            });
             self.epoch += 1;
             let wall = run.elapsed_before() + started.elapsed().as_secs_f64();
             let nf = n.max(1) as f64;
@@ -338,8 +399,10 @@ impl HerTrainer {
                 wall,
             ];
             self.guard_finite(&row)?;
+            let checkpoint_start = Instant::now();
             checkpoint::save(&run.path().join(CHECKPOINT_FILE), &self.agent.state(), self.metadata())?;
             run.append_progress(&row)?;
+            self.profile.checkpoint += checkpoint_start.elapsed().as_secs_f64();
             progress.epoch_done(self.epoch, self.config.epochs, success, mean_return, self.env_steps, wall, unstable);
         }
         Ok(())
@@ -371,6 +434,11 @@ impl HerTrainer {
         let rng = metadata.get("rng").ok_or_else(|| CliError::file(path, None, "checkpoint lacks 'rng'"))?;
         self.rng = serde_json::from_str(rng).map_err(|_| CliError::file(path, None, "checkpoint has a malformed 'rng'"))?;
         Ok(())
+    }
+
+    /// Where the wall time went so far.
+    pub fn profile(&self) -> &Profile {
+        &self.profile
     }
 
     /// Epochs completed.

@@ -3,8 +3,8 @@
 //! after each step.
 
 use crate::csvio::Table;
-use crate::error::CliResult;
-use sim::{Env, FetchEnv, GoalEnv, GoalObservation};
+use crate::error::{CliError, CliResult};
+use sim::{Env, FetchEnv, GoalEnv, GoalObservation, HalfCheetahEnv};
 
 /// The columns of a Fetch trace: `t,obs_0..,ag_0..2,dg_0..2,reward,success`.
 pub fn fetch_trace_columns(obs_dim: usize) -> Vec<String> {
@@ -42,6 +42,45 @@ pub fn rollout_fetch(
     for (t, action) in actions.iter().enumerate() {
         let step = env.step(action);
         table.rows.push(fetch_row(env, t + 1, &step.observation));
+    }
+    Ok(table)
+}
+
+/// The columns of a half-cheetah trace: `t,obs_0..obs_16,reward,x` (`x` is the torso's `qpos[0]`).
+pub fn cheetah_trace_columns(obs_dim: usize) -> Vec<String> {
+    let mut columns = vec!["t".to_string()];
+    columns.extend((0..obs_dim).map(|i| format!("obs_{i}")));
+    columns.push("reward".into());
+    columns.push("x".into());
+    columns
+}
+
+fn cheetah_row(t: usize, obs: &[f32], reward: f32, x: f32) -> Vec<f64> {
+    let mut row = vec![t as f64];
+    row.extend(obs.iter().map(|v| *v as f64));
+    row.push(reward as f64);
+    row.push(x as f64);
+    row
+}
+
+/// Resets `env` from `seed` (without `reset_noise`: MuJoCo's `init_qpos`/`init_qvel` exactly) and replays
+/// `actions`; row 0 is the reset state with reward 0, as in the MuJoCo traces.
+pub fn rollout_cheetah(
+    env: &mut HalfCheetahEnv,
+    seed: u64,
+    reset_noise: bool,
+    actions: &[Vec<f32>],
+) -> CliResult<Table> {
+    let dim = env.action_dim();
+    if let Some((i, a)) = actions.iter().enumerate().find(|(_, a)| a.len() != dim) {
+        return Err(CliError(format!("action row {} has {} values; the half-cheetah takes {dim}", i + 1, a.len())));
+    }
+    let obs = env.reset_to(seed, reset_noise);
+    let mut table = Table::new(cheetah_trace_columns(env.observation_dim()));
+    table.rows.push(cheetah_row(0, &obs, 0.0, env.torso_x()));
+    for (t, action) in actions.iter().enumerate() {
+        let step = env.step(action);
+        table.rows.push(cheetah_row(t + 1, &step.observation, step.reward, env.torso_x()));
     }
     Ok(table)
 }

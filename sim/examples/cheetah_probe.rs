@@ -15,8 +15,9 @@ fn config_from_args() -> CheetahConfig {
         let f = |v: &str| v.parse::<f32>().unwrap();
         match k {
             "ps" => c.physics_steps = v.parse().unwrap(),
-            "noccd" => {}
+            "noccd" => c.ccd = false,
             "mu" => c.friction = f(v),
+            "creep" => c.creep = f(v),
             "pd" => c.prediction_distance = f(v),
 
             "it" => c.solver_iterations = v.parse().unwrap(),

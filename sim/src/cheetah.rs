@@ -11,14 +11,29 @@
 //! in MuJoCo's order. rapier's multibody handles joint damping implicitly (`dt · d` on the mass-matrix
 //! diagonal) and armature as added diagonal inertia, exactly as MuJoCo's Euler integrator does; the joint
 //! springs (to 0) and the motors are generalized forces computed from the state at the start of each
-//! physics step, as MuJoCo's passive and actuator forces ([`CheetahConfig::implicit_springs`] switches to
-//! rapier's implicit springs). Joint limits and ground contacts are rapier's soft constraints, with
-//! softness chosen to match MuJoCo's (`solref 0.02 1`) settled pose and gait.
+//! physics step, as MuJoCo's passive and actuator forces. (Seven rigid bodies with locked axes and impulse
+//! revolute joints were tried too: without armature they tumble on the gait traces, and they were not
+//! faster, because a rapier world step costs about as much as the multibody dynamics.)
+//!
+//! **Contacts.** MuJoCo's contacts here are soft (`solref 0.02 1`, `solimp 0 0.8 0.01`): the feet sink a few
+//! millimetres and, more importantly, its regularized friction creeps under load, so the standing cheetah
+//! slowly spreads its feet until the friction forces vanish. rapier's friction is rigid Coulomb, which
+//! holds the feet where they land (the settled torso then stands 2 cm higher than MuJoCo's) and gives more
+//! grip in a gait (about 40 % more distance). A contact hook ([`CheetahConfig::creep`]) lets each contact
+//! slide at a speed proportional to the friction force it carried the step before, which is what MuJoCo's
+//! regularization does at the cheetah's contact depths; with it the settled pose is within 5 mm and the gait
+//! distance within 10 % of MuJoCo's.
+//!
+//! **Stepping.** An action lasts 0.05 s. MuJoCo takes five 0.01 s Euler steps; the default here is two
+//! rapier steps of 0.025 s (one solver iteration each), which matches the traces about as well as five
+//! (see [`CheetahConfig::physics_steps`]) at 2.5 times the speed: rapier recomputes the multibody's
+//! joint-space mass matrix at every step, which is most of the cost.
 //!
 //! **The task** is Gymnasium's: action in `[-1, 1]^6`, torque = action × gear; observation = `qpos[1..]`
 //! (8) then `qvel` (9); reward = forward velocity of the torso (x displacement over the control period)
 //! − 0.1 Σ a²; truncation after 1000 steps; termination only when the physics blows up
-//! ([`Info::unstable`]).
+//! ([`Info::unstable`]). The control cost uses the clipped action (Gymnasium's uses the action as given;
+//! both clip the torque).
 
 use crate::env::{Env, Info, Step};
 use crate::model;
@@ -57,17 +72,20 @@ pub const JOINT_PASSIVE: [(&str, f32, f32); 6] = [
 ];
 
 /// Settings of the task and of the physics. The defaults are Gymnasium's `HalfCheetah-v5` and the physics
-/// the MuJoCo cross-check was run with.
+/// the MuJoCo cross-check (`tests/cheetah_crosscheck.rs`) was run with.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CheetahConfig {
     /// MuJoCo time steps per action (Gymnasium `frame_skip`, 5).
     pub frame_skip: usize,
     /// Length of one MuJoCo time step (s), 0.01; an action lasts `frame_skip × timestep` = 0.05 s.
     pub timestep: f32,
-    /// rapier world steps per action (each `frame_skip × timestep / physics_steps` long): collision
-    /// detection runs once per step, and the explicit springs are recomputed at the start of each.
+    /// rapier world steps per action (2), each `frame_skip × timestep / physics_steps` long. Collision
+    /// detection, the spring forces and the contact hook run once per step; `physics_steps = frame_skip`
+    /// is MuJoCo's own stepping (0.01 s), 2.5 times slower and no closer to the traces. The explicit
+    /// springs need steps under about 0.04 s.
     pub physics_steps: usize,
-    /// rapier's solver iterations per rapier step (its internal substeps).
+    /// rapier's solver iterations per rapier step (1): its internal substeps, each of which recomputes the
+    /// multibody dynamics.
     pub solver_iterations: usize,
     /// Weight of the forward-velocity reward (1.0).
     pub forward_reward_weight: f32,
@@ -80,15 +98,25 @@ pub struct CheetahConfig {
     pub max_episode_steps: usize,
     /// Coulomb friction of every geom and the floor (MuJoCo `friction=".4"`, combined by maximum).
     pub friction: f32,
-    /// Natural frequency (Hz) and damping ratio of the soft ground contacts.
+    /// Natural frequency (Hz) and damping ratio of the soft ground contacts (8 Hz, 1: MuJoCo's
+    /// `solref 0.02 1` is a critically damped 50 rad/s spring).
     pub contact_softness: [f32; 2],
-    /// Natural frequency (Hz) and damping ratio of the soft joint limits.
+    /// Natural frequency (Hz) and damping ratio of the soft joint limits (8 Hz, 1: MuJoCo's
+    /// `solreflimit 0.02 1`).
     pub limit_softness: [f32; 2],
     /// Use rapier's implicit joint springs (`dt² k` on the mass-matrix diagonal) instead of MuJoCo's
     /// explicit spring forces recomputed at each physics step.
     pub implicit_springs: bool,
-    /// rapier's contact prediction distance (m): contacts closer than this are handed to the solver.
+    /// rapier's contact prediction distance (m, 0.05): closer pairs get (speculative) contacts, so that a
+    /// foot coming down fast within one step is caught.
     pub prediction_distance: f32,
+    /// Run rapier's continuous collision detection (off: it never triggered on the traces and costs 7 %).
+    pub ccd: bool,
+    /// Tangential contact compliance (m/s of slip per N of friction force, 0.01): each contact slides at
+    /// `-creep × F` under the friction force `F` it carried the step before, as MuJoCo's regularized
+    /// friction creeps under load (its `solimp`/`solref` at the resting depth give about 0.0075; 0.01 fits
+    /// the gait traces best). 0 is rapier's rigid Coulomb friction.
+    pub creep: f32,
 }
 
 impl Default for CheetahConfig {
@@ -96,8 +124,8 @@ impl Default for CheetahConfig {
         CheetahConfig {
             frame_skip: 5,
             timestep: 0.01,
-            physics_steps: 5,
-            solver_iterations: 4,
+            physics_steps: 2,
+            solver_iterations: 1,
             forward_reward_weight: 1.0,
             ctrl_cost_weight: 0.1,
             reset_noise_scale: 0.1,
@@ -106,7 +134,9 @@ impl Default for CheetahConfig {
             contact_softness: [8.0, 1.0],
             limit_softness: [8.0, 1.0],
             implicit_springs: false,
-            prediction_distance: 0.02,
+            prediction_distance: 0.05,
+            creep: 0.01,
+            ccd: false,
         }
     }
 }
@@ -315,9 +345,38 @@ struct Scene {
     bodies: Vec<RigidBodyHandle>,
     /// The torso's joint handle, which names the multibody.
     root_joint: MultibodyJointHandle,
+    /// The contact hook (MuJoCo-like friction creep).
+    hooks: CreepHooks,
 }
 
-fn new_world(config: &CheetahConfig) -> PhysicsWorld {
+/// Lets contacts slide under load, as MuJoCo's regularized (soft) friction does: each solver contact's
+/// target slip velocity is `-creep` times the friction force it carried in the previous step.
+struct CreepHooks {
+    floor: ColliderHandle,
+    creep: f32,
+    dt: f32,
+}
+
+impl PhysicsHooks for CreepHooks {
+    fn modify_solver_contacts(&self, context: &mut ContactModificationContext) {
+        let floor_first = context.collider1 == self.floor;
+        let (creep, dt) = (self.creep, self.dt);
+        let Some(m) = context.rigid_mut() else { return };
+        for c in m.solver_contacts.iter_mut() {
+            let id = (c.contact_id[0] & !NEW_CONTACT_BIT) as usize;
+            let Some(point) = m.manifold.points.get(id) else { continue };
+            // Friction force on the first collider's body during the last step.
+            let f1 = point.data.warmstart_tangent_world / dt;
+            let f_body = if floor_first { -f1 } else { f1 };
+            let slip = f_body * -creep;
+            // `tangent_velocity` moves the first collider's surface: the body follows the floor's surface
+            // when the floor is first, and moves against its own surface otherwise.
+            c.tangent_velocity = if floor_first { slip } else { -slip };
+        }
+    }
+}
+
+fn new_world(config: &CheetahConfig) -> (PhysicsWorld, ColliderHandle) {
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::new(0.0, 0.0, GRAVITY);
     world.integration_parameters.dt = config.control_dt() / config.physics_steps as f32;
@@ -326,17 +385,22 @@ fn new_world(config: &CheetahConfig) -> PhysicsWorld {
     world.integration_parameters.contact_softness = softness;
     world.integration_parameters.static_contact_softness = softness;
     world.integration_parameters.normalized_prediction_distance = config.prediction_distance;
+    if !config.ccd {
+        world.integration_parameters.max_ccd_substeps = 0;
+    }
     // MuJoCo's floor plane (contype 1, conaffinity 1); the body geoms (conaffinity 0) never touch each other.
     let floor = world.bodies.insert(RigidBodyBuilder::fixed());
-    world.colliders.insert_with_parent(
+    let hooks = if config.creep > 0.0 { ActiveHooks::MODIFY_SOLVER_CONTACTS } else { ActiveHooks::empty() };
+    let floor = world.colliders.insert_with_parent(
         ColliderBuilder::new(SharedShape::halfspace(Vector::Z))
             .friction(config.friction)
             .friction_combine_rule(CoefficientCombineRule::Max)
-            .collision_groups(InteractionGroups::new(FLOOR_GROUP, ROBOT_GROUP, InteractionTestMode::And)),
+            .collision_groups(InteractionGroups::new(FLOOR_GROUP, ROBOT_GROUP, InteractionTestMode::And))
+            .active_hooks(hooks),
         floor,
         &mut world.bodies,
     );
-    world
+    (world, floor)
 }
 
 fn insert_capsules(world: &mut PhysicsWorld, config: &CheetahConfig, b: &BodyModel, handle: RigidBodyHandle) {
@@ -365,7 +429,7 @@ fn mass_properties(b: &BodyModel) -> MassProperties {
 }
 
 fn build_scene(config: &CheetahConfig, model: &CheetahModel, qpos: &[f32; NQ], qvel: &[f32; NV]) -> Scene {
-    let mut world = new_world(config);
+    let (mut world, floor) = new_world(config);
     let anchor = world.bodies.insert(RigidBodyBuilder::fixed());
     let limit_softness = SpringCoefficients::new(config.limit_softness[0], config.limit_softness[1]);
     let mut bodies: Vec<RigidBodyHandle> = Vec::with_capacity(model.bodies.len());
@@ -420,7 +484,8 @@ fn build_scene(config: &CheetahConfig, model: &CheetahModel, qpos: &[f32; NQ], q
     mb.generalized_velocity_mut().iter_mut().zip(qvel).for_each(|(v, q)| *v = *q);
     mb.forward_kinematics(&world.bodies, false);
     mb.update_rigid_bodies(&mut world.bodies, true);
-    Scene { world, bodies, root_joint }
+    let dt = world.integration_parameters.dt / config.solver_iterations as f32;
+    Scene { world, bodies, root_joint, hooks: CreepHooks { floor, creep: config.creep, dt } }
 }
 
 /// Gymnasium's `HalfCheetah-v5` on rapier.
@@ -591,7 +656,8 @@ impl Env for HalfCheetahEnv {
         let x_before = self.torso_x();
         for _ in 0..self.config.physics_steps {
             self.apply_torques(&torques);
-            self.scene.world.step();
+            let scene = &mut self.scene;
+            scene.world.step_with_events(&scene.hooks, &());
         }
         self.elapsed_steps += 1;
         let (qpos, qvel) = self.state();

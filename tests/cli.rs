@@ -1,0 +1,116 @@
+//! The command line's contract: bad input gets one clear line naming the file or flag, a failure exit,
+//! and no half-written output. Commands run in-process through `agent::cli::run`, which returns what
+//! `main` prints.
+
+use agent::cli::{run, RunError};
+use std::fs;
+use std::path::PathBuf;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("agent-cli-{}-{name}", std::process::id()));
+    let _ = fs::remove_dir_all(&dir);
+    fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn failure(args: &[&str]) -> String {
+    match run(std::iter::once("agent").chain(args.iter().copied())) {
+        Err(RunError::Failed(e)) => e.to_string(),
+        Err(RunError::Usage(e)) => panic!("expected a command failure, got usage error: {e}"),
+        Ok(()) => panic!("expected {args:?} to fail"),
+    }
+}
+
+fn usage_error(args: &[&str]) -> String {
+    match run(std::iter::once("agent").chain(args.iter().copied())) {
+        Err(RunError::Usage(e)) => e.to_string(),
+        other => panic!("expected a usage error, got {other:?}"),
+    }
+}
+
+#[test]
+fn rollout_writes_a_trace_with_one_row_per_step_plus_the_reset() {
+    let dir = scratch("rollout-ok");
+    let actions = dir.join("A.csv");
+    fs::write(&actions, "a0,a1,a2,a3\n1,0,0,1\n0,0,-1,-1\n").unwrap();
+    let out = dir.join("T.csv");
+    run(["agent", "rollout", "--env", "pick-place", "--object", "1.25,0.7", "--goal", "1.3,0.8,0.5", "--seed", "3",
+        "--actions", actions.to_str().unwrap(), "--out", out.to_str().unwrap()])
+    .unwrap();
+    let text = fs::read_to_string(&out).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 4);
+    assert!(lines[0].starts_with("t,obs_0,obs_1,"));
+    assert!(lines[0].ends_with("obs_24,ag_0,ag_1,ag_2,dg_0,dg_1,dg_2,reward,success"));
+    let reset: Vec<f64> = lines[1].split(',').map(|v| v.parse().unwrap()).collect();
+    let as_f32 = |v: &[f64]| v.iter().map(|x| *x as f32).collect::<Vec<_>>();
+    assert_eq!(as_f32(&reset[4..6]), vec![1.25, 0.7]);
+    assert_eq!(as_f32(&reset[29..32]), vec![1.3, 0.8, 0.5]);
+    assert!(lines[1].contains(",0.7,"), "values are written in their shortest exact form: {}", lines[1]);
+}
+
+#[test]
+fn rollout_rejects_bad_actions_without_writing_output() {
+    let dir = scratch("rollout-bad");
+    let out = dir.join("T.csv");
+    let cases = [
+        ("a0,a1,a2,a3\n1,0,0\n", "A.csv:2: expected 4 columns, found 3"),
+        ("a0,a1,a2,a3\n1,0,zero,0\n", "A.csv:2: column 'a2': 'zero' is not a number"),
+        ("a0,a1,a2,a3\n0,0,0,0\nnan,0,0,0\n", "A.csv:3: column 'a0': 'nan' is not a finite number"),
+        ("x,y\n1,2\n", "A.csv:1: header must be 'a0,a1,a2,a3', found 'x,y'"),
+    ];
+    for (text, expected) in cases {
+        let actions = dir.join("A.csv");
+        fs::write(&actions, text).unwrap();
+        let message = failure(&["rollout", "--env", "push", "--actions", actions.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert_eq!(message.replace(&format!("{}/", dir.display()), ""), expected);
+        assert!(!out.exists(), "no output after a failure");
+    }
+    let missing = failure(&["rollout", "--env", "push", "--actions", "/no/such/A.csv", "--out", out.to_str().unwrap()]);
+    assert!(missing.starts_with("/no/such/A.csv: cannot read"), "{missing}");
+    assert_eq!(fs::read_dir(&dir).unwrap().count(), 1, "only A.csv remains");
+}
+
+#[test]
+fn rollout_rejects_an_object_off_the_table_and_bad_flags() {
+    let dir = scratch("rollout-flags");
+    let actions = dir.join("A.csv");
+    fs::write(&actions, "a0,a1,a2,a3\n0,0,0,0\n").unwrap();
+    let out = dir.join("T.csv");
+    let a = actions.to_str().unwrap();
+    let o = out.to_str().unwrap();
+    let off = failure(&["rollout", "--env", "push", "--object", "3,0.75", "--actions", a, "--out", o]);
+    assert!(off.starts_with("object position (3, 0.75) is off the table"), "{off}");
+    assert!(!out.exists());
+    assert!(usage_error(&["rollout", "--env", "walk", "--actions", a, "--out", o]).contains("invalid value 'walk' for '--env"));
+    assert!(usage_error(&["rollout", "--env", "push", "--object", "1,x", "--actions", a, "--out", o]).contains("--object: 'x' is not a number"));
+    assert!(usage_error(&["rollout", "--env", "push", "--goal", "1,2", "--actions", a, "--out", o]).contains("--goal takes 3 comma-separated numbers"));
+}
+
+#[test]
+fn training_flags_and_run_folders_are_checked() {
+    assert!(usage_error(&["pick-place", "--epochs", "-3"]).contains("unexpected argument '-3'"));
+    assert!(usage_error(&["pick-place", "--epochs", "0"]).contains("--epochs"));
+    assert!(usage_error(&["fly"]).contains("unrecognized subcommand 'fly'"));
+    let dir = scratch("train-flags");
+    let out = dir.join("run");
+    let bad_tau = failure(&["reach", "--tau", "1.5", "--out", out.to_str().unwrap()]);
+    assert_eq!(bad_tau, "--tau must be in (0, 1], got 1.5");
+    assert!(!out.exists(), "no run folder for rejected flags");
+    let no_run = failure(&["eval", "--run", "/no/such/run"]);
+    assert_eq!(no_run, "/no/such/run: no such run folder");
+}
+
+#[test]
+fn eval_rejects_corrupt_run_folders() {
+    let dir = scratch("eval-corrupt");
+    fs::write(dir.join("config.json"), "{ not json").unwrap();
+    let message = failure(&["eval", "--run", dir.to_str().unwrap()]);
+    assert!(message.starts_with(&format!("{}/config.json:1: bad config", dir.display())), "{message}");
+    let config = agent::config::TrainConfig::for_task("reach");
+    fs::write(dir.join("config.json"), serde_json::to_string(&config).unwrap()).unwrap();
+    assert_eq!(failure(&["eval", "--run", dir.to_str().unwrap()]), format!("{}: has no checkpoint yet (no epoch finished)", dir.display()));
+    fs::write(dir.join("checkpoint.safetensors"), b"\x08\x00\x00\x00\x00\x00\x00\x00{}garbage").unwrap();
+    let message = failure(&["eval", "--run", dir.to_str().unwrap()]);
+    assert!(message.starts_with(&format!("{}/checkpoint.safetensors: not a valid safetensors file", dir.display())), "{message}");
+}
