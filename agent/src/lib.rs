@@ -8,6 +8,7 @@ pub mod crosscheck;
 pub mod csvio;
 pub mod error;
 pub mod expert;
+pub mod flat;
 pub mod her;
 pub mod nn;
 pub mod normalizer;

@@ -1,0 +1,185 @@
+//! TD3 alone on tasks without goals (the half-cheetah), on the TD3 authors' protocol that the report's
+//! section 2.1 follows: `random_steps` uniformly random steps, then one update per environment step,
+//! and every `eval_every` steps an evaluation of the deterministic policy over `eval_episodes` episodes.
+//! Observations are fed raw, as in sfujim/TD3.
+
+use crate::checkpoint::{self, AgentState, CHECKPOINT_FILE};
+use crate::config::TrainConfig;
+use crate::error::{CliError, CliResult};
+use crate::replay::TransitionBuffer;
+use crate::run::{Progress, RunDir};
+use crate::td3::{Batch, Td3};
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
+use rand_distr::StandardNormal;
+use sim::Env;
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+/// Evaluation episodes use seeds from here on, disjoint from training.
+const EVAL_SEED_BASE: u64 = 1 << 40;
+
+/// Mean return of the deterministic policy over `episodes` episodes.
+pub fn evaluate<E: Env<Observation = Vec<f32>>>(td3: &Td3, make_env: &impl Fn() -> E, episodes: usize, seed_base: u64) -> f64 {
+    let mut total = 0.0;
+    for i in 0..episodes {
+        let mut env = make_env();
+        let mut obs = env.reset(Some(seed_base + i as u64));
+        for _ in 0..env.max_episode_steps() {
+            let action = td3.act(&obs);
+            let step = env.step(&action);
+            total += step.reward as f64;
+            obs = step.observation;
+            if step.terminated {
+                break;
+            }
+        }
+    }
+    total / episodes as f64
+}
+
+/// A TD3 run on a flat-observation task.
+pub struct FlatTrainer<E: Env<Observation = Vec<f32>>, F: Fn() -> E> {
+    config: TrainConfig,
+    make_env: F,
+    env: E,
+    td3: Td3,
+    buffer: TransitionBuffer,
+    rng: Xoshiro256PlusPlus,
+    obs: Vec<f32>,
+    episode_steps: usize,
+    episodes: u64,
+    env_steps: u64,
+    updates: u64,
+    evaluations: usize,
+}
+
+impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
+    /// A fresh run on environments made by `make_env`.
+    pub fn new(config: TrainConfig, make_env: F) -> Self {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(config.seed);
+        let mut env = make_env();
+        let (obs_dim, action_dim) = (env.observation_dim(), env.action_dim());
+        let mut td3 = Td3::new(obs_dim, action_dim, config.td3.clone(), &mut rng);
+        td3.set_threads(config.threads.min(2));
+        let obs = env.reset(Some(config.seed));
+        FlatTrainer {
+            buffer: TransitionBuffer::new(obs_dim, action_dim, config.buffer_size),
+            config,
+            make_env,
+            env,
+            td3,
+            rng,
+            obs,
+            episode_steps: 0,
+            episodes: 0,
+            env_steps: 0,
+            updates: 0,
+            evaluations: 0,
+        }
+    }
+
+    /// The learner.
+    pub fn td3(&self) -> &Td3 {
+        &self.td3
+    }
+
+    /// Evaluations done (the `epoch` column of `progress.csv`).
+    pub fn evaluations(&self) -> usize {
+        self.evaluations
+    }
+
+    fn metadata(&self) -> checkpoint::Metadata {
+        let mut m = checkpoint::Metadata::new();
+        m.insert("config".into(), serde_json::to_string(&self.config).expect("config serialises"));
+        m.insert("epoch".into(), self.evaluations.to_string());
+        m.insert("env_steps".into(), self.env_steps.to_string());
+        m.insert("updates".into(), self.updates.to_string());
+        m.insert("rng".into(), serde_json::to_string(&self.rng).expect("rng serialises"));
+        m
+    }
+
+    /// Trains to `config.steps` environment steps.
+    pub fn train(&mut self, run: &RunDir, progress: &mut Progress) -> CliResult<()> {
+        let action_dim = self.env.action_dim();
+        let obs_dim = self.env.observation_dim();
+        let max_action = self.config.td3.max_action;
+        let noise = self.config.td3.exploration_noise * max_action;
+        let mut batch = Batch::new(self.config.batch_size, obs_dim, action_dim);
+        let started = Instant::now();
+        let (mut critic, mut actor, mut actor_n, mut q, mut n) = (0.0, 0.0, 0u64, 0.0, 0u64);
+        while (self.env_steps as usize) < self.config.steps {
+            let action: Vec<f32> = if (self.env_steps as usize) < self.config.random_steps {
+                (0..action_dim).map(|_| self.rng.random_range(-max_action..max_action)).collect()
+            } else {
+                let mean = self.td3.act(&self.obs);
+                mean.iter()
+                    .map(|m| (m + noise * self.rng.sample::<f32, _>(StandardNormal)).clamp(-max_action, max_action))
+                    .collect()
+            };
+            let step = self.env.step(&action);
+            self.env_steps += 1;
+            self.episode_steps += 1;
+            if !step.info.unstable {
+                // Time-limit truncation is not a terminal state: only `terminated` stops bootstrapping.
+                self.buffer.push(&self.obs, &action, step.reward, &step.observation, !step.terminated);
+            }
+            self.obs = step.observation;
+            if step.terminated || step.truncated {
+                self.episodes += 1;
+                self.episode_steps = 0;
+                self.obs = self.env.reset(Some(self.config.seed.wrapping_add(self.episodes)));
+            }
+            if (self.env_steps as usize) >= self.config.random_steps {
+                self.buffer.sample(&mut batch, &mut self.rng);
+                let stats = self.td3.update(&batch, &mut self.rng);
+                critic += stats.critic_loss as f64;
+                q += stats.mean_q as f64;
+                if let Some(a) = stats.actor_loss {
+                    actor += a as f64;
+                    actor_n += 1;
+                }
+                n += 1;
+                self.updates += 1;
+            }
+            if self.env_steps as usize % self.config.eval_every == 0 {
+                let mean_return = evaluate(&self.td3, &self.make_env, self.config.eval_episodes, EVAL_SEED_BASE);
+                self.evaluations += 1;
+                let wall = run.elapsed_before() + started.elapsed().as_secs_f64();
+                let nf = n.max(1) as f64;
+                let row = [
+                    self.evaluations as f64,
+                    self.env_steps as f64,
+                    self.updates as f64,
+                    f64::NAN,
+                    mean_return,
+                    if n > 0 { critic / nf } else { f64::NAN },
+                    if actor_n > 0 { actor / actor_n as f64 } else { f64::NAN },
+                    if n > 0 { q / nf } else { f64::NAN },
+                    wall,
+                ];
+                let weights_ok = self.td3.named_parameters().iter().all(|(_, _, v)| v.iter().all(|x| x.is_finite()));
+                if !weights_ok || !(n == 0 || (critic.is_finite() && q.is_finite())) {
+                    return Err(CliError(format!(
+                        "training diverged before evaluation {} (non-finite loss or weights); the last checkpoint is kept",
+                        self.evaluations
+                    )));
+                }
+                checkpoint::save(&run.path().join(CHECKPOINT_FILE), &AgentState { td3: &self.td3, normalizers: vec![] }, self.metadata())?;
+                run.append_progress(&row)?;
+                let evals = self.config.steps / self.config.eval_every;
+                progress.message(&format!(
+                    "eval {}/{evals} mean_return {mean_return:.1} env_steps {} wall_s {wall:.1}",
+                    self.evaluations, self.env_steps
+                ));
+                progress.tick(self.evaluations, 0, 1);
+                (critic, actor, actor_n, q, n) = (0.0, 0.0, 0, 0.0, 0);
+            }
+            if crate::her::INTERRUPTED.load(Ordering::SeqCst) {
+                progress.message("interrupted: the last evaluation's checkpoint is kept");
+                return Ok(());
+            }
+        }
+        Ok(())
+    }
+}
