@@ -9,7 +9,7 @@ use crate::rollout::rollout_fetch;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
-use sim::{Env, FetchEnv, TaskKind};
+use sim::{Env, FetchEnv, HalfCheetahEnv, TaskKind};
 use std::ffi::OsString;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -32,6 +32,8 @@ enum Command {
     PickPlace(TrainArgs),
     /// Train TD3 + HER on FetchSlide.
     Slide(TrainArgs),
+    /// Train TD3 on the half-cheetah (TD3's protocol: random start, one update per step).
+    HalfCheetah(TrainArgs),
     /// Evaluate a run's saved policy; the last line is `success_rate: X`.
     Eval(EvalArgs),
     /// Replay an action sequence open-loop and write the trace.
@@ -56,15 +58,19 @@ pub enum EnvName {
     PickPlace,
     /// FetchSlide.
     Slide,
+    /// The planar half-cheetah.
+    HalfCheetah,
 }
 
 impl EnvName {
-    fn task(self) -> TaskKind {
+    /// The Fetch task, or `None` for the cheetah.
+    fn task(self) -> Option<TaskKind> {
         match self {
-            EnvName::Reach => TaskKind::Reach,
-            EnvName::Push => TaskKind::Push,
-            EnvName::PickPlace => TaskKind::PickAndPlace,
-            EnvName::Slide => TaskKind::Slide,
+            EnvName::Reach => Some(TaskKind::Reach),
+            EnvName::Push => Some(TaskKind::Push),
+            EnvName::PickPlace => Some(TaskKind::PickAndPlace),
+            EnvName::Slide => Some(TaskKind::Slide),
+            EnvName::HalfCheetah => None,
         }
     }
 }
@@ -107,10 +113,14 @@ struct RolloutArgs {
     /// Seed of the reset.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Actions CSV: header a0,a1,a2,a3, one row per step.
+    /// Half-cheetah: start exactly at MuJoCo's init_qpos / init_qvel.
+    #[arg(long)]
+    no_reset_noise: bool,
+    /// Actions CSV: header a0,a1,a2,a3 (a0..a5 for the cheetah), one row per step.
     #[arg(long)]
     actions: PathBuf,
-    /// Trace CSV to write: t,obs_*,ag_*,dg_*,reward,success; row 0 is the state after reset.
+    /// Trace CSV to write: t,obs_*,ag_*,dg_*,reward,success (cheetah: t,obs_*,reward,x); row 0 is the
+    /// state after reset.
     #[arg(long)]
     out: PathBuf,
 }
@@ -219,6 +229,12 @@ struct TrainArgs {
     /// Optimisation steps P per episode [40].
     #[arg(long)]
     updates_per_episode: Option<u64>,
+    /// Half-cheetah: environment steps to train [200000].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    steps: Option<u64>,
+    /// Half-cheetah: steps between evaluations [5000].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    eval_every: Option<u64>,
     /// Uniformly random steps at the start [25000].
     #[arg(long)]
     random_steps: Option<u64>,
@@ -231,10 +247,10 @@ struct TrainArgs {
     /// Replay capacity in transitions [1000000].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     buffer_size: Option<u64>,
-    /// Mini-batch size N [128].
+    /// Mini-batch size N [128; 256 for half-cheetah].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=65536))]
     batch_size: Option<u64>,
-    /// Environments in lockstep [16].
+    /// Environments in lockstep [16; half-cheetah: 1].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
     envs: Option<u64>,
     /// Threads [all cores].
@@ -321,6 +337,8 @@ fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> CliR
     set(&mut config.cycles_per_epoch, us(args.cycles), "--cycles", strict)?;
     set(&mut config.episodes_per_cycle, us(args.episodes_per_cycle), "--episodes-per-cycle", strict)?;
     set(&mut config.updates_per_episode, us(args.updates_per_episode), "--updates-per-episode", strict)?;
+    set(&mut config.steps, us(args.steps), "--steps", strict)?;
+    set(&mut config.eval_every, us(args.eval_every), "--eval-every", strict)?;
     set(&mut config.random_steps, us(args.random_steps), "--random-steps", strict)?;
     set(&mut config.eval_episodes, us(args.eval_episodes), "--eval-episodes", strict)?;
     set(&mut config.her_k, us(args.her_k), "--her-k", strict)?;
@@ -386,6 +404,18 @@ fn train(task: &str, args: TrainArgs) -> CliResult<()> {
         }
     };
     let _ = ctrlc::set_handler(|| crate::her::INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst));
+    if task == "half-cheetah" {
+        if resuming {
+            return Err(CliError("--resume is not supported for half-cheetah runs yet".into()));
+        }
+        println!("run: {}", run.path().display());
+        let mut trainer = crate::flat::FlatTrainer::new(config.clone(), HalfCheetahEnv::new);
+        let evaluations = config.steps / config.eval_every;
+        let mut progress = Progress::new(evaluations, 1, 0);
+        let result = trainer.train(&run, &mut progress);
+        progress.finish();
+        return result;
+    }
     let mut trainer = crate::her::HerTrainer::new(config.clone())?;
     if resuming {
         let checkpoint = run.path().join(crate::checkpoint::CHECKPOINT_FILE);
@@ -404,11 +434,21 @@ fn train(task: &str, args: TrainArgs) -> CliResult<()> {
 
 fn eval(args: EvalArgs) -> CliResult<()> {
     let config = read_config(&args.run)?;
-    let kind: TaskKind = config.task.parse().map_err(|e: String| CliError::file(&args.run, None, e))?;
     let checkpoint = args.run.join(crate::checkpoint::CHECKPOINT_FILE);
     if !checkpoint.exists() {
         return Err(CliError::file(&args.run, None, "has no checkpoint yet (no epoch finished)"));
     }
+    if config.task == "half-cheetah" {
+        let env = HalfCheetahEnv::new();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
+        let mut td3 = crate::td3::Td3::new(env.observation_dim(), env.action_dim(), config.td3.clone(), &mut rng);
+        crate::checkpoint::load(&checkpoint, &mut td3, &mut [])?;
+        let mean_return = crate::flat::evaluate(&td3, &HalfCheetahEnv::new, args.episodes as usize, args.seed);
+        println!("episodes: {}", args.episodes);
+        println!("mean_return: {mean_return:.3}");
+        return Ok(());
+    }
+    let kind: TaskKind = config.task.parse().map_err(|e: String| CliError::file(&args.run, None, e))?;
     let probe = FetchEnv::new(kind);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
     let mut agent = crate::her::GoalAgent::new(&config, probe.observation_dim(), probe.action_dim(), &mut rng);
@@ -459,6 +499,7 @@ fn dispatch(cli: Cli) -> CliResult<()> {
         Command::Push(args) => train("push", args),
         Command::PickPlace(args) => train("pick-place", args),
         Command::Slide(args) => train("slide", args),
+        Command::HalfCheetah(args) => train("half-cheetah", args),
         Command::Eval(args) => eval(args),
         Command::Rollout(args) => rollout(args),
         Command::Expert(args) => expert(args),
@@ -469,16 +510,32 @@ fn dispatch(cli: Cli) -> CliResult<()> {
 }
 
 fn rollout(args: RolloutArgs) -> CliResult<()> {
-    let mut env = FetchEnv::new(args.env.task());
-    let actions = read_actions(&args.actions, env.action_dim())?;
-    let trace: Table = rollout_fetch(&mut env, args.seed, args.object, args.goal, &actions)?;
+    let trace: Table = match args.env.task() {
+        Some(kind) => {
+            if args.no_reset_noise {
+                return Err(CliError("--no-reset-noise applies to --env half-cheetah only".into()));
+            }
+            let mut env = FetchEnv::new(kind);
+            let actions = read_actions(&args.actions, env.action_dim())?;
+            rollout_fetch(&mut env, args.seed, args.object, args.goal, &actions)?
+        }
+        None => {
+            if args.object.is_some() || args.goal.is_some() {
+                return Err(CliError("--object and --goal apply to the Fetch tasks only".into()));
+            }
+            let mut env = HalfCheetahEnv::new();
+            let actions = read_actions(&args.actions, env.action_dim())?;
+            crate::rollout::rollout_cheetah(&mut env, args.seed, !args.no_reset_noise, &actions)?
+        }
+    };
     trace.write(&args.out)?;
     println!("wrote {} rows to {}", trace.rows.len(), args.out.display());
     Ok(())
 }
 
 fn expert(args: ExpertArgs) -> CliResult<()> {
-    let mut env = FetchEnv::new(args.env.task());
+    let kind = args.env.task().ok_or_else(|| CliError("--env half-cheetah has no scripted expert".into()))?;
+    let mut env = FetchEnv::new(kind);
     let mut successes = 0u64;
     for i in 0..args.episodes {
         let seed = args.seed + i;
@@ -518,9 +575,11 @@ pub fn time_random_steps<E: Env>(env: &mut E, steps: u64, seed: u64) -> f64 {
 }
 
 fn bench_env(args: BenchEnvArgs) -> CliResult<()> {
-    let mut env = FetchEnv::new(args.env.task());
-    let rate = time_random_steps(&mut env, args.steps, args.seed);
-    println!("env: {}", args.env.task().gym_id());
+    let (rate, name) = match args.env.task() {
+        Some(kind) => (time_random_steps(&mut FetchEnv::new(kind), args.steps, args.seed), kind.gym_id()),
+        None => (time_random_steps(&mut HalfCheetahEnv::new(), args.steps, args.seed), "half-cheetah (HalfCheetah-v5)"),
+    };
+    println!("env: {name}");
     println!("steps: {}", args.steps);
     println!("env_steps_per_sec: {rate:.0}");
     Ok(())
@@ -549,5 +608,8 @@ fn crosscheck(args: CrosscheckArgs) -> CliResult<()> {
         print!("{}", crate::crosscheck::fetch_details(&comparisons));
     }
     print!("{}", crate::crosscheck::fetch_report(&comparisons));
+    println!();
+    let cheetah = crate::crosscheck::compare_all_cheetah(&args.data)?;
+    print!("{}", crate::crosscheck::cheetah_report(&cheetah));
     Ok(())
 }

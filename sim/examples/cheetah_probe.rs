@@ -1,4 +1,13 @@
-// Temporary probe (not to be committed): timing and MuJoCo trace comparison for the cheetah.
+//! Tuning probe for the half-cheetah physics: replays the MuJoCo traces in `tests/data/mujoco` with a
+//! `CheetahConfig` changed from the command line and prints the cross-check numbers, then times random
+//! actions. Run from the workspace root:
+//!
+//! ```text
+//! cargo run --release -p sim --example cheetah_probe -- [ps=N] [it=N] [creep=X] [mu=X] [cf=HZ] [cz=Z]
+//!     [lf=HZ] [lz=Z] [pd=M] [implicit] [ccd] [short] [notime] [v] [steps=N]
+//! ```
+//!
+//! `agent crosscheck` (agent::crosscheck::compare_cheetah) is the reference report; this is the quick loop.
 use sim::cheetah::{CheetahConfig, HalfCheetahEnv};
 use sim::Env;
 use std::time::Instant;
@@ -15,7 +24,7 @@ fn config_from_args() -> CheetahConfig {
         let f = |v: &str| v.parse::<f32>().unwrap();
         match k {
             "ps" => c.physics_steps = v.parse().unwrap(),
-            "noccd" => c.ccd = false,
+            "ccd" => c.ccd = true,
             "mu" => c.friction = f(v),
             "creep" => c.creep = f(v),
             "pd" => c.prediction_distance = f(v),
@@ -95,7 +104,7 @@ fn main() {
         state ^= state << 17;
         (state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
     };
-    let n = 5000;
+    let n: usize = std::env::args().find_map(|a| a.strip_prefix("steps=").and_then(|v| v.parse().ok())).unwrap_or(5000);
     let start = Instant::now();
     for _ in 0..n {
         let a: Vec<f32> = (0..6).map(|_| rnd()).collect();

@@ -354,6 +354,7 @@ struct Scene {
 struct CreepHooks {
     floor: ColliderHandle,
     creep: f32,
+    /// Length of a solver substep: the stored impulses are per substep.
     dt: f32,
 }
 
