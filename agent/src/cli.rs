@@ -198,10 +198,15 @@ fn all_cores() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
-fn parse_hidden(text: &str) -> Result<Vec<usize>, String> {
+/// Hidden layer widths from `--hidden` (a newtype: clap would read a bare `Vec` as repeated values).
+#[derive(Debug, Clone, PartialEq)]
+struct HiddenSizes(Vec<usize>);
+
+fn parse_hidden(text: &str) -> Result<HiddenSizes, String> {
     text.split(',')
         .map(|w| w.trim().parse::<usize>().ok().filter(|w| *w > 0).ok_or_else(|| format!("--hidden: '{w}' is not a positive width")))
-        .collect()
+        .collect::<Result<Vec<_>, _>>()
+        .map(HiddenSizes)
 }
 
 /// Training flags. Each overrides the task's default (shown in brackets), all of which are written to the
@@ -261,7 +266,7 @@ struct TrainArgs {
     algo: Option<AlgoName>,
     /// Hidden layer widths, comma-separated [256,256].
     #[arg(long, value_parser = parse_hidden)]
-    hidden: Option<Vec<usize>>,
+    hidden: Option<HiddenSizes>,
     /// Actor learning rate [0.0003].
     #[arg(long)]
     actor_lr: Option<f32>,
@@ -352,7 +357,7 @@ fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> CliR
     });
     let td3 = &mut config.td3;
     set(&mut td3.algo, algo, "--algo", strict)?;
-    set(&mut td3.hidden, args.hidden.clone(), "--hidden", strict)?;
+    set(&mut td3.hidden, args.hidden.clone().map(|h| h.0), "--hidden", strict)?;
     set(&mut td3.actor_lr, args.actor_lr, "--actor-lr", strict)?;
     set(&mut td3.critic_lr, args.critic_lr, "--critic-lr", strict)?;
     set(&mut td3.discount, args.discount, "--discount", strict)?;

@@ -39,6 +39,14 @@ impl RunDir {
     /// completed rows (rows of later epochs, written after the checkpoint, are dropped).
     pub fn open(path: &Path) -> CliResult<(Self, TrainConfig)> {
         let config = read_config(path)?;
+        // A process killed mid-write leaves its temporary file; the real file is intact.
+        if let Ok(entries) = std::fs::read_dir(path) {
+            for entry in entries.flatten() {
+                if entry.file_name().to_string_lossy().ends_with(".tmp") {
+                    let _ = std::fs::remove_file(entry.path());
+                }
+            }
+        }
         Ok((RunDir { path: path.to_path_buf(), elapsed_before: 0.0 }, config))
     }
 
