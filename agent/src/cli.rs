@@ -40,6 +40,10 @@ enum Command {
     Rollout(RolloutArgs),
     /// Run a scripted pick-and-place or push expert; the last line is `success_rate: X`.
     Expert(ExpertArgs),
+    /// Draw learning curves of run folders (SVG).
+    Plot(PlotArgs),
+    /// Write a 3D replay of a policy or a trace as one self-contained HTML page.
+    Replay(ReplayArgs),
     /// Replay every MuJoCo reference trace here and print the comparison table.
     Crosscheck(CrosscheckArgs),
     /// Benchmarks: `env` (random-action physics) and `updates` (TD3 updates).
@@ -136,6 +140,41 @@ struct ExpertArgs {
     /// Seed of the first episode; episode i uses seed + i.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+}
+
+#[derive(Args, Debug)]
+struct PlotArgs {
+    /// Run folders, each with config.json and progress.csv.
+    #[arg(required = true)]
+    runs: Vec<PathBuf>,
+    /// Output file; must end in .svg.
+    #[arg(long, default_value = "curves.svg")]
+    out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+struct ReplayArgs {
+    /// Run folder whose policy to roll out.
+    #[arg(long, conflicts_with = "trace", required_unless_present = "trace")]
+    run: Option<PathBuf>,
+    /// Episodes to roll out with --run.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    episodes: u64,
+    /// Seed of the first episode with --run.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Trace CSV (t,obs_..,ag_..,dg_..,reward,success) to show instead, e.g. from `agent rollout`.
+    #[arg(long)]
+    trace: Option<PathBuf>,
+    /// Second trace drawn translucent beside the first (e.g. MuJoCo's).
+    #[arg(long, requires = "trace")]
+    overlay: Option<PathBuf>,
+    /// Task of --trace.
+    #[arg(long, value_enum, required_unless_present = "run")]
+    env: Option<EnvName>,
+    /// The HTML file to write.
+    #[arg(long)]
+    html: PathBuf,
 }
 
 #[derive(Args, Debug)]
@@ -508,6 +547,12 @@ fn dispatch(cli: Cli) -> CliResult<()> {
         Command::Eval(args) => eval(args),
         Command::Rollout(args) => rollout(args),
         Command::Expert(args) => expert(args),
+        Command::Plot(args) => {
+            crate::plot::plot_runs(&args.runs, &args.out)?;
+            println!("wrote {}", args.out.display());
+            Ok(())
+        }
+        Command::Replay(args) => replay(args),
         Command::Crosscheck(args) => crosscheck(args),
         Command::Bench(BenchCommand::Env(args)) => bench_env(args),
         Command::Bench(BenchCommand::Updates(args)) => bench_updates(args),
@@ -616,5 +661,49 @@ fn crosscheck(args: CrosscheckArgs) -> CliResult<()> {
     println!();
     let cheetah = crate::crosscheck::compare_all_cheetah(&args.data)?;
     print!("{}", crate::crosscheck::cheetah_report(&cheetah));
+    Ok(())
+}
+
+fn fetch_task_of(env: EnvName) -> CliResult<TaskKind> {
+    env.task().ok_or_else(|| CliError("the HTML replay shows the Fetch tasks only".into()))
+}
+
+fn replay(args: ReplayArgs) -> CliResult<()> {
+    use crate::replay_html::{replay_from_fetch_trace, write_replay_html};
+    let data = match (&args.run, &args.trace) {
+        (Some(run), _) => {
+            let config = read_config(run)?;
+            let kind: TaskKind = config.task.parse().map_err(|e: String| CliError::file(run, None, e))?;
+            if let Some(env) = args.env {
+                if env.task() != Some(kind) {
+                    return Err(CliError::file(run, None, format!("is a {} run, not --env {env:?}", config.task)));
+                }
+            }
+            let checkpoint = run.join(crate::checkpoint::CHECKPOINT_FILE);
+            if !checkpoint.exists() {
+                return Err(CliError::file(run, None, "has no checkpoint yet (no epoch finished)"));
+            }
+            let mut env = FetchEnv::new(kind);
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
+            let mut agent = crate::her::GoalAgent::new(&config, env.observation_dim(), env.action_dim(), &mut rng);
+            agent.load(&checkpoint)?;
+            let seeds: Vec<u64> = (0..args.episodes).map(|i| args.seed + i).collect();
+            let table = crate::rollout::rollout_policy(&mut env, &seeds, |obs| agent.act(std::slice::from_ref(obs)));
+            replay_from_fetch_trace(&table, run, kind)?
+        }
+        (None, Some(trace)) => {
+            let kind = fetch_task_of(args.env.expect("clap requires --env with --trace"))?;
+            let table = Table::read(trace, false)?;
+            let mut data = replay_from_fetch_trace(&table, trace, kind)?;
+            if let Some(overlay) = &args.overlay {
+                let other = replay_from_fetch_trace(&Table::read(overlay, false)?, overlay, kind)?;
+                data = data.with_overlay(other, &overlay.file_name().map_or("overlay".into(), |n| n.to_string_lossy().to_string()));
+            }
+            data
+        }
+        (None, None) => unreachable!("clap requires --run or --trace"),
+    };
+    write_replay_html(&data, &args.html)?;
+    println!("wrote {}", args.html.display());
     Ok(())
 }

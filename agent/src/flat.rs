@@ -7,7 +7,7 @@ use crate::checkpoint::{self, AgentState, CHECKPOINT_FILE};
 use crate::config::TrainConfig;
 use crate::error::{CliError, CliResult};
 use crate::replay::TransitionBuffer;
-use crate::run::{Progress, RunDir};
+use crate::run::{weights_finite, Progress, RunDir, UpdateTotals};
 use crate::td3::{Batch, Td3};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
@@ -107,7 +107,7 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
         let noise = self.config.td3.exploration_noise * max_action;
         let mut batch = Batch::new(self.config.batch_size, obs_dim, action_dim);
         let started = Instant::now();
-        let (mut critic, mut actor, mut actor_n, mut q, mut n) = (0.0, 0.0, 0u64, 0.0, 0u64);
+        let mut totals = UpdateTotals::default();
         while (self.env_steps as usize) < self.config.steps {
             let action: Vec<f32> = if (self.env_steps as usize) < self.config.random_steps {
                 (0..action_dim).map(|_| self.rng.random_range(-max_action..max_action)).collect()
@@ -132,34 +132,15 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
             }
             if (self.env_steps as usize) >= self.config.random_steps {
                 self.buffer.sample(&mut batch, &mut self.rng);
-                let stats = self.td3.update(&batch, &mut self.rng);
-                critic += stats.critic_loss as f64;
-                q += stats.mean_q as f64;
-                if let Some(a) = stats.actor_loss {
-                    actor += a as f64;
-                    actor_n += 1;
-                }
-                n += 1;
+                totals.add(&self.td3.update(&batch, &mut self.rng));
                 self.updates += 1;
             }
             if self.env_steps as usize % self.config.eval_every == 0 {
                 let mean_return = evaluate(&self.td3, &self.make_env, self.config.eval_episodes, EVAL_SEED_BASE);
                 self.evaluations += 1;
                 let wall = run.elapsed_before() + started.elapsed().as_secs_f64();
-                let nf = n.max(1) as f64;
-                let row = [
-                    self.evaluations as f64,
-                    self.env_steps as f64,
-                    self.updates as f64,
-                    f64::NAN,
-                    mean_return,
-                    if n > 0 { critic / nf } else { f64::NAN },
-                    if actor_n > 0 { actor / actor_n as f64 } else { f64::NAN },
-                    if n > 0 { q / nf } else { f64::NAN },
-                    wall,
-                ];
-                let weights_ok = self.td3.named_parameters().iter().all(|(_, _, v)| v.iter().all(|x| x.is_finite()));
-                if !weights_ok || !(n == 0 || (critic.is_finite() && q.is_finite())) {
+                let row = totals.progress_row(self.evaluations, self.env_steps, self.updates, f64::NAN, mean_return, wall);
+                if !(totals.finite() && weights_finite(&self.td3)) {
                     return Err(CliError(format!(
                         "training diverged before evaluation {} (non-finite loss or weights); the last checkpoint is kept",
                         self.evaluations
@@ -173,7 +154,7 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
                     self.evaluations, self.env_steps
                 ));
                 progress.tick(self.evaluations, 0, 1);
-                (critic, actor, actor_n, q, n) = (0.0, 0.0, 0, 0.0, 0);
+                totals = UpdateTotals::default();
             }
             if crate::her::INTERRUPTED.load(Ordering::SeqCst) {
                 progress.message("interrupted: the last evaluation's checkpoint is kept");

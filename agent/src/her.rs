@@ -11,7 +11,7 @@ use crate::config::TrainConfig;
 use crate::error::{CliError, CliResult};
 use crate::normalizer::Normalizer;
 use crate::replay::{Episode, GoalBatch, HerBuffer, GOAL_DIM};
-use crate::run::{Progress, RunDir};
+use crate::run::{weights_finite, Progress, RunDir, UpdateTotals};
 use crate::td3::{Batch, Td3};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
@@ -307,11 +307,11 @@ impl HerTrainer {
         unstable
     }
 
-    /// Runs `n` optimisation steps; returns summed (critic loss, actor loss, actor updates, mean Q).
-    fn optimise(&mut self, n: usize, sample: &mut GoalBatch, batch: &mut Batch, inputs: &mut Vec<f32>) -> (f64, f64, u64, f64) {
-        let (mut critic, mut actor, mut actor_n, mut q) = (0.0, 0.0, 0u64, 0.0);
+    /// Runs `n` optimisation steps.
+    fn optimise(&mut self, n: usize, sample: &mut GoalBatch, batch: &mut Batch, inputs: &mut Vec<f32>) -> UpdateTotals {
+        let mut totals = UpdateTotals::default();
         if self.buffer.episodes() == 0 {
-            return (critic, actor, actor_n, q);
+            return totals;
         }
         let input_dim = self.agent.obs_dim + GOAL_DIM;
         let profile = &mut self.profile;
@@ -331,15 +331,10 @@ impl HerTrainer {
                 batch.not_done.fill(1.0);
             });
             let stats = timed(&mut profile.updates, || self.agent.td3.update(batch, &mut self.rng));
-            critic += stats.critic_loss as f64;
-            q += stats.mean_q as f64;
-            if let Some(a) = stats.actor_loss {
-                actor += a as f64;
-                actor_n += 1;
-            }
+            totals.add(&stats);
             self.updates += 1;
         }
-        (critic, actor, actor_n, q)
+        totals
     }
 
     fn metadata(&self) -> checkpoint::Metadata {
@@ -362,18 +357,13 @@ impl HerTrainer {
         let episodes_per_collect = self.workers.len();
         let collects_per_cycle = self.config.episodes_per_cycle.div_ceil(episodes_per_collect);
         while self.epoch < self.config.epochs {
-            let (mut critic, mut actor, mut actor_n, mut q, mut n) = (0.0, 0.0, 0u64, 0.0, 0u64);
+            let mut totals = UpdateTotals::default();
             let mut unstable = 0;
             for cycle in 0..self.config.cycles_per_epoch {
                 for _ in 0..collects_per_cycle {
                     unstable += self.collect();
                     let updates = self.config.updates_per_episode * episodes_per_collect;
-                    let (c, a, an, mq) = self.optimise(updates, &mut sample, &mut batch, &mut inputs);
-                    critic += c;
-                    actor += a;
-                    actor_n += an;
-                    q += mq;
-                    n += updates as u64;
+                    totals.merge(&self.optimise(updates, &mut sample, &mut batch, &mut inputs));
                     if INTERRUPTED.load(Ordering::SeqCst) {
                         progress.message("interrupted: the last complete epoch's checkpoint is kept");
                         return Ok(());
@@ -386,19 +376,14 @@ impl HerTrainer {
             });
             self.epoch += 1;
             let wall = run.elapsed_before() + started.elapsed().as_secs_f64();
-            let nf = n.max(1) as f64;
-            let row = [
-                self.epoch as f64,
-                self.env_steps as f64,
-                self.updates as f64,
-                success,
-                mean_return,
-                critic / nf,
-                if actor_n > 0 { actor / actor_n as f64 } else { f64::NAN },
-                q / nf,
-                wall,
-            ];
-            self.guard_finite(&row)?;
+            let row = totals.progress_row(self.epoch, self.env_steps, self.updates, success, mean_return, wall);
+            if !(totals.finite() && weights_finite(&self.agent.td3)) {
+                return Err(CliError(format!(
+                    "training diverged in epoch {} (non-finite loss or weights); the checkpoint of epoch {} is kept",
+                    self.epoch,
+                    self.epoch - 1
+                )));
+            }
             let checkpoint_start = Instant::now();
             checkpoint::save(&run.path().join(CHECKPOINT_FILE), &self.agent.state(), self.metadata())?;
             run.append_progress(&row)?;
@@ -406,21 +391,6 @@ impl HerTrainer {
             progress.epoch_done(self.epoch, self.config.epochs, success, mean_return, self.env_steps, wall, unstable);
         }
         Ok(())
-    }
-
-    /// Non-finite losses or weights stop the run before they are saved over the last good checkpoint.
-    fn guard_finite(&self, row: &[f64]) -> CliResult<()> {
-        let losses_ok = row[5].is_finite() && (row[6].is_nan() || row[6].is_finite()) && row[7].is_finite();
-        let weights_ok = self.agent.td3.named_parameters().iter().all(|(_, _, v)| v.iter().all(|x| x.is_finite()));
-        if losses_ok && weights_ok {
-            Ok(())
-        } else {
-            Err(CliError(format!(
-                "training diverged in epoch {} (non-finite loss or weights); the checkpoint of epoch {} is kept",
-                self.epoch,
-                self.epoch - 1
-            )))
-        }
     }
 
     /// Restores a run from its checkpoint (weights, optimisers, normalisers, counters, generator).

@@ -190,7 +190,7 @@ fn render_svg(metric: Metric, curves: &[RunCurve], out: &Path) -> CliResult<Stri
             .configure_mesh()
             .x_desc(x_desc)
             .y_desc(y_desc)
-            .light_line_style(RGBColor(235, 235, 235))
+            .light_line_style(RGBColor(246, 246, 246))
             .draw()
             .map_err(|e| plot_error(out, e))?;
 

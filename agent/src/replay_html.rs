@@ -43,8 +43,11 @@ pub struct ReplayData {
     pub goal: Vec<[f32; 3]>,
     /// Achieved goal per frame (block, or grip site for reach): the distance readout is to the goal.
     pub achieved: Vec<[f32; 3]>,
-    /// Episode time per frame, seconds; a decrease starts a new episode.
-    pub time: Vec<f32>,
+    /// The trace's `t` per frame: the step within the episode (0 after reset); a decrease starts a
+    /// new episode.
+    pub step: Vec<f32>,
+    /// Simulated seconds per step (Fetch: 0.04): the playback rate at speed 1.
+    pub dt: f32,
     /// Reward per frame.
     pub reward: Vec<f32>,
     /// Success flag per frame.
@@ -53,17 +56,21 @@ pub struct ReplayData {
     pub label: String,
     /// A second trace drawn translucent over the first.
     pub overlay: Option<Vec<BodyTrack>>,
-    /// Achieved goal of the overlay per frame (empty without one).
-    pub overlay_achieved: Vec<[f32; 3]>,
+    /// The overlay's distance from its achieved to its desired goal per frame (empty without one).
+    pub overlay_distance: Vec<f32>,
     /// Name of the overlay in the legend (e.g. "MuJoCo").
     pub overlay_label: String,
 }
 
 impl ReplayData {
-    /// Adds `other`'s bodies as the translucent overlay, named `label`.
+    /// Adds `other`'s bodies as the translucent overlay, named `label` and drawn in [`OVERLAY_COLOR`].
     pub fn with_overlay(mut self, other: ReplayData, label: &str) -> ReplayData {
-        self.overlay = Some(other.bodies);
-        self.overlay_achieved = other.achieved;
+        let mut bodies = other.bodies;
+        for b in &mut bodies {
+            b.color = OVERLAY_COLOR;
+        }
+        self.overlay = Some(bodies);
+        self.overlay_distance = other.achieved.iter().zip(&other.goal).map(|(a, g)| distance(*a, *g)).collect();
         self.overlay_label = label.to_string();
         self
     }
@@ -79,9 +86,12 @@ impl ReplayData {
         if n == 0 {
             return Err("the replay has no frames".into());
         }
+        if !(self.dt > 0.0 && self.dt.is_finite()) {
+            return Err(format!("dt must be positive, not {}", self.dt));
+        }
         let lengths = [
             ("achieved", self.achieved.len()),
-            ("time", self.time.len()),
+            ("step", self.step.len()),
             ("reward", self.reward.len()),
             ("success", self.success.len()),
         ];
@@ -130,6 +140,11 @@ pub fn write_replay_html(data: &ReplayData, out: &Path) -> CliResult<()> {
 pub const TABLE_COLOR: [f32; 3] = [0.82, 0.82, 0.80];
 pub const GRIPPER_COLOR: [f32; 3] = [0.33, 0.34, 0.37];
 pub const BLOCK_COLOR: [f32; 3] = [0.10, 0.16, 0.38];
+pub const OVERLAY_COLOR: [f32; 3] = [0.95, 0.55, 0.10];
+
+fn distance(a: [f32; 3], b: [f32; 3]) -> f32 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
 
 /// The table of a task: centre and half extents (from the MuJoCo scenes).
 pub fn fetch_table(task: TaskKind) -> ([f32; 3], [f32; 3]) {
@@ -203,9 +218,9 @@ pub fn replay_from_fetch_trace(trace: &Table, source: &Path, task: TaskKind) -> 
     let reward: Vec<f32> = column("reward")?.into_iter().map(|v| v as f32).collect();
     let success: Vec<bool> = column("success")?.into_iter().map(|v| v > 0.5).collect();
     let n = trace.rows.len();
-    let time: Vec<f32> = match trace.column("t") {
+    let step: Vec<f32> = match trace.column("t") {
         Some(t) => t.into_iter().map(|v| v as f32).collect(),
-        None => (0..n).map(|i| i as f32 * 0.04).collect(),
+        None => (0..n).map(|i| i as f32).collect(),
     };
     let at = |i: usize, r: usize| obs[i][r] as f32;
     let track = |name: &str, half: [f32; 3], color: [f32; 3]| BodyTrack {
@@ -239,12 +254,13 @@ pub fn replay_from_fetch_trace(trace: &Table, source: &Path, task: TaskKind) -> 
         bodies,
         goal,
         achieved,
-        time,
+        step,
+        dt: sim::fetch::CONTROL_DT,
         reward,
         success,
         label: "trace".into(),
         overlay: None,
-        overlay_achieved: Vec::new(),
+        overlay_distance: Vec::new(),
         overlay_label: String::new(),
     })
 }

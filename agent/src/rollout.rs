@@ -28,6 +28,22 @@ fn fetch_row(env: &FetchEnv, t: usize, obs: &GoalObservation) -> Vec<f64> {
     row
 }
 
+/// Runs `policy` closed-loop for one episode per seed, all rows in one trace (`t` restarts at 0 with
+/// each episode): what `agent replay --run` shows.
+pub fn rollout_policy(env: &mut FetchEnv, seeds: &[u64], mut policy: impl FnMut(&GoalObservation) -> Vec<f32>) -> Table {
+    let mut table = Table::new(fetch_trace_columns(env.observation_dim()));
+    for &seed in seeds {
+        let mut obs = env.reset(Some(seed));
+        table.rows.push(fetch_row(env, 0, &obs));
+        for t in 0..env.max_episode_steps() {
+            let step = env.step(&policy(&obs));
+            table.rows.push(fetch_row(env, t + 1, &step.observation));
+            obs = step.observation;
+        }
+    }
+    table
+}
+
 /// Resets `env` (object and goal prescribed or sampled from `seed`) and replays `actions`.
 pub fn rollout_fetch(
     env: &mut FetchEnv,

@@ -4,6 +4,7 @@
 use crate::config::TrainConfig;
 use crate::csvio::{append_row, write_atomic, Table};
 use crate::error::{CliError, CliResult};
+use crate::td3::{Td3, UpdateStats};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -16,6 +17,68 @@ pub const PROGRESS_COLUMNS: [&str; 9] =
 pub const CONFIG_FILE: &str = "config.json";
 /// See [`CONFIG_FILE`].
 pub const PROGRESS_FILE: &str = "progress.csv";
+
+/// Sums of what the updates of one epoch (or evaluation period) measured: the loss columns of
+/// `progress.csv`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct UpdateTotals {
+    critic: f64,
+    actor: f64,
+    actor_updates: u64,
+    q: f64,
+    updates: u64,
+}
+
+impl UpdateTotals {
+    /// Adds one update's measurements.
+    pub fn add(&mut self, stats: &UpdateStats) {
+        self.critic += stats.critic_loss as f64;
+        self.q += stats.mean_q as f64;
+        if let Some(actor) = stats.actor_loss {
+            self.actor += actor as f64;
+            self.actor_updates += 1;
+        }
+        self.updates += 1;
+    }
+
+    /// Adds another period's totals.
+    pub fn merge(&mut self, other: &UpdateTotals) {
+        self.critic += other.critic;
+        self.actor += other.actor;
+        self.actor_updates += other.actor_updates;
+        self.q += other.q;
+        self.updates += other.updates;
+    }
+
+    fn mean(sum: f64, n: u64) -> f64 {
+        if n == 0 { f64::NAN } else { sum / n as f64 }
+    }
+
+    /// Whether every mean is finite (NaN only where no update ran).
+    pub fn finite(&self) -> bool {
+        self.updates == 0 || (self.critic.is_finite() && self.q.is_finite() && self.actor.is_finite())
+    }
+
+    /// The `progress.csv` row (see [`PROGRESS_COLUMNS`]); `success_rate` is NaN where it does not apply.
+    pub fn progress_row(&self, epoch: usize, env_steps: u64, updates: u64, success_rate: f64, mean_return: f64, wall_s: f64) -> [f64; 9] {
+        [
+            epoch as f64,
+            env_steps as f64,
+            updates as f64,
+            success_rate,
+            mean_return,
+            Self::mean(self.critic, self.updates),
+            Self::mean(self.actor, self.actor_updates),
+            Self::mean(self.q, self.updates),
+            wall_s,
+        ]
+    }
+}
+
+/// Whether every weight of the learner is finite: checked before a checkpoint replaces the last good one.
+pub fn weights_finite(td3: &Td3) -> bool {
+    td3.named_parameters().iter().all(|(_, _, v)| v.iter().all(|x| x.is_finite()))
+}
 
 /// A run folder being written.
 pub struct RunDir {

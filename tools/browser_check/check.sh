@@ -35,18 +35,24 @@ trap 'rm -rf "$profile"' EXIT
 flags=(--headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking
   --disable-component-update --disable-sync --hide-scrollbars --user-data-dir="$profile" --window-size=1024,768)
 
-# 1. The DOM after the page ran: the page sets data-status to "ok" or "error: ...".
-dom=$(timeout 120 "$browser" "${flags[@]}" --virtual-time-budget=3000 --dump-dom "file://$html" 2>"$profile/dom.log") || {
+# 1. The DOM after the page played for 1 s (virtual time): the page sets data-status to "ok" or
+#    "error: ...", and its readout shows the step, which must have moved on from 0.
+dom=$(timeout 120 "$browser" "${flags[@]}" --virtual-time-budget=1000 --dump-dom "file://$html" 2>"$profile/dom.log") || {
   echo "browser check: chromium --dump-dom failed:" >&2; tail -5 "$profile/dom.log" >&2; exit 1; }
 status=$(printf '%s' "$dom" | grep -o 'data-status="[^"]*"' | head -1 | sed 's/^data-status="//; s/"$//')
 if [ "$status" != "ok" ]; then
   echo "browser check: $1: page status is '${status:-missing}', expected 'ok'" >&2
   exit 1
 fi
+readout=$(printf '%s' "$dom" | grep -o 'step [0-9]*/[0-9]*' | head -1)
+case "$readout" in
+  "step 0/0") ;;  # a single frame: nothing to play
+  "step 0/"* | "") echo "browser check: $1: playback does not advance (readout '${readout}')" >&2; exit 1 ;;
+esac
 expect_block=0
 if grep -q '"name":"block"\|"name":"puck"' "$html"; then expect_block=1; fi
 
-# 2. The screenshot.
+# 2. The screenshot, after 1 s of playback.
 rm -f "$png"
 timeout 120 "$browser" "${flags[@]}" --virtual-time-budget=1000 --screenshot="$png" "file://$html" 2>"$profile/shot.log" || {
   echo "browser check: chromium --screenshot failed:" >&2; tail -5 "$profile/shot.log" >&2; exit 1; }
