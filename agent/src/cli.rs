@@ -606,32 +606,69 @@ fn expert(args: ExpertArgs) -> CliResult<()> {
     Ok(())
 }
 
-/// Steps `env` with uniform random actions for `steps` steps, resetting at episode ends; returns steps/s.
-pub fn time_random_steps<E: Env>(env: &mut E, steps: u64, seed: u64) -> f64 {
+/// What a random-action run measured.
+pub struct RandomRun {
+    /// Environment steps per second.
+    pub steps_per_sec: f64,
+    /// Episodes ended by the physics guard (non-finite or runaway state).
+    pub unstable_episodes: u64,
+    /// Steps whose reward or observation held a non-finite number.
+    pub non_finite_steps: u64,
+}
+
+/// Steps `env` with uniform random actions for `steps` steps, resetting at episode ends. Doubles as the
+/// soak test: it counts physics blow-ups and non-finite values.
+pub fn random_steps<E: Env>(env: &mut E, steps: u64, seed: u64, finite: impl Fn(&E::Observation) -> bool) -> RandomRun {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let mut action = vec![0.0f32; env.action_dim()];
     env.reset(Some(seed));
+    let (mut unstable_episodes, mut non_finite_steps) = (0, 0);
     let start = Instant::now();
     for _ in 0..steps {
         for a in action.iter_mut() {
             *a = rng.random_range(-1.0..1.0);
         }
         let step = env.step(&action);
+        if !(step.reward.is_finite() && finite(&step.observation)) {
+            non_finite_steps += 1;
+        }
+        if step.info.unstable {
+            unstable_episodes += 1;
+        }
         if step.terminated || step.truncated {
             env.reset(None);
         }
     }
-    steps as f64 / start.elapsed().as_secs_f64()
+    RandomRun { steps_per_sec: steps as f64 / start.elapsed().as_secs_f64(), unstable_episodes, non_finite_steps }
+}
+
+/// Peak resident memory of this process (Linux `VmHWM`), in MiB.
+fn peak_memory_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
 }
 
 fn bench_env(args: BenchEnvArgs) -> CliResult<()> {
-    let (rate, name) = match args.env.task() {
-        Some(kind) => (time_random_steps(&mut FetchEnv::new(kind), args.steps, args.seed), kind.gym_id()),
-        None => (time_random_steps(&mut HalfCheetahEnv::new(), args.steps, args.seed), "half-cheetah (HalfCheetah-v5)"),
+    let (run, name) = match args.env.task() {
+        Some(kind) => (
+            random_steps(&mut FetchEnv::new(kind), args.steps, args.seed, |o| o.observation.iter().all(|v| v.is_finite())),
+            kind.gym_id(),
+        ),
+        None => (
+            random_steps(&mut HalfCheetahEnv::new(), args.steps, args.seed, |o| o.iter().all(|v| v.is_finite())),
+            "half-cheetah (HalfCheetah-v5)",
+        ),
     };
     println!("env: {name}");
     println!("steps: {}", args.steps);
-    println!("env_steps_per_sec: {rate:.0}");
+    println!("unstable_episodes: {}", run.unstable_episodes);
+    println!("non_finite_steps: {}", run.non_finite_steps);
+    if let Some(mib) = peak_memory_mib() {
+        println!("peak_memory_mib: {mib:.1}");
+    }
+    println!("env_steps_per_sec: {:.0}", run.steps_per_sec);
     Ok(())
 }
 

@@ -796,6 +796,22 @@ mod tests {
     }
 
     #[test]
+    fn a_blow_up_terminates_the_episode_and_is_flagged() {
+        let mut env = FetchEnv::new(TaskKind::Push);
+        env.reset(Some(0));
+        assert!(!env.step(&[0.0; 4]).info.unstable);
+        // What a solver explosion looks like: the block flung at 1 km/s.
+        let block = env.scene.object.unwrap();
+        env.scene.world.bodies[block].set_linvel(Vector::new(1000.0, 0.0, 0.0), true);
+        let step = env.step(&[0.0; 4]);
+        assert!(step.info.unstable && step.terminated);
+        // NaN actions are treated as zero instead of poisoning the state.
+        env.reset(Some(0));
+        let step = env.step(&[f32::NAN, 0.0, 0.0, f32::NAN]);
+        assert!(!step.info.unstable && step.observation.observation.iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
     fn fingers_open_and_close() {
         let mut env = FetchEnv::new(TaskKind::PickAndPlace);
         env.reset(Some(0));
