@@ -17,6 +17,25 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.safetensors";
 /// Everything a checkpoint holds besides the tensors: counters and generator states, as JSON strings.
 pub type Metadata = HashMap<String, String>;
 
+/// The metadata of a training run's checkpoint: its configuration, counters and generator state.
+pub fn run_metadata(
+    config: &crate::config::TrainConfig,
+    epoch: usize,
+    env_steps: u64,
+    episodes: u64,
+    updates: u64,
+    rng: &rand::rngs::Xoshiro256PlusPlus,
+) -> Metadata {
+    let mut m = Metadata::new();
+    m.insert("config".into(), serde_json::to_string(config).expect("config serialises"));
+    m.insert("epoch".into(), epoch.to_string());
+    m.insert("env_steps".into(), env_steps.to_string());
+    m.insert("episodes".into(), episodes.to_string());
+    m.insert("updates".into(), updates.to_string());
+    m.insert("rng".into(), serde_json::to_string(rng).expect("rng serialises"));
+    m
+}
+
 fn f32_bytes(values: &[f32]) -> Vec<u8> {
     values.iter().flat_map(|v| v.to_le_bytes()).collect()
 }
@@ -144,4 +163,39 @@ pub fn load(path: &Path, td3: &mut Td3, normalizers: &mut [(&'static str, &mut N
         }
     }
     Ok(metadata)
+}
+
+/// File name of the saved replay buffer inside a run folder (`--save-buffer`).
+pub const BUFFER_FILE: &str = "replay_buffer.safetensors";
+
+/// Writes a HER replay buffer atomically.
+pub fn save_buffer(path: &Path, buffer: &crate::replay::HerBuffer) -> CliResult<()> {
+    let (arrays, len, next) = buffer.arrays();
+    let bytes: Vec<(String, Vec<u8>)> = arrays.iter().map(|(n, v)| (n.to_string(), f32_bytes(v))).collect();
+    let views: Vec<(String, TensorView)> = bytes
+        .iter()
+        .map(|(n, b)| (n.clone(), TensorView::new(Dtype::F32, vec![b.len() / 4], b).expect("sizes match")))
+        .collect();
+    let metadata = HashMap::from([("len".to_string(), len.to_string()), ("next".to_string(), next.to_string())]);
+    let out = safetensors::serialize(views, Some(metadata))
+        .map_err(|e| CliError::file(path, None, format!("cannot serialise replay buffer: {e}")))?;
+    write_atomic(path, &out)
+}
+
+/// Reads a replay buffer written by [`save_buffer`] into `buffer` (built with the run's configuration).
+pub fn load_buffer(path: &Path, buffer: &mut crate::replay::HerBuffer) -> CliResult<()> {
+    let bytes = std::fs::read(path).map_err(|e| CliError::file(path, None, format!("cannot read replay buffer: {e}")))?;
+    let tensors = SafeTensors::deserialize(&bytes)
+        .map_err(|e| CliError::file(path, None, format!("not a valid safetensors file: {e}")))?;
+    let (_, header) = SafeTensors::read_metadata(&bytes)
+        .map_err(|e| CliError::file(path, None, format!("not a valid safetensors file: {e}")))?;
+    let metadata: Metadata = header.metadata().clone().unwrap_or_default();
+    let len: usize = meta(path, &metadata, "len")?;
+    let next: usize = meta(path, &metadata, "next")?;
+    let mut arrays = Vec::new();
+    for name in ["obs", "achieved", "goals", "actions"] {
+        let view = tensors.tensor(name).map_err(|_| CliError::file(path, None, format!("replay buffer lacks '{name}'")))?;
+        arrays.push((name, read_f32(path, &view, name)?));
+    }
+    buffer.restore(arrays, len, next).map_err(|e| CliError::file(path, None, e))
 }

@@ -339,6 +339,9 @@ struct TrainArgs {
     /// Normaliser clip z [5].
     #[arg(long)]
     norm_clip: Option<f32>,
+    /// Save the replay buffer with each checkpoint, so --resume continues exactly [off].
+    #[arg(long)]
+    save_buffer: bool,
 }
 
 /// Algorithms on the command line.
@@ -408,6 +411,7 @@ fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> CliR
     set(&mut td3.action_l2, args.action_l2, "--action-l2", strict)?;
     set(&mut config.norm_eps, args.norm_eps, "--norm-eps", strict)?;
     set(&mut config.norm_clip, args.norm_clip, "--norm-clip", strict)?;
+    set(&mut config.save_buffer, args.save_buffer.then_some(true), "--save-buffer", strict)?;
     config.validate().map_err(CliError)
 }
 

@@ -43,6 +43,10 @@ pub struct TrainConfig {
     pub envs: usize,
     /// Worker threads for rollouts and updates (1 or 2 are used by the update).
     pub threads: usize,
+    /// Goal tasks: also save the replay buffer with each checkpoint, so that a resumed run continues
+    /// exactly as an uninterrupted one (costs disk: about 0.2 KB per stored transition).
+    #[serde(default)]
+    pub save_buffer: bool,
     /// TD3 (or DDPG) hyper-parameters.
     pub td3: Td3Config,
 }
@@ -74,6 +78,7 @@ impl TrainConfig {
             norm_clip: 5.0,
             envs: if cheetah { 1 } else { 16 },
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            save_buffer: false,
             td3: Td3Config::default(),
         }
     }

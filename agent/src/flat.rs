@@ -90,13 +90,7 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
     }
 
     fn metadata(&self) -> checkpoint::Metadata {
-        let mut m = checkpoint::Metadata::new();
-        m.insert("config".into(), serde_json::to_string(&self.config).expect("config serialises"));
-        m.insert("epoch".into(), self.evaluations.to_string());
-        m.insert("env_steps".into(), self.env_steps.to_string());
-        m.insert("updates".into(), self.updates.to_string());
-        m.insert("rng".into(), serde_json::to_string(&self.rng).expect("rng serialises"));
-        m
+        checkpoint::run_metadata(&self.config, self.evaluations, self.env_steps, self.episodes, self.updates, &self.rng)
     }
 
     /// Trains to `config.steps` environment steps.

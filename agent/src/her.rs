@@ -338,14 +338,7 @@ impl HerTrainer {
     }
 
     fn metadata(&self) -> checkpoint::Metadata {
-        let mut m = checkpoint::Metadata::new();
-        m.insert("config".into(), serde_json::to_string(&self.config).expect("config serialises"));
-        m.insert("epoch".into(), self.epoch.to_string());
-        m.insert("env_steps".into(), self.env_steps.to_string());
-        m.insert("episodes".into(), self.episodes.to_string());
-        m.insert("updates".into(), self.updates.to_string());
-        m.insert("rng".into(), serde_json::to_string(&self.rng).expect("rng serialises"));
-        m
+        checkpoint::run_metadata(&self.config, self.epoch, self.env_steps, self.episodes, self.updates, &self.rng)
     }
 
     /// Trains from the current epoch to `config.epochs`, logging to `run` after each epoch.
@@ -385,6 +378,10 @@ impl HerTrainer {
                 )));
             }
             let checkpoint_start = Instant::now();
+            if self.config.save_buffer {
+                // Written before the checkpoint: a checkpoint never refers to an older buffer.
+                checkpoint::save_buffer(&run.path().join(checkpoint::BUFFER_FILE), &self.buffer)?;
+            }
             checkpoint::save(&run.path().join(CHECKPOINT_FILE), &self.agent.state(), self.metadata())?;
             run.append_progress(&row)?;
             self.profile.checkpoint += checkpoint_start.elapsed().as_secs_f64();
@@ -393,8 +390,8 @@ impl HerTrainer {
         Ok(())
     }
 
-    /// Restores a run from its checkpoint (weights, optimisers, normalisers, counters, generator).
-    /// The replay buffer starts empty unless it was saved.
+    /// Restores a run from its checkpoint (weights, optimisers, normalisers, counters, generator) and,
+    /// with `save_buffer`, its replay buffer; otherwise the buffer starts empty.
     pub fn restore(&mut self, path: &std::path::Path) -> CliResult<()> {
         let metadata = self.agent.load(path)?;
         self.epoch = checkpoint::meta(path, &metadata, "epoch")?;
@@ -403,6 +400,10 @@ impl HerTrainer {
         self.updates = checkpoint::meta(path, &metadata, "updates")?;
         let rng = metadata.get("rng").ok_or_else(|| CliError::file(path, None, "checkpoint lacks 'rng'"))?;
         self.rng = serde_json::from_str(rng).map_err(|_| CliError::file(path, None, "checkpoint has a malformed 'rng'"))?;
+        let buffer = path.with_file_name(checkpoint::BUFFER_FILE);
+        if self.config.save_buffer && buffer.exists() {
+            checkpoint::load_buffer(&buffer, &mut self.buffer)?;
+        }
         Ok(())
     }
 

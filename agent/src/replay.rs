@@ -171,6 +171,46 @@ impl HerBuffer {
     }
 }
 
+impl HerBuffer {
+    /// The stored data as named `f32` arrays plus the ring's `(len, next)`, for checkpoints.
+    pub fn arrays(&self) -> (Vec<(&'static str, &[f32])>, usize, usize) {
+        (
+            vec![("obs", &self.obs), ("achieved", &self.achieved), ("goals", &self.goals), ("actions", &self.actions)],
+            self.len,
+            self.next,
+        )
+    }
+
+    /// Restores what [`HerBuffer::arrays`] returned; `Err` says what does not fit this buffer's shape.
+    pub fn restore(&mut self, arrays: Vec<(&str, Vec<f32>)>, len: usize, next: usize) -> Result<(), String> {
+        let (t, o, a) = (self.horizon, self.obs_dim, self.action_dim);
+        if len > self.capacity || next >= self.capacity || (len < self.capacity && next != len) {
+            return Err(format!("ring position {next} / length {len} does not fit a capacity of {} episodes", self.capacity));
+        }
+        for (name, data) in arrays {
+            let per_episode = match name {
+                "obs" => (t + 1) * o,
+                "achieved" => (t + 1) * GOAL_DIM,
+                "goals" => t * GOAL_DIM,
+                "actions" => t * a,
+                _ => return Err(format!("unknown array '{name}'")),
+            };
+            if data.len() != len * per_episode {
+                return Err(format!("array '{name}' holds {} values, {len} episodes need {}", data.len(), len * per_episode));
+            }
+            match name {
+                "obs" => self.obs = data,
+                "achieved" => self.achieved = data,
+                "goals" => self.goals = data,
+                _ => self.actions = data,
+            }
+        }
+        self.len = len;
+        self.next = next;
+        Ok(())
+    }
+}
+
 /// A ring buffer of single transitions `(s, a, r, s', not_done)` for tasks without goals.
 #[derive(Debug, Clone)]
 pub struct TransitionBuffer {

@@ -1,7 +1,7 @@
 //! A real training process killed with SIGKILL in the middle of an epoch, then resumed with `--resume`:
 //! the run ends with every epoch once in `progress.csv` and a loadable checkpoint.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
@@ -9,6 +9,7 @@ const AGENT: &str = env!("CARGO_BIN_EXE_agent");
 
 fn small_reach(out: &Path) -> Command {
     let mut cmd = Command::new(AGENT);
+    cmd.stdout(std::process::Stdio::null());
     cmd.args(["reach", "--epochs", "3", "--cycles", "3", "--episodes-per-cycle", "4", "--envs", "4"])
         .args(["--updates-per-episode", "5", "--random-steps", "200", "--batch-size", "32", "--hidden", "32,32"])
         .args(["--eval-episodes", "4", "--threads", "1", "--seed", "9", "--out"])
@@ -22,25 +23,57 @@ fn progress_rows(dir: &Path) -> Vec<String> {
         .unwrap_or_default()
 }
 
-#[test]
-fn sigkill_mid_run_then_resume_completes_the_run() {
-    let dir = std::env::temp_dir().join(format!("agent-resume-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let mut child = small_reach(&dir).stdout(std::process::Stdio::null()).spawn().unwrap();
+/// Starts `cmd`, waits for its first `progress.csv` row and kills it with SIGKILL while epoch 2 runs.
+fn kill_after_first_epoch(mut cmd: Command) {
+    let out = cmd.get_args().skip_while(|a| *a != "--out").nth(1).map(PathBuf::from).expect("--out");
+    let mut child = cmd.spawn().unwrap();
     let start = Instant::now();
-    while progress_rows(&dir).is_empty() {
+    while progress_rows(&out).is_empty() {
         assert!(start.elapsed() < Duration::from_secs(120), "first epoch never finished");
         if let Some(status) = child.try_wait().unwrap() {
             panic!("training ended before it could be killed: {status}");
         }
         std::thread::sleep(Duration::from_millis(5));
     }
-    // Epoch 2 is under way: kill the process without warning.
     child.kill().unwrap();
     child.wait().unwrap();
-    let rows_at_kill = progress_rows(&dir).len();
-    assert!(rows_at_kill < 3, "killed after the run ended");
+    assert!(progress_rows(&out).len() < 3, "killed after the run ended");
+}
 
+fn without_wall_time(rows: &[String]) -> Vec<String> {
+    rows.iter().map(|r| r.rsplit_once(',').unwrap().0.to_string()).collect()
+}
+
+#[test]
+fn with_a_saved_buffer_a_resumed_run_equals_an_uninterrupted_one() {
+    let base = std::env::temp_dir().join(format!("agent-resume-exact-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let (whole, resumed) = (base.join("whole"), base.join("resumed"));
+    let mut uninterrupted = small_reach(&whole);
+    uninterrupted.arg("--save-buffer");
+    assert!(uninterrupted.status().unwrap().success());
+    let mut interrupted = small_reach(&resumed);
+    interrupted.arg("--save-buffer");
+    kill_after_first_epoch(interrupted);
+    let status = Command::new(AGENT).args(["reach", "--resume"]).arg(&resumed).stdout(std::process::Stdio::null()).status().unwrap();
+    assert!(status.success());
+    assert_eq!(without_wall_time(&progress_rows(&whole)), without_wall_time(&progress_rows(&resumed)));
+    let weights = |dir: &Path| {
+        let bytes = std::fs::read(dir.join("checkpoint.safetensors")).unwrap();
+        let tensors = safetensors::SafeTensors::deserialize(&bytes).unwrap();
+        let mut names: Vec<String> = tensors.names().into_iter().map(str::to_string).collect();
+        names.sort();
+        names.into_iter().map(|n| (n.clone(), tensors.tensor(&n).unwrap().data().to_vec())).collect::<Vec<_>>()
+    };
+    assert!(weights(&whole) == weights(&resumed), "final weights differ from the uninterrupted run's");
+    std::fs::remove_dir_all(&base).unwrap();
+}
+
+#[test]
+fn sigkill_mid_run_then_resume_completes_the_run() {
+    let dir = std::env::temp_dir().join(format!("agent-resume-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    kill_after_first_epoch(small_reach(&dir));
     let status = Command::new(AGENT).args(["reach", "--resume"]).arg(&dir).stdout(std::process::Stdio::null()).status().unwrap();
     assert!(status.success());
     let rows = progress_rows(&dir);
