@@ -8,6 +8,10 @@ fn main() -> ExitCode {
     // of them would only queue (see agent::nn). Set before any other thread exists.
     // SAFETY: first statement of main, single-threaded.
     unsafe { agent::nn::set_gemm_threads(1) };
+    // Rust ignores SIGPIPE, which turns `agent crosscheck | head` into a panic on the next print;
+    // a command-line tool should end quietly instead, as `cat` does.
+    // SAFETY: restoring a signal's default disposition before any thread exists.
+    unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     match cli::run(std::env::args_os()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(RunError::Usage(e)) => e.exit(),
