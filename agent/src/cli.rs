@@ -462,7 +462,7 @@ fn train(task: &str, args: TrainArgs) -> CliResult<()> {
         let mut progress = Progress::new(evaluations, 1, 0);
         let result = trainer.train(&run, &mut progress);
         progress.finish();
-        return result;
+        return result.and_then(|()| write_curve(&run));
     }
     let mut trainer = crate::her::HerTrainer::new(config.clone())?;
     if resuming {
@@ -477,7 +477,17 @@ fn train(task: &str, args: TrainArgs) -> CliResult<()> {
     let result = trainer.train(&run, &mut progress);
     progress.finish();
     println!("{}", trainer.profile().summary());
-    result
+    result.and_then(|()| write_curve(&run))
+}
+
+/// Draws the run's learning curve into `curve.svg` beside its `progress.csv`.
+fn write_curve(run: &RunDir) -> CliResult<()> {
+    if run.path().join(crate::run::PROGRESS_FILE).exists() {
+        let out = run.path().join("curve.svg");
+        crate::plot::plot_runs(&[run.path().to_path_buf()], &out)?;
+        println!("curve: {}", out.display());
+    }
+    Ok(())
 }
 
 fn eval(args: EvalArgs) -> CliResult<()> {
