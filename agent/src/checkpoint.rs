@@ -116,15 +116,19 @@ pub fn meta<T: std::str::FromStr>(path: &Path, metadata: &Metadata, key: &str) -
         .map_err(|_| CliError::file(path, None, format!("checkpoint has a malformed '{key}'")))
 }
 
+/// The tensors and string metadata of a safetensors file's bytes.
+fn parse<'a>(path: &Path, bytes: &'a [u8]) -> CliResult<(SafeTensors<'a>, Metadata)> {
+    let invalid = |e: safetensors::SafeTensorError| CliError::file(path, None, format!("not a valid safetensors file: {e}"));
+    let tensors = SafeTensors::deserialize(bytes).map_err(invalid)?;
+    let (_, header) = SafeTensors::read_metadata(bytes).map_err(invalid)?;
+    Ok((tensors, header.metadata().clone().unwrap_or_default()))
+}
+
 /// Reads a checkpoint into `td3` and the named normalisers (built with the run's configuration, so
 /// shapes are checked); returns the metadata.
 pub fn load(path: &Path, td3: &mut Td3, normalizers: &mut [(&'static str, &mut Normalizer)]) -> CliResult<Metadata> {
     let bytes = std::fs::read(path).map_err(|e| CliError::file(path, None, format!("cannot read checkpoint: {e}")))?;
-    let tensors = SafeTensors::deserialize(&bytes)
-        .map_err(|e| CliError::file(path, None, format!("not a valid safetensors file: {e}")))?;
-    let (_, header) = SafeTensors::read_metadata(&bytes)
-        .map_err(|e| CliError::file(path, None, format!("not a valid safetensors file: {e}")))?;
-    let metadata: Metadata = header.metadata().clone().unwrap_or_default();
+    let (tensors, metadata) = parse(path, &bytes)?;
     let tensor = |name: &str| {
         tensors.tensor(name).map_err(|_| CliError::file(path, None, format!("checkpoint lacks tensor '{name}'")))
     };
@@ -185,11 +189,7 @@ pub fn save_buffer(path: &Path, buffer: &crate::replay::HerBuffer) -> CliResult<
 /// Reads a replay buffer written by [`save_buffer`] into `buffer` (built with the run's configuration).
 pub fn load_buffer(path: &Path, buffer: &mut crate::replay::HerBuffer) -> CliResult<()> {
     let bytes = std::fs::read(path).map_err(|e| CliError::file(path, None, format!("cannot read replay buffer: {e}")))?;
-    let tensors = SafeTensors::deserialize(&bytes)
-        .map_err(|e| CliError::file(path, None, format!("not a valid safetensors file: {e}")))?;
-    let (_, header) = SafeTensors::read_metadata(&bytes)
-        .map_err(|e| CliError::file(path, None, format!("not a valid safetensors file: {e}")))?;
-    let metadata: Metadata = header.metadata().clone().unwrap_or_default();
+    let (tensors, metadata) = parse(path, &bytes)?;
     let len: usize = meta(path, &metadata, "len")?;
     let next: usize = meta(path, &metadata, "next")?;
     let mut arrays = Vec::new();
