@@ -358,7 +358,11 @@ impl HerTrainer {
                     let updates = self.config.updates_per_episode * episodes_per_collect;
                     totals.merge(&self.optimise(updates, &mut sample, &mut batch, &mut inputs));
                     if INTERRUPTED.load(Ordering::SeqCst) {
-                        progress.message("interrupted: the last complete epoch's checkpoint is kept");
+                        progress.message(if self.epoch == 0 {
+                            "interrupted before the first epoch ended: no checkpoint yet"
+                        } else {
+                            "interrupted: the last complete epoch's checkpoint is kept"
+                        });
                         return Ok(());
                     }
                 }
