@@ -43,8 +43,10 @@ impl PickPlaceExpert {
         self.steps_in_phase = 0;
     }
 
-    /// The action for this observation (25-vector layout of the object tasks).
-    pub fn act(&mut self, obs: &GoalObservation) -> [f32; 4] {
+}
+
+impl Expert for PickPlaceExpert {
+    fn act(&mut self, obs: &GoalObservation) -> [f32; 4] {
         let grip = &obs.observation[0..3];
         let object = [obs.observation[3], obs.observation[4], obs.observation[5]];
         if self.phase == PickPhase::Above {
@@ -106,9 +108,8 @@ mod push {
     pub const REAPPROACH_MIN: f32 = 0.03;
 }
 
-impl PushExpert {
-    /// The action for this observation.
-    pub fn act(&mut self, obs: &GoalObservation) -> [f32; 4] {
+impl Expert for PushExpert {
+    fn act(&mut self, obs: &GoalObservation) -> [f32; 4] {
         use push::*;
         let grip = &obs.observation[0..3];
         let object = &obs.observation[3..6];
@@ -165,20 +166,8 @@ impl PushExpert {
 
 /// A scripted policy over whole episodes.
 pub trait Expert: Default {
-    /// The action for this observation.
-    fn action(&mut self, obs: &GoalObservation) -> [f32; 4];
-}
-
-impl Expert for PickPlaceExpert {
-    fn action(&mut self, obs: &GoalObservation) -> [f32; 4] {
-        self.act(obs)
-    }
-}
-
-impl Expert for PushExpert {
-    fn action(&mut self, obs: &GoalObservation) -> [f32; 4] {
-        self.act(obs)
-    }
+    /// The action for this observation (25-vector layout of the object tasks).
+    fn act(&mut self, obs: &GoalObservation) -> [f32; 4];
 }
 
 /// Runs a fresh expert for one episode from `seed`; returns the actions it took and whether the episode
@@ -189,7 +178,7 @@ pub fn run_episode<E: Expert>(env: &mut FetchEnv, seed: u64) -> (Vec<[f32; 4]>, 
     let mut actions = Vec::with_capacity(env.max_episode_steps());
     let mut success = false;
     for _ in 0..env.max_episode_steps() {
-        let action = expert.action(&obs);
+        let action = expert.act(&obs);
         let step = env.step(&action);
         actions.push(action);
         success = step.info.is_success;

@@ -147,7 +147,7 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
                     "eval {}/{evals} mean_return {mean_return:.1} env_steps {} wall_s {wall:.1}",
                     self.evaluations, self.env_steps
                 ));
-                progress.tick(self.evaluations, 0, 1);
+                progress.tick(self.evaluations, 0);
                 totals = UpdateTotals::default();
             }
             if crate::her::INTERRUPTED.load(Ordering::SeqCst) {

@@ -366,7 +366,7 @@ impl HerTrainer {
                         return Ok(());
                     }
                 }
-                progress.tick(self.epoch, cycle + 1, self.config.cycles_per_epoch);
+                progress.tick(self.epoch, cycle + 1);
             }
             let (success, mean_return) = timed(&mut self.profile.evaluation, || {
                 evaluate(&self.agent, self.kind, self.config.eval_episodes, self.config.threads, EVAL_SEED_BASE)

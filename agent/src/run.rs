@@ -189,7 +189,7 @@ impl Progress {
     }
 
     /// One unit of `epoch` done.
-    pub fn tick(&mut self, epoch: usize, unit: usize, _units: usize) {
+    pub fn tick(&mut self, epoch: usize, unit: usize) {
         if let Some(bar) = &self.bar {
             bar.set_position((epoch * self.units_per_epoch + unit) as u64);
         }

@@ -334,7 +334,6 @@ impl FetchEnv {
                 return Err(SimError::InvalidState("the goal must be finite".into()));
             }
         }
-        let initial = self.task.initial_gripper_pos;
         let object = if self.task.has_object {
             let sampled = self.sample_object_xy();
             Some(object_xy.unwrap_or(sampled))
@@ -346,7 +345,6 @@ impl FetchEnv {
         let object_pos = object.map(|xy| [xy[0], xy[1], self.height_offset]);
         self.scene = build_scene(&self.task, &self.physics, &self.object_model, &self.table_model, object_pos);
         self.elapsed_steps = 0;
-        debug_assert!(initial.iter().all(|v| v.is_finite()));
         Ok(self.observe())
     }
 
