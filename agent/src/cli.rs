@@ -460,7 +460,7 @@ fn train(task: &str, args: TrainArgs) -> CliResult<()> {
         let mut trainer = crate::flat::FlatTrainer::new(config.clone(), HalfCheetahEnv::new);
         let evaluations = config.steps / config.eval_every;
         let mut progress = Progress::new(evaluations, 1, 0);
-        let result = trainer.train(&run, &mut progress);
+        let result = crate::parallel::install(config.threads, || trainer.train(&run, &mut progress));
         progress.finish();
         return result.and_then(|()| write_curve(&run));
     }
@@ -474,7 +474,7 @@ fn train(task: &str, args: TrainArgs) -> CliResult<()> {
     }
     println!("run: {}", run.path().display());
     let mut progress = Progress::new(config.epochs, config.cycles_per_epoch, trainer.epoch());
-    let result = trainer.train(&run, &mut progress);
+    let result = crate::parallel::install(config.threads, || trainer.train(&run, &mut progress));
     progress.finish();
     println!("{}", trainer.profile().summary());
     result.and_then(|()| write_curve(&run))
@@ -511,7 +511,9 @@ fn eval(args: EvalArgs) -> CliResult<()> {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
     let mut agent = crate::her::GoalAgent::new(&config, probe.observation_dim(), probe.action_dim(), &mut rng);
     agent.load(&checkpoint)?;
-    let (success, mean_return) = crate::her::evaluate(&agent, kind, args.episodes as usize, all_cores(), args.seed);
+    let threads = all_cores();
+    let (success, mean_return) =
+        crate::parallel::install(threads, || crate::her::evaluate(&agent, kind, args.episodes as usize, threads, args.seed));
     println!("episodes: {}", args.episodes);
     println!("mean_return: {mean_return:.3}");
     println!("success_rate: {success:.3}");
@@ -690,13 +692,10 @@ fn bench_updates(args: BenchUpdatesArgs) -> CliResult<()> {
     if !(args.seconds.is_finite() && args.seconds > 0.0) {
         return Err(CliError(format!("--seconds must be positive, got {}", args.seconds)));
     }
-    let rate = crate::td3::bench_updates(
-        args.batch as usize,
-        args.obs_dim as usize,
-        args.action_dim as usize,
-        args.threads as usize,
-        args.seconds,
-    );
+    let threads = args.threads as usize;
+    let rate = crate::parallel::install(threads, || {
+        crate::td3::bench_updates(args.batch as usize, args.obs_dim as usize, args.action_dim as usize, threads, args.seconds)
+    });
     println!("batch: {}", args.batch);
     println!("threads: {}", args.threads);
     println!("updates_per_sec: {rate:.1}");

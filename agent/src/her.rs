@@ -10,6 +10,7 @@ use crate::checkpoint::{self, AgentState, CHECKPOINT_FILE};
 use crate::config::TrainConfig;
 use crate::error::{CliError, CliResult};
 use crate::normalizer::Normalizer;
+use crate::parallel;
 use crate::replay::{Episode, GoalBatch, HerBuffer, GOAL_DIM};
 use crate::run::{weights_finite, Progress, RunDir, UpdateTotals};
 use crate::td3::{Batch, Td3};
@@ -82,22 +83,6 @@ pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 /// Evaluation seeds are disjoint from training seeds and the same every epoch, so epochs compare.
 const EVAL_SEED_BASE: u64 = 1 << 40;
 
-/// Runs `f` over `items` on up to `threads` scoped threads, in contiguous chunks. The result does not
-/// depend on the thread count: each item owns its state.
-fn par_for_each<T: Send>(items: &mut [T], threads: usize, f: impl Fn(usize, &mut T) + Sync) {
-    if threads <= 1 || items.len() <= 1 {
-        items.iter_mut().enumerate().for_each(|(i, item)| f(i, item));
-        return;
-    }
-    let chunk = items.len().div_ceil(threads);
-    std::thread::scope(|scope| {
-        for (c, part) in items.chunks_mut(chunk).enumerate() {
-            let f = &f;
-            scope.spawn(move || part.iter_mut().enumerate().for_each(|(i, item)| f(c * chunk + i, item)));
-        }
-    });
-}
-
 /// One environment of the rollout, with its own generator for exploration.
 struct Worker {
     env: FetchEnv,
@@ -121,7 +106,7 @@ pub fn evaluate(agent: &GoalAgent, kind: TaskKind, episodes: usize, threads: usi
     for _ in 0..horizon {
         let observations: Vec<GoalObservation> = envs.iter().map(|e| e.1.clone()).collect();
         let actions = agent.act(&observations);
-        par_for_each(&mut envs, threads, |i, (env, obs, ret, success)| {
+        parallel::for_each_mut(&mut envs, threads > 1, |i, (env, obs, ret, success)| {
             let step = env.step(&actions[i * 4..(i + 1) * 4]);
             *ret += step.reward as f64;
             *success = step.info.is_success;
@@ -265,7 +250,7 @@ impl HerTrainer {
                 let observations: Vec<GoalObservation> = self.workers.iter().map(|w| w.obs.clone()).collect();
                 timed(&mut policy_time, || self.agent.act(&observations))
             };
-            par_for_each(&mut self.workers, self.config.threads, |i, w| {
+            parallel::for_each_mut(&mut self.workers, self.config.threads > 1, |i, w| {
                 let action: [f32; 4] = std::array::from_fn(|j| {
                     if random {
                         w.rng.random_range(-max_action..max_action)

@@ -13,6 +13,7 @@ pub mod her;
 pub mod nn;
 pub mod plot;
 pub mod normalizer;
+pub mod parallel;
 pub mod replay;
 pub mod replay_html;
 pub mod rollout;

@@ -11,7 +11,7 @@
 //! # Parallelism
 //! The batch is always processed as two row halves (targets and the actor step) and the two
 //! critics as two independent jobs; [`Td3::set_threads`] only decides whether the two halves/jobs
-//! run on two scoped threads or one after the other. The arithmetic is the same either way, so
+//! run in parallel on the current rayon pool ([`crate::parallel`]) or one after the other. The arithmetic is the same either way, so
 //! results are bitwise identical for any thread count.
 //!
 //! Two levels of threading exist and should not be stacked: this coarse split, and
@@ -21,6 +21,7 @@
 //! (and sgemm splits the products itself when the variable is unset or > 1).
 
 use crate::nn::{Activation, Adam, Mlp, NnError, Workspace};
+use crate::parallel;
 use rand::{Rng, RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
@@ -234,26 +235,6 @@ pub struct Td3 {
     scratch: Scratch,
 }
 
-/// Runs `a` and `b`, on two scoped threads when `parallel`, else one after the other.
-fn run2<A, B, RA, RB>(parallel: bool, a: A, b: B) -> (RA, RB)
-where
-    A: FnOnce() -> RA + Send,
-    B: FnOnce() -> RB + Send,
-    RA: Send,
-    RB: Send,
-{
-    if parallel {
-        std::thread::scope(|s| {
-            let hb = s.spawn(b);
-            let ra = a();
-            (ra, hb.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
-        })
-    } else {
-        let ra = a();
-        (ra, b())
-    }
-}
-
 /// Writes `[obs | action]` rows into `out` (`[rows, obs_dim + action_dim]`).
 fn concat_rows(obs: &[f32], obs_dim: usize, actions: &[f32], action_dim: usize, out: &mut [f32]) {
     let w = obs_dim + action_dim;
@@ -455,7 +436,7 @@ impl Td3 {
                     }
                 }
             };
-            run2(parallel, || target_half(&mut h0[0], 0, cin0, y0), || target_half(&mut h1[0], half, cin1, y1));
+            parallel::join(parallel, || target_half(&mut h0[0], 0, cin0, y0), || target_half(&mut h1[0], half, cin1, y1));
         }
 
         // Line 13: one Adam step per critic on MSE(Q_i(s, a), y); the two critics are independent.
@@ -482,7 +463,7 @@ impl Td3 {
         } else {
             let (c1, o1, s1) = (&mut self.critic1, &mut self.critic1_opt, &mut s.c1);
             let (c2, o2, s2) = (&mut self.critic2, &mut self.critic2_opt, &mut s.c2);
-            run2(parallel, || critic_step(c1, o1, s1, crit_in, y), || critic_step(c2, o2, s2, crit_in, y))
+            parallel::join(parallel, || critic_step(c1, o1, s1, crit_in, y), || critic_step(c2, o2, s2, crit_in, y))
         };
         let mut stats = UpdateStats { critic_loss: loss1 + loss2, actor_loss: None, mean_q };
 
@@ -530,7 +511,7 @@ impl Td3 {
                 (sum_q, sq)
             };
             let ((q0, sq0), (q1, sq1)) =
-                run2(parallel, || actor_half(&mut h0[0], 0, cin0), || actor_half(&mut h1[0], half, cin1));
+                parallel::join(parallel, || actor_half(&mut h0[0], 0, cin0), || actor_half(&mut h1[0], half, cin1));
             // Sum the halves' gradients (always both, in the same order: thread-count independent).
             let (ga, gb) = (&mut h0[0].g_actor, &h1[0].g_actor);
             for (a, &b) in ga.iter_mut().zip(gb.iter()) {
