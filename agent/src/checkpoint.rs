@@ -6,6 +6,7 @@
 use crate::csvio::write_atomic;
 use crate::error::{CliError, CliResult};
 use crate::normalizer::Normalizer;
+use crate::replay::StoredBuffer;
 use crate::td3::Td3;
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use std::collections::HashMap;
@@ -172,8 +173,8 @@ pub fn load(path: &Path, td3: &mut Td3, normalizers: &mut [(&'static str, &mut N
 /// File name of the saved replay buffer inside a run folder (`--save-buffer`).
 pub const BUFFER_FILE: &str = "replay_buffer.safetensors";
 
-/// Writes a HER replay buffer atomically.
-pub fn save_buffer(path: &Path, buffer: &crate::replay::HerBuffer) -> CliResult<()> {
+/// Writes a replay buffer atomically.
+pub fn save_buffer(path: &Path, buffer: &impl StoredBuffer) -> CliResult<()> {
     let (arrays, len, next) = buffer.arrays();
     let bytes: Vec<(String, Vec<u8>)> = arrays.iter().map(|(n, v)| (n.to_string(), f32_bytes(v))).collect();
     let views: Vec<(String, TensorView)> = bytes
@@ -187,13 +188,13 @@ pub fn save_buffer(path: &Path, buffer: &crate::replay::HerBuffer) -> CliResult<
 }
 
 /// Reads a replay buffer written by [`save_buffer`] into `buffer` (built with the run's configuration).
-pub fn load_buffer(path: &Path, buffer: &mut crate::replay::HerBuffer) -> CliResult<()> {
+pub fn load_buffer<B: StoredBuffer>(path: &Path, buffer: &mut B) -> CliResult<()> {
     let bytes = std::fs::read(path).map_err(|e| CliError::file(path, None, format!("cannot read replay buffer: {e}")))?;
     let (tensors, metadata) = parse(path, &bytes)?;
     let len: usize = meta(path, &metadata, "len")?;
     let next: usize = meta(path, &metadata, "next")?;
     let mut arrays = Vec::new();
-    for name in ["obs", "achieved", "goals", "actions"] {
+    for &name in B::ARRAYS {
         let view = tensors.tensor(name).map_err(|_| CliError::file(path, None, format!("replay buffer lacks '{name}'")))?;
         arrays.push((name, read_f32(path, &view, name)?));
     }

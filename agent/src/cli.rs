@@ -333,6 +333,12 @@ struct TrainArgs {
     /// L2 penalty on actions in the actor loss [0].
     #[arg(long)]
     action_l2: Option<f32>,
+    /// Clip TD targets to [-1/(1-gamma), 0], the return range of -1/0 rewards [on for goal tasks]
+    #[arg(long)]
+    clip_target: Option<bool>,
+    /// Probability of a uniformly random exploration action [0.3 for goal tasks, 0 otherwise]
+    #[arg(long)]
+    random_action_prob: Option<f32>,
     /// Normaliser eps [0.01].
     #[arg(long)]
     norm_eps: Option<f32>,
@@ -409,6 +415,8 @@ fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> CliR
     set(&mut td3.policy_delay, args.policy_delay, "--policy-delay", strict)?;
     set(&mut td3.exploration_noise, args.exploration_noise, "--exploration-noise", strict)?;
     set(&mut td3.action_l2, args.action_l2, "--action-l2", strict)?;
+    set(&mut td3.clip_target, args.clip_target, "--clip-target", strict)?;
+    set(&mut td3.random_action_prob, args.random_action_prob, "--random-action-prob", strict)?;
     set(&mut config.norm_eps, args.norm_eps, "--norm-eps", strict)?;
     set(&mut config.norm_clip, args.norm_clip, "--norm-clip", strict)?;
     set(&mut config.save_buffer, args.save_buffer.then_some(true), "--save-buffer", strict)?;
@@ -452,21 +460,24 @@ fn train(task: &str, args: TrainArgs) -> CliResult<()> {
         }
     };
     let _ = ctrlc::set_handler(|| crate::her::INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst));
+    let checkpoint = run.path().join(crate::checkpoint::CHECKPOINT_FILE);
     if task == "half-cheetah" {
+        let mut trainer = crate::flat::FlatTrainer::new(config.clone(), HalfCheetahEnv::new);
         if resuming {
-            return Err(CliError("--resume is not supported for half-cheetah runs yet".into()));
+            if checkpoint.exists() {
+                trainer.restore(&checkpoint)?;
+            }
+            run.truncate_progress(trainer.evaluations())?;
         }
         println!("run: {}", run.path().display());
-        let mut trainer = crate::flat::FlatTrainer::new(config.clone(), HalfCheetahEnv::new);
         let evaluations = config.steps / config.eval_every;
-        let mut progress = Progress::new(evaluations, 1, 0);
+        let mut progress = Progress::new(evaluations, 1, trainer.evaluations());
         let result = crate::parallel::install(config.threads, || trainer.train(&run, &mut progress));
         progress.finish();
         return result.and_then(|()| write_curve(&run));
     }
     let mut trainer = crate::her::HerTrainer::new(config.clone())?;
     if resuming {
-        let checkpoint = run.path().join(crate::checkpoint::CHECKPOINT_FILE);
         if checkpoint.exists() {
             trainer.restore(&checkpoint)?;
         }

@@ -124,6 +124,10 @@ impl TrainConfig {
                 return Err(format!("{flag} must be positive, got {value}"));
             }
         }
+        let p = self.td3.random_action_prob;
+        if !(0.0..=1.0).contains(&p) {
+            return Err(format!("--random-action-prob must be in [0, 1], got {p}"));
+        }
         if !(self.norm_eps > 0.0 && self.norm_clip > 0.0) {
             return Err("--norm-eps and --norm-clip must be positive".into());
         }

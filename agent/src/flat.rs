@@ -52,6 +52,8 @@ pub struct FlatTrainer<E: Env<Observation = Vec<f32>>, F: Fn() -> E> {
     env_steps: u64,
     updates: u64,
     evaluations: usize,
+    /// Wall time of the run when its checkpoint was written (resumed runs continue the clock).
+    wall_at_checkpoint: Option<f64>,
 }
 
 impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
@@ -76,6 +78,7 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
             env_steps: 0,
             updates: 0,
             evaluations: 0,
+            wall_at_checkpoint: None,
         }
     }
 
@@ -89,8 +92,35 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
         self.evaluations
     }
 
-    fn metadata(&self) -> checkpoint::Metadata {
-        checkpoint::run_metadata(&self.config, self.evaluations, self.env_steps, self.episodes, self.updates, &self.rng)
+    fn metadata(&self, wall: f64) -> checkpoint::Metadata {
+        let mut m = checkpoint::run_metadata(&self.config, self.evaluations, self.env_steps, self.episodes, self.updates, &self.rng);
+        m.insert("episode_steps".into(), self.episode_steps.to_string());
+        m.insert("wall_s".into(), format!("{wall:?}"));
+        m
+    }
+
+    /// Restores a run from the checkpoint of its last evaluation (weights, optimisers, counters,
+    /// generator) and, with `save_buffer`, its replay buffer; otherwise the buffer starts empty.
+    ///
+    /// The environment is not in the checkpoint: a checkpoint taken on an episode boundary (the
+    /// default, `eval_every` a multiple of the 1,000-step episode) continues exactly; one taken
+    /// mid-episode restarts that episode from its reset.
+    pub fn restore(&mut self, path: &std::path::Path) -> CliResult<()> {
+        let metadata = checkpoint::load(path, &mut self.td3, &mut [])?;
+        self.evaluations = checkpoint::meta(path, &metadata, "epoch")?;
+        self.env_steps = checkpoint::meta(path, &metadata, "env_steps")?;
+        self.episodes = checkpoint::meta(path, &metadata, "episodes")?;
+        self.updates = checkpoint::meta(path, &metadata, "updates")?;
+        self.wall_at_checkpoint = Some(checkpoint::meta(path, &metadata, "wall_s")?);
+        let rng = metadata.get("rng").ok_or_else(|| CliError::file(path, None, "checkpoint lacks 'rng'"))?;
+        self.rng = serde_json::from_str(rng).map_err(|_| CliError::file(path, None, "checkpoint has a malformed 'rng'"))?;
+        self.episode_steps = 0;
+        self.obs = self.env.reset(Some(self.config.seed.wrapping_add(self.episodes)));
+        let buffer = path.with_file_name(checkpoint::BUFFER_FILE);
+        if self.config.save_buffer && buffer.exists() {
+            checkpoint::load_buffer(&buffer, &mut self.buffer)?;
+        }
+        Ok(())
     }
 
     /// Trains to `config.steps` environment steps.
@@ -101,6 +131,7 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
         let noise = self.config.td3.exploration_noise * max_action;
         let mut batch = Batch::new(self.config.batch_size, obs_dim, action_dim);
         let started = Instant::now();
+        let wall_before = self.wall_at_checkpoint.unwrap_or(run.elapsed_before());
         let mut totals = UpdateTotals::default();
         while (self.env_steps as usize) < self.config.steps {
             let action: Vec<f32> = if (self.env_steps as usize) < self.config.random_steps {
@@ -132,7 +163,7 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
             if self.env_steps as usize % self.config.eval_every == 0 {
                 let mean_return = evaluate(&self.td3, &self.make_env, self.config.eval_episodes, EVAL_SEED_BASE);
                 self.evaluations += 1;
-                let wall = run.elapsed_before() + started.elapsed().as_secs_f64();
+                let wall = wall_before + started.elapsed().as_secs_f64();
                 let row = totals.progress_row(self.evaluations, self.env_steps, self.updates, f64::NAN, mean_return, wall);
                 if !(totals.finite() && weights_finite(&self.td3)) {
                     return Err(CliError(format!(
@@ -140,7 +171,12 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
                         self.evaluations
                     )));
                 }
-                checkpoint::save(&run.path().join(CHECKPOINT_FILE), &AgentState { td3: &self.td3, normalizers: vec![] }, self.metadata())?;
+                if self.config.save_buffer {
+                    // Written before the checkpoint: a checkpoint never refers to an older buffer.
+                    checkpoint::save_buffer(&run.path().join(checkpoint::BUFFER_FILE), &self.buffer)?;
+                }
+                let state = AgentState { td3: &self.td3, normalizers: vec![] };
+                checkpoint::save(&run.path().join(CHECKPOINT_FILE), &state, self.metadata(wall))?;
                 run.append_progress(&row)?;
                 let evals = self.config.steps / self.config.eval_every;
                 progress.message(&format!(
@@ -151,6 +187,7 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
                 totals = UpdateTotals::default();
             }
             if crate::her::INTERRUPTED.load(Ordering::SeqCst) {
+                // The environment's mid-episode state is not checkpointed (see `restore`).
                 progress.message("interrupted: the last evaluation's checkpoint is kept");
                 return Ok(());
             }

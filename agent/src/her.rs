@@ -177,6 +177,13 @@ pub struct HerTrainer {
     episodes: u64,
     updates: u64,
     epoch: usize,
+    /// Position inside the unfinished epoch: collections done, their update totals and unstable
+    /// episodes (non-zero only between a Ctrl-C checkpoint and the end of that epoch).
+    epoch_collects: usize,
+    epoch_totals: UpdateTotals,
+    epoch_unstable: usize,
+    /// Wall time of the run when its checkpoint was written (resumed runs continue the clock).
+    wall_at_checkpoint: Option<f64>,
     profile: Profile,
 }
 
@@ -214,6 +221,10 @@ impl HerTrainer {
             episodes: 0,
             updates: 0,
             epoch: 0,
+            epoch_collects: 0,
+            epoch_totals: UpdateTotals::default(),
+            epoch_unstable: 0,
+            wall_at_checkpoint: None,
             profile: Profile::default(),
             config,
         })
@@ -229,6 +240,7 @@ impl HerTrainer {
         let random = self.env_steps < self.config.random_steps as u64;
         let noise = self.config.td3.exploration_noise * self.config.td3.max_action;
         let max_action = self.config.td3.max_action;
+        let random_prob = self.config.td3.random_action_prob;
         let horizon = self.workers[0].env.max_episode_steps();
         let physics_start = Instant::now();
         for (i, w) in self.workers.iter_mut().enumerate() {
@@ -251,8 +263,11 @@ impl HerTrainer {
                 timed(&mut policy_time, || self.agent.act(&observations))
             };
             parallel::for_each_mut(&mut self.workers, self.config.threads > 1, |i, w| {
+                // Algorithm 1 line 6 (a = clip(pi(s) + N(0, sigma))), or with probability
+                // `random_action_prob` a uniform action, as baselines' HER explores.
+                let uniform = random || (random_prob > 0.0 && w.rng.random::<f32>() < random_prob);
                 let action: [f32; 4] = std::array::from_fn(|j| {
-                    if random {
+                    if uniform {
                         w.rng.random_range(-max_action..max_action)
                     } else {
                         let n: f32 = w.rng.sample(StandardNormal);
@@ -322,42 +337,82 @@ impl HerTrainer {
         totals
     }
 
-    fn metadata(&self) -> checkpoint::Metadata {
-        checkpoint::run_metadata(&self.config, self.epoch, self.env_steps, self.episodes, self.updates, &self.rng)
+    fn metadata(&self, wall: f64) -> checkpoint::Metadata {
+        let mut m = checkpoint::run_metadata(&self.config, self.epoch, self.env_steps, self.episodes, self.updates, &self.rng);
+        m.insert("epoch_collects".into(), self.epoch_collects.to_string());
+        m.insert("epoch_unstable".into(), self.epoch_unstable.to_string());
+        m.insert("epoch_totals".into(), serde_json::to_string(&self.epoch_totals).expect("totals serialise"));
+        m.insert("wall_s".into(), format!("{wall:?}"));
+        m
     }
 
-    /// Trains from the current epoch to `config.epochs`, logging to `run` after each epoch.
+    /// Writes the replay buffer (with `save_buffer`) and then the checkpoint.
+    fn save(&mut self, run: &RunDir, wall: f64) -> CliResult<()> {
+        let checkpoint_start = Instant::now();
+        if self.config.save_buffer {
+            // Written before the checkpoint: a checkpoint never refers to an older buffer.
+            checkpoint::save_buffer(&run.path().join(checkpoint::BUFFER_FILE), &self.buffer)?;
+        }
+        checkpoint::save(&run.path().join(CHECKPOINT_FILE), &self.agent.state(), self.metadata(wall))?;
+        self.profile.checkpoint += checkpoint_start.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// Ctrl-C: checkpoints the unfinished epoch where it stands, so `--resume` continues from this
+    /// cycle, unless the weights went non-finite (then the last good checkpoint stays).
+    fn save_interrupted(&mut self, run: &RunDir, progress: &Progress, wall: f64) -> CliResult<()> {
+        if !(self.epoch_totals.finite() && weights_finite(&self.agent.td3)) {
+            progress.message("interrupted with non-finite weights: the last good checkpoint is kept");
+            return Ok(());
+        }
+        self.save(run, wall)?;
+        progress.message(&format!(
+            "interrupted: checkpoint saved in epoch {} after {} of {} cycles; --resume {} continues from there",
+            self.epoch + 1,
+            self.epoch_collects / self.collects_per_cycle(),
+            self.config.cycles_per_epoch,
+            run.path().display()
+        ));
+        Ok(())
+    }
+
+    /// Lockstep collections of `envs` episodes that make up one cycle of `episodes_per_cycle`.
+    fn collects_per_cycle(&self) -> usize {
+        self.config.episodes_per_cycle.div_ceil(self.workers.len())
+    }
+
+    /// Trains from the current position to `config.epochs`, logging to `run` after each epoch.
     pub fn train(&mut self, run: &RunDir, progress: &mut Progress) -> CliResult<()> {
         let mut sample = GoalBatch::default();
         let mut batch = Batch::new(self.config.batch_size, self.agent.obs_dim + GOAL_DIM, 4);
         let mut inputs = Vec::new();
         let started = Instant::now();
-        let episodes_per_collect = self.workers.len();
-        let collects_per_cycle = self.config.episodes_per_cycle.div_ceil(episodes_per_collect);
+        let wall_before = self.wall_at_checkpoint.unwrap_or(run.elapsed_before());
+        let wall_now = || wall_before + started.elapsed().as_secs_f64();
+        let collects_per_cycle = self.collects_per_cycle();
+        let collects_per_epoch = self.config.cycles_per_epoch * collects_per_cycle;
+        let updates = self.config.updates_per_episode * self.workers.len();
         while self.epoch < self.config.epochs {
-            let mut totals = UpdateTotals::default();
-            let mut unstable = 0;
-            for cycle in 0..self.config.cycles_per_epoch {
-                for _ in 0..collects_per_cycle {
-                    unstable += self.collect();
-                    let updates = self.config.updates_per_episode * episodes_per_collect;
-                    totals.merge(&self.optimise(updates, &mut sample, &mut batch, &mut inputs));
-                    if INTERRUPTED.load(Ordering::SeqCst) {
-                        progress.message(if self.epoch == 0 {
-                            "interrupted before the first epoch ended: no checkpoint yet"
-                        } else {
-                            "interrupted: the last complete epoch's checkpoint is kept"
-                        });
-                        return Ok(());
-                    }
+            while self.epoch_collects < collects_per_epoch {
+                self.epoch_unstable += self.collect();
+                let totals = self.optimise(updates, &mut sample, &mut batch, &mut inputs);
+                self.epoch_totals.merge(&totals);
+                self.epoch_collects += 1;
+                if self.epoch_collects.is_multiple_of(collects_per_cycle) {
+                    progress.tick(self.epoch, self.epoch_collects / collects_per_cycle);
                 }
-                progress.tick(self.epoch, cycle + 1);
+                if INTERRUPTED.load(Ordering::SeqCst) {
+                    return self.save_interrupted(run, progress, wall_now());
+                }
             }
             let (success, mean_return) = timed(&mut self.profile.evaluation, || {
                 evaluate(&self.agent, self.kind, self.config.eval_episodes, self.config.threads, EVAL_SEED_BASE)
             });
             self.epoch += 1;
-            let wall = run.elapsed_before() + started.elapsed().as_secs_f64();
+            let wall = wall_now();
+            let totals = std::mem::take(&mut self.epoch_totals);
+            let unstable = std::mem::take(&mut self.epoch_unstable);
+            self.epoch_collects = 0;
             let row = totals.progress_row(self.epoch, self.env_steps, self.updates, success, mean_return, wall);
             if !(totals.finite() && weights_finite(&self.agent.td3)) {
                 return Err(CliError(format!(
@@ -366,14 +421,8 @@ impl HerTrainer {
                     self.epoch - 1
                 )));
             }
-            let checkpoint_start = Instant::now();
-            if self.config.save_buffer {
-                // Written before the checkpoint: a checkpoint never refers to an older buffer.
-                checkpoint::save_buffer(&run.path().join(checkpoint::BUFFER_FILE), &self.buffer)?;
-            }
-            checkpoint::save(&run.path().join(CHECKPOINT_FILE), &self.agent.state(), self.metadata())?;
+            self.save(run, wall)?;
             run.append_progress(&row)?;
-            self.profile.checkpoint += checkpoint_start.elapsed().as_secs_f64();
             progress.epoch_done(self.epoch, self.config.epochs, success, mean_return, self.env_steps, wall, unstable);
         }
         Ok(())
@@ -389,6 +438,18 @@ impl HerTrainer {
         self.updates = checkpoint::meta(path, &metadata, "updates")?;
         let rng = metadata.get("rng").ok_or_else(|| CliError::file(path, None, "checkpoint lacks 'rng'"))?;
         self.rng = serde_json::from_str(rng).map_err(|_| CliError::file(path, None, "checkpoint has a malformed 'rng'"))?;
+        // Checkpoints of an epoch's end carry a zero position; those before this key existed too.
+        if metadata.contains_key("epoch_collects") {
+            self.epoch_collects = checkpoint::meta(path, &metadata, "epoch_collects")?;
+            self.epoch_unstable = checkpoint::meta(path, &metadata, "epoch_unstable")?;
+            let totals = metadata.get("epoch_totals").map(String::as_str).unwrap_or("");
+            self.epoch_totals = serde_json::from_str(totals)
+                .map_err(|_| CliError::file(path, None, "checkpoint has a malformed 'epoch_totals'"))?;
+            self.wall_at_checkpoint = Some(checkpoint::meta(path, &metadata, "wall_s")?);
+            if self.epoch_collects > self.config.cycles_per_epoch * self.collects_per_cycle() {
+                return Err(CliError::file(path, None, "checkpoint's position lies past the end of its epoch"));
+            }
+        }
         let buffer = path.with_file_name(checkpoint::BUFFER_FILE);
         if self.config.save_buffer && buffer.exists() {
             checkpoint::load_buffer(&buffer, &mut self.buffer)?;

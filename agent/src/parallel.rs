@@ -4,8 +4,8 @@
 //! Why a long-lived pool and not scoped threads: a TD3 update forks three times and lasts a few
 //! milliseconds, and a rollout step forks once per 50 µs of physics. Spawning a thread per fork was
 //! measured on this 2-vCPU machine to leave the second core idle a third of the time (`perf stat`:
-//! 1.26 CPUs used, hundreds of migrations per second) because each new thread starts on its
-//! parent's core and is migrated later. Rayon's workers stay put and spin briefly before sleeping.
+//! 1.26 CPUs used, 594 migrations in 10 s of training), as new threads start on their parent's core
+//! and are migrated later; with this pool, 1.91 CPUs and 7 migrations in 21 s. Rayon's workers stay put and spin briefly before sleeping.
 //!
 //! Every split here is fixed by the data, never by the thread count, so results are bitwise the
 //! same for any `--threads` (the determinism promise of `progress.csv`).

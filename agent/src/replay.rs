@@ -171,9 +171,29 @@ impl HerBuffer {
     }
 }
 
-impl HerBuffer {
-    /// The stored data as named `f32` arrays plus the ring's `(len, next)`, for checkpoints.
-    pub fn arrays(&self) -> (Vec<(&'static str, &[f32])>, usize, usize) {
+/// A replay buffer that `--save-buffer` writes and `--resume` reads back: its data as named `f32`
+/// arrays plus the ring's `(len, next)`.
+pub trait StoredBuffer {
+    /// The array names, as [`StoredBuffer::arrays`] returns them.
+    const ARRAYS: &'static [&'static str];
+    /// The stored data and the ring's `(len, next)`.
+    fn arrays(&self) -> (Vec<(&'static str, &[f32])>, usize, usize);
+    /// Restores what [`StoredBuffer::arrays`] returned; `Err` says what does not fit this buffer.
+    fn restore(&mut self, arrays: Vec<(&str, Vec<f32>)>, len: usize, next: usize) -> Result<(), String>;
+}
+
+/// Checks a saved ring position against a capacity (in the buffer's own units).
+fn check_ring(len: usize, next: usize, capacity: usize, unit: &str) -> Result<(), String> {
+    if len > capacity || next >= capacity || (len < capacity && next != len) {
+        return Err(format!("ring position {next} / length {len} does not fit a capacity of {capacity} {unit}"));
+    }
+    Ok(())
+}
+
+impl StoredBuffer for HerBuffer {
+    const ARRAYS: &'static [&'static str] = &["obs", "achieved", "goals", "actions"];
+
+    fn arrays(&self) -> (Vec<(&'static str, &[f32])>, usize, usize) {
         (
             vec![("obs", &self.obs), ("achieved", &self.achieved), ("goals", &self.goals), ("actions", &self.actions)],
             self.len,
@@ -181,12 +201,9 @@ impl HerBuffer {
         )
     }
 
-    /// Restores what [`HerBuffer::arrays`] returned; `Err` says what does not fit this buffer's shape.
-    pub fn restore(&mut self, arrays: Vec<(&str, Vec<f32>)>, len: usize, next: usize) -> Result<(), String> {
+    fn restore(&mut self, arrays: Vec<(&str, Vec<f32>)>, len: usize, next: usize) -> Result<(), String> {
         let (t, o, a) = (self.horizon, self.obs_dim, self.action_dim);
-        if len > self.capacity || next >= self.capacity || (len < self.capacity && next != len) {
-            return Err(format!("ring position {next} / length {len} does not fit a capacity of {} episodes", self.capacity));
-        }
+        check_ring(len, next, self.capacity, "episodes")?;
         for (name, data) in arrays {
             let per_episode = match name {
                 "obs" => (t + 1) * o,
@@ -284,6 +301,50 @@ impl TransitionBuffer {
             batch.rewards[i] = self.rewards[j];
             batch.not_done[i] = self.not_done[j];
         }
+    }
+}
+
+impl StoredBuffer for TransitionBuffer {
+    const ARRAYS: &'static [&'static str] = &["obs", "actions", "rewards", "next_obs", "not_done"];
+
+    fn arrays(&self) -> (Vec<(&'static str, &[f32])>, usize, usize) {
+        (
+            vec![
+                ("obs", &self.obs),
+                ("actions", &self.actions),
+                ("rewards", &self.rewards),
+                ("next_obs", &self.next_obs),
+                ("not_done", &self.not_done),
+            ],
+            self.len,
+            self.next,
+        )
+    }
+
+    fn restore(&mut self, arrays: Vec<(&str, Vec<f32>)>, len: usize, next: usize) -> Result<(), String> {
+        check_ring(len, next, self.capacity, "transitions")?;
+        // The ring grows by pushing, so a saved one holds `len` rows (all of them once full).
+        for (name, data) in arrays {
+            let width = match name {
+                "obs" | "next_obs" => self.obs_dim,
+                "actions" => self.action_dim,
+                "rewards" | "not_done" => 1,
+                _ => return Err(format!("unknown array '{name}'")),
+            };
+            if data.len() != len * width {
+                return Err(format!("array '{name}' holds {} values, {len} transitions need {}", data.len(), len * width));
+            }
+            match name {
+                "obs" => self.obs = data,
+                "next_obs" => self.next_obs = data,
+                "actions" => self.actions = data,
+                "rewards" => self.rewards = data,
+                _ => self.not_done = data,
+            }
+        }
+        self.len = len;
+        self.next = next;
+        Ok(())
     }
 }
 

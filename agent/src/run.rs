@@ -20,7 +20,7 @@ pub const PROGRESS_FILE: &str = "progress.csv";
 
 /// Sums of what the updates of one epoch (or evaluation period) measured: the loss columns of
 /// `progress.csv`.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub struct UpdateTotals {
     critic: f64,
     actor: f64,

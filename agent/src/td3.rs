@@ -68,6 +68,14 @@ pub struct Td3Config {
     /// Coefficient of `mean((pi(s) / max_action)^2)` added to the actor loss; baselines' HER uses
     /// 1.0 to keep actions off the tanh saturation, TD3 none (0.0).
     pub action_l2: f32,
+    /// Clip each target y to `[-1 / (1 - discount), 0]`, the range of discounted returns of rewards
+    /// in [-1, 0] (baselines' HER `clip_return`): for the sparse goal tasks, whose early critics
+    /// otherwise overshoot. Off for other rewards.
+    pub clip_target: bool,
+    /// Probability that an exploration action is drawn uniformly from the action box instead of
+    /// from the noisy policy (baselines' HER `random_eps`: 0.3; TD3: 0). Applied per action in the
+    /// goal-task rollouts, after the random start.
+    pub random_action_prob: f32,
     /// TD3 or the DDPG baseline.
     pub algo: Algo,
 }
@@ -86,6 +94,8 @@ impl Default for Td3Config {
             exploration_noise: 0.1,
             max_action: 1.0,
             action_l2: 0.0,
+            clip_target: false,
+            random_action_prob: 0.0,
             algo: Algo::Td3,
         }
     }
@@ -408,6 +418,9 @@ impl Td3 {
             let (y0, y1) = s.y.split_at_mut(half);
             let (actor_t, c1t, c2t) = (&self.actor_target, &self.critic1_target, &self.critic2_target);
             let discount = cfg.discount;
+            // With rewards in [-1, 0], y lies in [-1 / (1 - discount), 0].
+            let (y_min, y_max) =
+                if cfg.clip_target { (-1.0 / (1.0 - discount), 0.0) } else { (f32::NEG_INFINITY, f32::INFINITY) };
             let target_half = |h: &mut Half, r0: usize, cin: &mut [f32], y: &mut [f32]| {
                 let rows = y.len();
                 if rows == 0 {
@@ -427,12 +440,12 @@ impl Td3 {
                 let nd = &batch.not_done[r0..r0 + rows];
                 if ddpg {
                     for i in 0..rows {
-                        y[i] = r[i] + nd[i] * discount * q1[i];
+                        y[i] = (r[i] + nd[i] * discount * q1[i]).clamp(y_min, y_max);
                     }
                 } else {
                     let q2 = c2t.forward(cin, rows, &mut h.ws_c2_t);
                     for i in 0..rows {
-                        y[i] = r[i] + nd[i] * discount * q1[i].min(q2[i]);
+                        y[i] = (r[i] + nd[i] * discount * q1[i].min(q2[i])).clamp(y_min, y_max);
                     }
                 }
             };

@@ -1,5 +1,6 @@
-//! A real training process killed with SIGKILL in the middle of an epoch, then resumed with `--resume`:
-//! the run ends with every epoch once in `progress.csv` and a loadable checkpoint.
+//! A real training process killed with SIGKILL in the middle of an epoch (or stopped with Ctrl-C), then
+//! resumed with `--resume`: the run ends with every epoch once in `progress.csv` and a loadable
+//! checkpoint, and with `--save-buffer` with the same weights as an uninterrupted run.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -23,8 +24,23 @@ fn progress_rows(dir: &Path) -> Vec<String> {
         .unwrap_or_default()
 }
 
+fn small_cheetah(out: &Path) -> Command {
+    let mut cmd = Command::new(AGENT);
+    cmd.stdout(std::process::Stdio::null());
+    cmd.args(["half-cheetah", "--steps", "3000", "--eval-every", "1000", "--random-steps", "500"])
+        .args(["--batch-size", "32", "--hidden", "32,32", "--eval-episodes", "1", "--threads", "1", "--seed", "4"])
+        .arg("--out")
+        .arg(out);
+    cmd
+}
+
 /// Starts `cmd`, waits for its first `progress.csv` row and kills it with SIGKILL while epoch 2 runs.
-fn kill_after_first_epoch(mut cmd: Command) {
+fn kill_after_first_epoch(cmd: Command) {
+    stop_after_first_epoch(cmd, libc::SIGKILL);
+}
+
+/// Starts `cmd`, waits for its first `progress.csv` row and sends it `signal`; waits for it to end.
+fn stop_after_first_epoch(mut cmd: Command, signal: i32) -> std::process::ExitStatus {
     let out = cmd.get_args().skip_while(|a| *a != "--out").nth(1).map(PathBuf::from).expect("--out");
     let mut child = cmd.spawn().unwrap();
     let start = Instant::now();
@@ -35,9 +51,67 @@ fn kill_after_first_epoch(mut cmd: Command) {
         }
         std::thread::sleep(Duration::from_millis(5));
     }
-    child.kill().unwrap();
-    child.wait().unwrap();
-    assert!(progress_rows(&out).len() < 3, "killed after the run ended");
+    // SAFETY: signalling our own child, which has not been waited for (its pid is still ours).
+    assert_eq!(unsafe { libc::kill(child.id() as i32, signal) }, 0);
+    let status = child.wait().unwrap();
+    assert!(progress_rows(&out).len() < 3, "stopped after the run ended");
+    status
+}
+
+fn weights(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let bytes = std::fs::read(dir.join("checkpoint.safetensors")).unwrap();
+    let tensors = safetensors::SafeTensors::deserialize(&bytes).unwrap();
+    let mut names: Vec<String> = tensors.names().into_iter().map(str::to_string).collect();
+    names.sort();
+    names.into_iter().map(|n| (n.clone(), tensors.tensor(&n).unwrap().data().to_vec())).collect()
+}
+
+fn resume(task: &str, dir: &Path) {
+    let status = Command::new(AGENT).args([task, "--resume"]).arg(dir).stdout(std::process::Stdio::null()).status().unwrap();
+    assert!(status.success());
+}
+
+#[test]
+fn ctrl_c_mid_epoch_checkpoints_where_it_stands_and_resume_continues_exactly() {
+    let base = std::env::temp_dir().join(format!("agent-resume-ctrlc-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let (whole, resumed) = (base.join("whole"), base.join("resumed"));
+    let mut uninterrupted = small_reach(&whole);
+    uninterrupted.arg("--save-buffer");
+    assert!(uninterrupted.status().unwrap().success());
+    let mut interrupted = small_reach(&resumed);
+    interrupted.arg("--save-buffer");
+    let status = stop_after_first_epoch(interrupted, libc::SIGINT);
+    assert!(status.success(), "Ctrl-C is a clean exit: {status}");
+    // The checkpoint sits inside the unfinished epoch, after at least one cycle of it.
+    let bytes = std::fs::read(resumed.join("checkpoint.safetensors")).unwrap();
+    let (_, header) = safetensors::SafeTensors::read_metadata(&bytes).unwrap();
+    let position: usize = header.metadata().as_ref().unwrap()["epoch_collects"].parse().unwrap();
+    assert!(position >= 1, "Ctrl-C checkpoint at cycle {position}");
+    resume("reach", &resumed);
+    assert_eq!(without_wall_time(&progress_rows(&whole)), without_wall_time(&progress_rows(&resumed)));
+    assert!(weights(&whole) == weights(&resumed), "final weights differ from the uninterrupted run's");
+    std::fs::remove_dir_all(&base).unwrap();
+}
+
+#[test]
+fn half_cheetah_resumes_exactly_with_a_saved_buffer() {
+    let base = std::env::temp_dir().join(format!("agent-resume-cheetah-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let (whole, resumed) = (base.join("whole"), base.join("resumed"));
+    let mut uninterrupted = small_cheetah(&whole);
+    uninterrupted.arg("--save-buffer");
+    assert!(uninterrupted.status().unwrap().success());
+    let mut interrupted = small_cheetah(&resumed);
+    interrupted.arg("--save-buffer");
+    kill_after_first_epoch(interrupted);
+    resume("half-cheetah", &resumed);
+    let rows = progress_rows(&resumed);
+    let epochs: Vec<&str> = rows.iter().map(|r| r.split(',').next().unwrap()).collect();
+    assert_eq!(epochs, ["1", "2", "3"], "each evaluation exactly once: {rows:?}");
+    assert_eq!(without_wall_time(&progress_rows(&whole)), without_wall_time(&rows));
+    assert!(weights(&whole) == weights(&resumed), "final weights differ from the uninterrupted run's");
+    std::fs::remove_dir_all(&base).unwrap();
 }
 
 fn without_wall_time(rows: &[String]) -> Vec<String> {
@@ -55,16 +129,8 @@ fn with_a_saved_buffer_a_resumed_run_equals_an_uninterrupted_one() {
     let mut interrupted = small_reach(&resumed);
     interrupted.arg("--save-buffer");
     kill_after_first_epoch(interrupted);
-    let status = Command::new(AGENT).args(["reach", "--resume"]).arg(&resumed).stdout(std::process::Stdio::null()).status().unwrap();
-    assert!(status.success());
+    resume("reach", &resumed);
     assert_eq!(without_wall_time(&progress_rows(&whole)), without_wall_time(&progress_rows(&resumed)));
-    let weights = |dir: &Path| {
-        let bytes = std::fs::read(dir.join("checkpoint.safetensors")).unwrap();
-        let tensors = safetensors::SafeTensors::deserialize(&bytes).unwrap();
-        let mut names: Vec<String> = tensors.names().into_iter().map(str::to_string).collect();
-        names.sort();
-        names.into_iter().map(|n| (n.clone(), tensors.tensor(&n).unwrap().data().to_vec())).collect::<Vec<_>>()
-    };
     assert!(weights(&whole) == weights(&resumed), "final weights differ from the uninterrupted run's");
     std::fs::remove_dir_all(&base).unwrap();
 }
@@ -74,8 +140,7 @@ fn sigkill_mid_run_then_resume_completes_the_run() {
     let dir = std::env::temp_dir().join(format!("agent-resume-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     kill_after_first_epoch(small_reach(&dir));
-    let status = Command::new(AGENT).args(["reach", "--resume"]).arg(&dir).stdout(std::process::Stdio::null()).status().unwrap();
-    assert!(status.success());
+    resume("reach", &dir);
     let rows = progress_rows(&dir);
     let epochs: Vec<&str> = rows.iter().map(|r| r.split(',').next().unwrap()).collect();
     assert_eq!(epochs, ["1", "2", "3"], "each epoch exactly once: {rows:?}");
