@@ -1,7 +1,7 @@
 //! `agent replay --html`: one self-contained HTML file that replays a Fetch episode in 3D.
 //!
-//! The page (`agent/assets/replay.html`) draws the table, the gripper's palm and fingers, the block and
-//! the goal with its own perspective projection on a 2D canvas (painter's algorithm; no WebGL, no
+//! The page (`agent/assets/replay.html`) draws the table, the gripper's palm and fingers, the arm (its
+//! pose solved from the gripper's, see [`arm_tracks`]), the block and the goal with its own perspective projection on a 2D canvas (painter's algorithm; no WebGL, no
 //! network, no library), so it opens from disk in any browser. It has play/pause, a time slider, arrow
 //! keys and space, an orbiting camera (drag, wheel) and per-step readouts. A second trace (MuJoCo's, say)
 //! can be overlaid translucent for side-by-side watching.
@@ -27,6 +27,9 @@ pub struct BodyTrack {
     pub color: [f32; 3],
     /// Per frame: centre (world, metres) and orientation quaternion `(w, x, y, z)`.
     pub poses: Vec<([f32; 3], [f32; 4])>,
+    /// Part of the robot drawn from solved kinematics rather than observed (see [`arm_tracks`]);
+    /// overlays leave these out, so that two traces compare by what they observe.
+    pub arm: bool,
 }
 
 /// Everything the page shows. Every per-frame vector has one entry per frame (the goal's length is the
@@ -66,6 +69,7 @@ impl ReplayData {
     /// Adds `other`'s bodies as the translucent overlay, named `label` and drawn in [`OVERLAY_COLOR`].
     pub fn with_overlay(mut self, other: ReplayData, label: &str) -> ReplayData {
         let mut bodies = other.bodies;
+        bodies.retain(|b| !b.arm);
         for b in &mut bodies {
             b.color = OVERLAY_COLOR;
         }
@@ -228,6 +232,7 @@ pub fn replay_from_fetch_trace(trace: &Table, source: &Path, task: TaskKind) -> 
         half_extents: half,
         color,
         poses: Vec::with_capacity(n),
+        arm: false,
     };
     let mut palm = track("palm", PALM_HALF, GRIPPER_COLOR);
     let mut right = track("right finger", FINGER_HALF, GRIPPER_COLOR);
@@ -247,6 +252,7 @@ pub fn replay_from_fetch_trace(trace: &Table, source: &Path, task: TaskKind) -> 
     if object {
         bodies.push(block);
     }
+    bodies.extend(arm_tracks(&palm_link_positions(&bodies[0]))?);
     let name = source.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
     Ok(ReplayData {
         title: format!("{} ({}): {name}", task.gym_id(), task.name()),
@@ -263,6 +269,36 @@ pub fn replay_from_fetch_trace(trace: &Table, source: &Path, task: TaskKind) -> 
         overlay_distance: Vec::new(),
         overlay_label: String::new(),
     })
+}
+
+/// The gripper link's position per frame, from the palm track.
+fn palm_link_positions(palm: &BodyTrack) -> Vec<[f32; 3]> {
+    palm.poses.iter().map(|(p, _)| [p[0], p[1], p[2] - PALM_ABOVE_LINK]).collect()
+}
+
+/// The arm's links (and the robot's base, torso and head) per frame: the tasks simulate only the
+/// gripper, so the arm pose is solved for each frame from the gripper's position
+/// ([`sim::arm::FetchArm::solve`], warm-started from the previous frame).
+fn arm_tracks(gripper_link: &[[f32; 3]]) -> CliResult<Vec<BodyTrack>> {
+    let arm = sim::arm::FetchArm::new().map_err(|e| CliError(e.to_string()))?;
+    let mut tracks: Vec<BodyTrack> = arm
+        .arm_boxes()
+        .map(|b| BodyTrack {
+            name: b.link.clone(),
+            half_extents: b.half_extents,
+            color: b.color,
+            poses: Vec::with_capacity(gripper_link.len()),
+            arm: true,
+        })
+        .collect();
+    let mut angles = sim::arm::RESET_ARM_ANGLES;
+    for &position in gripper_link {
+        angles = arm.solve(position, &angles);
+        for (track, pose) in tracks.iter_mut().zip(arm.boxes(&angles)) {
+            track.poses.push(pose);
+        }
+    }
+    Ok(tracks)
 }
 
 #[cfg(test)]
@@ -307,7 +343,9 @@ mod tests {
     fn reach_trace_builds_gripper_and_page() {
         let data = replay_from_fetch_trace(&tiny_trace(), Path::new("x.csv"), TaskKind::Reach).unwrap();
         assert_eq!(data.frames(), 3);
-        assert_eq!(data.bodies.len(), 3);
+        // Palm, two fingers, then the robot's other links with their URDF boxes.
+        assert!(data.bodies.len() > 12, "{} bodies", data.bodies.len());
+        assert!(data.bodies.iter().any(|b| b.name == "elbow_flex_link"));
         let (right, left) = (data.bodies[1].poses[0].0, data.bodies[2].poses[0].0);
         assert!((right[1] - (0.75 + 0.0079 + 0.02)).abs() < 1e-6);
         assert!((left[1] - (0.75 - 0.0079 - 0.03)).abs() < 1e-6);

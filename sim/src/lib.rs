@@ -5,6 +5,7 @@
 //! [`GoalEnv::compute_rewards`] scores relabelled goals in batches for Hindsight Experience Replay.
 //! No neural network code lives here.
 
+pub mod arm;
 pub mod cheetah;
 pub mod env;
 pub mod error;
