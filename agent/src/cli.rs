@@ -264,13 +264,17 @@ struct TrainArgs {
     /// Continue the run in this folder from its last checkpoint (other flags must agree with its config).
     #[arg(long)]
     resume: Option<PathBuf>,
+    /// Defaults to start from: `fast` (the HER authors' settings on the report's schedule, see the
+    /// README) or `report` (Table 1 and section 2.2 of the report exactly) [fast]
+    #[arg(long, value_enum, conflicts_with = "resume")]
+    preset: Option<PresetName>,
     /// Cycles per epoch [10 for reach, 50 otherwise].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     cycles: Option<u64>,
     /// Episodes per cycle [16].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     episodes_per_cycle: Option<u64>,
-    /// Optimisation steps P per episode [40].
+    /// Optimisation steps P per episode [10; report 40; half-cheetah: one per step].
     #[arg(long)]
     updates_per_episode: Option<u64>,
     /// Half-cheetah: environment steps to train [200000].
@@ -282,7 +286,7 @@ struct TrainArgs {
     /// Uniformly random steps at the start [25000].
     #[arg(long)]
     random_steps: Option<u64>,
-    /// Evaluation episodes per epoch [10].
+    /// Evaluation episodes per epoch [20; report and half-cheetah 10].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     eval_episodes: Option<u64>,
     /// HER relabels k per transition, `future` strategy [4].
@@ -291,7 +295,7 @@ struct TrainArgs {
     /// Replay capacity in transitions [1000000].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     buffer_size: Option<u64>,
-    /// Mini-batch size N [128; 256 for half-cheetah].
+    /// Mini-batch size N [256; report 128 with HER].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=65536))]
     batch_size: Option<u64>,
     /// Environments in lockstep [16; half-cheetah: 1].
@@ -306,13 +310,13 @@ struct TrainArgs {
     /// Hidden layer widths, comma-separated [256,256].
     #[arg(long, value_parser = parse_hidden)]
     hidden: Option<HiddenSizes>,
-    /// Actor learning rate [0.0003].
+    /// Actor learning rate [0.001; report and half-cheetah 0.0003].
     #[arg(long)]
     actor_lr: Option<f32>,
-    /// Critic learning rate [0.0003].
+    /// Critic learning rate [0.001; report and half-cheetah 0.0003].
     #[arg(long)]
     critic_lr: Option<f32>,
-    /// Discount gamma [0.99].
+    /// Discount gamma [0.98; report and half-cheetah 0.99].
     #[arg(long)]
     discount: Option<f32>,
     /// Soft update tau [0.005].
@@ -327,16 +331,16 @@ struct TrainArgs {
     /// Policy delay d [2].
     #[arg(long)]
     policy_delay: Option<u32>,
-    /// Exploration noise sigma_beta [0.1].
+    /// Exploration noise sigma_beta [0.2; report and half-cheetah 0.1].
     #[arg(long)]
     exploration_noise: Option<f32>,
-    /// L2 penalty on actions in the actor loss [0].
+    /// L2 penalty on actions in the actor loss [1; report and half-cheetah 0].
     #[arg(long)]
     action_l2: Option<f32>,
-    /// Clip TD targets to [-1/(1-gamma), 0], the return range of -1/0 rewards [on for goal tasks]
+    /// Clip TD targets to [-1/(1-gamma), 0], the return range of -1/0 rewards [true; report and half-cheetah false]
     #[arg(long)]
     clip_target: Option<bool>,
-    /// Probability of a uniformly random exploration action [0.3 for goal tasks, 0 otherwise]
+    /// Probability of a uniformly random exploration action [0.3; report and half-cheetah 0]
     #[arg(long)]
     random_action_prob: Option<f32>,
     /// Normaliser eps [0.01].
@@ -348,6 +352,15 @@ struct TrainArgs {
     /// Save the replay buffer with each checkpoint, so --resume continues exactly [off].
     #[arg(long)]
     save_buffer: bool,
+}
+
+/// Presets on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum PresetName {
+    /// Baselines' HER settings on the report's schedule (the default).
+    Fast,
+    /// The report's settings exactly.
+    Report,
 }
 
 /// Algorithms on the command line.
@@ -451,7 +464,11 @@ fn train(task: &str, args: TrainArgs) -> CliResult<()> {
             (run, config, true)
         }
         None => {
-            let mut config = TrainConfig::for_task(task);
+            let preset = match args.preset {
+                Some(PresetName::Report) => crate::config::Preset::Report,
+                _ => crate::config::Preset::Fast,
+            };
+            let mut config = TrainConfig::preset(task, preset);
             apply_flags(&args, &mut config, false)?;
             let out = args.out.clone().unwrap_or_else(|| {
                 PathBuf::from("runs").join(format!("{task}-{}-{}", config.seed, utc_stamp()))

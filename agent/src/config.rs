@@ -51,11 +51,34 @@ pub struct TrainConfig {
     pub td3: Td3Config,
 }
 
+/// A named set of defaults that a new run starts from (`--preset`); single flags then override it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Preset {
+    /// The defaults: the report's algorithm and epoch structure with the HER authors' (baselines')
+    /// settings for the goal tasks, which learn pick-and-place faster per wall-clock hour here.
+    #[default]
+    Fast,
+    /// The report's settings exactly (Table 1, section 2.2; sfujim/TD3's learning rate).
+    Report,
+}
+
 impl TrainConfig {
-    /// The defaults for a task (the report's settings).
+    /// The defaults for a task ([`Preset::Fast`]).
     pub fn for_task(task: &str) -> Self {
+        Self::preset(task, Preset::Fast)
+    }
+
+    /// A task's settings under `preset`.
+    ///
+    /// Why the fast preset differs from the report on the goal tasks, measured side by side on
+    /// pick-and-place with one thread each (README, "Pick and place"): baselines' HER settings
+    /// (learning rates 1e-3, discount 0.98, action penalty 1, targets clipped to the return range,
+    /// 30 % uniformly random exploration actions with noise 0.2) at batch 256 learned faster with 10
+    /// updates per episode than with 20, at the same wall time; the report's 40 updates of 128 cost the
+    /// same as 20 of 256. The cheetah keeps TD3's protocol in both.
+    pub fn preset(task: &str, preset: Preset) -> Self {
         let cheetah = task == "half-cheetah";
-        TrainConfig {
+        let mut config = TrainConfig {
             task: task.to_string(),
             seed: 0,
             epochs: match task {
@@ -80,7 +103,21 @@ impl TrainConfig {
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
             save_buffer: false,
             td3: Td3Config::default(),
+        };
+        if preset == Preset::Fast && !cheetah {
+            config.eval_episodes = 20;
+            config.batch_size = 256;
+            config.updates_per_episode = 10;
+            let td3 = &mut config.td3;
+            td3.actor_lr = 1e-3;
+            td3.critic_lr = 1e-3;
+            td3.discount = 0.98;
+            td3.action_l2 = 1.0;
+            td3.clip_target = true;
+            td3.random_action_prob = 0.3;
+            td3.exploration_noise = 0.2;
         }
+        config
     }
 
     /// Checks ranges; the message names the offending flag.
