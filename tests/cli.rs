@@ -97,6 +97,15 @@ fn training_flags_and_run_folders_are_checked() {
     let bad_tau = failure(&["reach", "--tau", "1.5", "--out", out.to_str().unwrap()]);
     assert_eq!(bad_tau, "--tau must be in (0, 1], got 1.5");
     assert!(!out.exists(), "no run folder for rejected flags");
+    let o = out.to_str().unwrap();
+    assert_eq!(failure(&["pick-place", "--stop-at-success", "1.5", "--out", o]), "--stop-at-success must be in (0, 1], got 1.5");
+    assert_eq!(
+        failure(&["half-cheetah", "--stop-at-success", "0.5", "--out", o]),
+        "--stop-at-success applies to the goal tasks (the half-cheetah has no success rate)"
+    );
+    assert_eq!(failure(&["push", "--random-action-prob", "2", "--out", o]), "--random-action-prob must be in [0, 1], got 2");
+    assert!(usage_error(&["push", "--preset", "slow"]).contains("invalid value 'slow' for '--preset"));
+    assert!(!out.exists(), "no run folder for rejected flags");
     let no_run = failure(&["eval", "--run", "/no/such/run"]);
     assert_eq!(no_run, "/no/such/run: no such run folder");
 }

@@ -349,6 +349,10 @@ struct TrainArgs {
     /// Normaliser clip z [5].
     #[arg(long)]
     norm_clip: Option<f32>,
+    /// Stop after the first epoch whose evaluation success rate reaches X and print the wall time,
+    /// env steps and updates it took (the end-to-end benchmark) [off]
+    #[arg(long, value_name = "X")]
+    stop_at_success: Option<f64>,
     /// Save the replay buffer with each checkpoint, so --resume continues exactly [off].
     #[arg(long)]
     save_buffer: bool,
@@ -433,6 +437,7 @@ fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> CliR
     set(&mut config.norm_eps, args.norm_eps, "--norm-eps", strict)?;
     set(&mut config.norm_clip, args.norm_clip, "--norm-clip", strict)?;
     set(&mut config.save_buffer, args.save_buffer.then_some(true), "--save-buffer", strict)?;
+    set(&mut config.stop_at_success, args.stop_at_success.map(Some), "--stop-at-success", strict)?;
     config.validate().map_err(CliError)
 }
 

@@ -47,6 +47,10 @@ pub struct TrainConfig {
     /// exactly as an uninterrupted one (costs disk: about 0.2 KB per stored transition).
     #[serde(default)]
     pub save_buffer: bool,
+    /// Goal tasks: stop after the first epoch whose evaluation success rate reaches this (the
+    /// end-to-end benchmark's rule); `None` trains all `epochs`.
+    #[serde(default)]
+    pub stop_at_success: Option<f64>,
     /// TD3 (or DDPG) hyper-parameters.
     pub td3: Td3Config,
 }
@@ -102,6 +106,7 @@ impl TrainConfig {
             envs: if cheetah { 1 } else { 16 },
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
             save_buffer: false,
+            stop_at_success: None,
             td3: Td3Config::default(),
         };
         if preset == Preset::Fast && !cheetah {
@@ -167,6 +172,14 @@ impl TrainConfig {
         }
         if !(self.norm_eps > 0.0 && self.norm_clip > 0.0) {
             return Err("--norm-eps and --norm-clip must be positive".into());
+        }
+        if let Some(target) = self.stop_at_success {
+            if self.task == "half-cheetah" {
+                return Err("--stop-at-success applies to the goal tasks (the half-cheetah has no success rate)".into());
+            }
+            if !(target > 0.0 && target <= 1.0) {
+                return Err(format!("--stop-at-success must be in (0, 1], got {target}"));
+            }
         }
         if self.td3.policy_delay == 0 {
             return Err("--policy-delay must be at least 1".into());

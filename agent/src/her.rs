@@ -424,6 +424,13 @@ impl HerTrainer {
             self.save(run, wall)?;
             run.append_progress(&row)?;
             progress.epoch_done(self.epoch, self.config.epochs, success, mean_return, self.env_steps, wall, unstable);
+            if self.config.stop_at_success.is_some_and(|target| success >= target) {
+                progress.message(&format!(
+                    "reached success_rate {success:.3} at epoch {}: wall_s {wall:.1} env_steps {} updates {}",
+                    self.epoch, self.env_steps, self.updates
+                ));
+                break;
+            }
         }
         Ok(())
     }
