@@ -15,5 +15,6 @@ fn pick_and_place_expert_succeeds() {
 fn push_expert_succeeds() {
     let mut env = FetchEnv::new(TaskKind::Push);
     let successes = (0..60).filter(|&seed| run_episode::<PushExpert>(&mut env, seed).1).count();
-    assert!(successes >= 42, "push expert: {successes} / 60");
+    // Measured 55 of 60 (0.930 over 200 episodes); 0.90 is the target.
+    assert!(successes >= 52, "push expert: {successes} / 60");
 }

@@ -50,6 +50,20 @@ fn pushes_replay_close_to_mujoco() {
     let pushes: Vec<_> = all.iter().filter(|c| c.case.kind == "push").collect();
     assert_eq!(pushes.len(), 6);
     let within = pushes.iter().filter(|c| c.final_object_error.unwrap() <= 0.03).count();
-    // Pushing is chaotic open-loop (a block that starts to rotate diverges); measured 4 of 6.
-    assert!(within >= 4, "block within 3 cm in {within} of 6 push replays");
+    // Pushing is chaotic open-loop (a block that starts to rotate diverges); measured 6 of 6 with the
+    // soft table contact (4 of 6 on rapier's stiff default).
+    assert!(within >= 5, "block within 3 cm in {within} of 6 push replays");
+}
+
+#[test]
+fn a_block_at_rest_sits_where_mujocos_does() {
+    // In the free-space pick-and-place traces the gripper never touches the block: its final position
+    // is where it rests, and the table's sink compensation must put it at MuJoCo's height.
+    let all = comparisons();
+    let resting: Vec<_> = all.iter().filter(|c| c.case.kind == "free" && c.final_object_error.is_some()).collect();
+    assert!(!resting.is_empty());
+    for c in resting {
+        let error = c.final_object_error.unwrap();
+        assert!(error <= 0.001, "resting block {:.2} mm from MuJoCo's", error * 1000.0);
+    }
 }

@@ -182,6 +182,19 @@ pub struct FetchPhysics {
     /// arm, which the simulated gripper does not feel): drift velocity (m/s) = `drift_weights` times
     /// `[dx, dy, dz, dx², dz²]`, `d` the gripper's offset from its reset position.
     pub drift_weights: [[f32; 5]; 3],
+    /// Softness of contacts with fixed bodies, the table above all: rapier's contact spring, natural
+    /// frequency (Hz) and damping ratio. MuJoCo's contacts are soft (solref 0.02 s); on rapier's stiff
+    /// default (60 Hz) a block pushed along the table pivots on its front edge and tips or turns where
+    /// MuJoCo's slides (push expert 0.755 over 200 episodes; 0.935 at 8 Hz, measured). Contacts between
+    /// moving bodies (fingers and block) keep rapier's default: softening those lets grasps slip
+    /// (pick-and-place expert 0.46 at 8 Hz).
+    pub table_contact_hz: f32,
+    /// See [`FetchPhysics::table_contact_hz`].
+    pub table_contact_damping: f32,
+    /// How deep a body resting on such a soft table sinks into it (m, measured: 3.6 mm at 8 Hz, about
+    /// g / (2 pi f)^2). The table is raised by this much, so that a block at rest sits where MuJoCo's
+    /// does (checked by the free-space traces' final block positions).
+    pub table_sink: f32,
 }
 
 impl Default for FetchPhysics {
@@ -198,6 +211,9 @@ impl Default for FetchPhysics {
                 [-0.000519, 0.01879, 0.003189, 0.005071, -0.008892],
                 [0.0353, -0.003468, 0.045023, -0.436652, -0.272735],
             ],
+            table_contact_hz: 8.0,
+            table_contact_damping: 5.0,
+            table_sink: 0.0036,
         }
     }
 }
@@ -500,6 +516,8 @@ fn build_scene(
     world.gravity = Vector::new(0.0, 0.0, GRAVITY);
     world.integration_parameters.dt = CONTROL_DT / physics.substeps as f32;
     world.integration_parameters.num_solver_iterations = physics.solver_iterations;
+    world.integration_parameters.static_contact_softness =
+        SpringCoefficients::new(physics.table_contact_hz, physics.table_contact_damping);
 
     let robot_groups = InteractionGroups::new(ROBOT_GROUP, SCENE_GROUP, InteractionTestMode::And);
     let scene_groups = InteractionGroups::new(SCENE_GROUP, Group::ALL, InteractionTestMode::And);
@@ -570,7 +588,7 @@ fn build_scene(
 
     let table_half = cuboid_half_extents(&table_model.collider);
     let table = world.bodies.insert(
-        RigidBodyBuilder::fixed().translation(Vector::new(task.table_center[0], task.table_center[1], task.table_center[2])),
+        RigidBodyBuilder::fixed().translation(Vector::new(task.table_center[0], task.table_center[1], task.table_center[2] + physics.table_sink)),
     );
     world.colliders.insert_with_parent(
         ColliderBuilder::cuboid(table_half[0], table_half[1], table_half[2])
