@@ -71,47 +71,52 @@ fn resume(task: &str, dir: &Path) {
     assert!(status.success());
 }
 
-#[test]
-fn ctrl_c_mid_epoch_checkpoints_where_it_stands_and_resume_continues_exactly() {
-    let base = std::env::temp_dir().join(format!("agent-resume-ctrlc-{}", std::process::id()));
+/// Runs `make(dir)` with `--save-buffer` once uninterrupted and once stopped by `signal` after its first
+/// epoch and resumed; asserts both end with the same rows (wall time aside) and the same weights.
+/// Calls `check_stopped` on the stopped run's folder before resuming it. Returns the resumed folder.
+fn stopped_and_resumed_equals_uninterrupted(
+    name: &str,
+    task: &str,
+    make: fn(&Path) -> Command,
+    signal: i32,
+    check_stopped: impl Fn(&Path, std::process::ExitStatus),
+) -> PathBuf {
+    let base = std::env::temp_dir().join(format!("agent-resume-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&base);
     let (whole, resumed) = (base.join("whole"), base.join("resumed"));
-    let mut uninterrupted = small_reach(&whole);
+    let mut uninterrupted = make(&whole);
     uninterrupted.arg("--save-buffer");
     assert!(uninterrupted.status().unwrap().success());
-    let mut interrupted = small_reach(&resumed);
+    let mut interrupted = make(&resumed);
     interrupted.arg("--save-buffer");
-    let status = stop_after_first_epoch(interrupted, libc::SIGINT);
-    assert!(status.success(), "Ctrl-C is a clean exit: {status}");
-    // The checkpoint sits inside the unfinished epoch, after at least one cycle of it.
-    let bytes = std::fs::read(resumed.join("checkpoint.safetensors")).unwrap();
-    let (_, header) = safetensors::SafeTensors::read_metadata(&bytes).unwrap();
-    let position: usize = header.metadata().as_ref().unwrap()["epoch_collects"].parse().unwrap();
-    assert!(position >= 1, "Ctrl-C checkpoint at cycle {position}");
-    resume("reach", &resumed);
+    let status = stop_after_first_epoch(interrupted, signal);
+    check_stopped(&resumed, status);
+    resume(task, &resumed);
     assert_eq!(without_wall_time(&progress_rows(&whole)), without_wall_time(&progress_rows(&resumed)));
     assert!(weights(&whole) == weights(&resumed), "final weights differ from the uninterrupted run's");
-    std::fs::remove_dir_all(&base).unwrap();
+    resumed
+}
+
+#[test]
+fn ctrl_c_mid_epoch_checkpoints_where_it_stands_and_resume_continues_exactly() {
+    let dir = stopped_and_resumed_equals_uninterrupted("ctrlc", "reach", small_reach, libc::SIGINT, |stopped, status| {
+        assert!(status.success(), "Ctrl-C is a clean exit: {status}");
+        // The checkpoint sits inside the unfinished epoch, after at least one cycle of it.
+        let bytes = std::fs::read(stopped.join("checkpoint.safetensors")).unwrap();
+        let (_, header) = safetensors::SafeTensors::read_metadata(&bytes).unwrap();
+        let position: usize = header.metadata().as_ref().unwrap()["epoch_collects"].parse().unwrap();
+        assert!(position >= 1, "Ctrl-C checkpoint at cycle {position}");
+    });
+    std::fs::remove_dir_all(dir.parent().unwrap()).unwrap();
 }
 
 #[test]
 fn half_cheetah_resumes_exactly_with_a_saved_buffer() {
-    let base = std::env::temp_dir().join(format!("agent-resume-cheetah-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&base);
-    let (whole, resumed) = (base.join("whole"), base.join("resumed"));
-    let mut uninterrupted = small_cheetah(&whole);
-    uninterrupted.arg("--save-buffer");
-    assert!(uninterrupted.status().unwrap().success());
-    let mut interrupted = small_cheetah(&resumed);
-    interrupted.arg("--save-buffer");
-    kill_after_first_epoch(interrupted);
-    resume("half-cheetah", &resumed);
-    let rows = progress_rows(&resumed);
+    let dir = stopped_and_resumed_equals_uninterrupted("cheetah", "half-cheetah", small_cheetah, libc::SIGKILL, |_, _| {});
+    let rows = progress_rows(&dir);
     let epochs: Vec<&str> = rows.iter().map(|r| r.split(',').next().unwrap()).collect();
     assert_eq!(epochs, ["1", "2", "3"], "each evaluation exactly once: {rows:?}");
-    assert_eq!(without_wall_time(&progress_rows(&whole)), without_wall_time(&rows));
-    assert!(weights(&whole) == weights(&resumed), "final weights differ from the uninterrupted run's");
-    std::fs::remove_dir_all(&base).unwrap();
+    std::fs::remove_dir_all(dir.parent().unwrap()).unwrap();
 }
 
 fn without_wall_time(rows: &[String]) -> Vec<String> {
@@ -120,19 +125,8 @@ fn without_wall_time(rows: &[String]) -> Vec<String> {
 
 #[test]
 fn with_a_saved_buffer_a_resumed_run_equals_an_uninterrupted_one() {
-    let base = std::env::temp_dir().join(format!("agent-resume-exact-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&base);
-    let (whole, resumed) = (base.join("whole"), base.join("resumed"));
-    let mut uninterrupted = small_reach(&whole);
-    uninterrupted.arg("--save-buffer");
-    assert!(uninterrupted.status().unwrap().success());
-    let mut interrupted = small_reach(&resumed);
-    interrupted.arg("--save-buffer");
-    kill_after_first_epoch(interrupted);
-    resume("reach", &resumed);
-    assert_eq!(without_wall_time(&progress_rows(&whole)), without_wall_time(&progress_rows(&resumed)));
-    assert!(weights(&whole) == weights(&resumed), "final weights differ from the uninterrupted run's");
-    std::fs::remove_dir_all(&base).unwrap();
+    let dir = stopped_and_resumed_equals_uninterrupted("exact", "reach", small_reach, libc::SIGKILL, |_, _| {});
+    std::fs::remove_dir_all(dir.parent().unwrap()).unwrap();
 }
 
 #[test]
