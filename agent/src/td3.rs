@@ -653,6 +653,21 @@ mod tests {
     }
 
     #[test]
+    fn clipped_targets_stay_in_the_return_range_of_minus_one_zero_rewards() {
+        // discount 0.5: y is clipped to [-2, 0]. Unclipped, the rows are 1.75, -0.75, 0.55, -5 (a
+        // terminal row with reward -5) and 0.25; clipped: 0, -0.75, 0, -2, 0.
+        let cfg = Td3Config { policy_noise: 0.0, max_action: 2.0, discount: 0.5, clip_target: true, ..Default::default() };
+        let mut agent = tiny(cfg);
+        let mut b = tiny_batch();
+        b.rewards[3] = -5.0;
+        agent.update(&b, &mut StdRng::seed_from_u64(1));
+        let want = [0.0, -1.0 + 0.5 * 0.5, 0.0, -2.0, 0.0];
+        for (y, w) in agent.scratch.y.iter().zip(want) {
+            assert!((*y as f64 - w).abs() < 1e-6, "y {y} vs {w}");
+        }
+    }
+
+    #[test]
     fn target_noise_is_clipped() {
         // Huge policy noise: every sample is clipped to +-noise_clip * max_action = +-1, then the
         // noisy action is clipped to +-max_action = +-2.
