@@ -119,6 +119,10 @@ fn eval_rejects_corrupt_run_folders() {
     let config = agent::config::TrainConfig::for_task("reach");
     fs::write(dir.join("config.json"), serde_json::to_string(&config).unwrap()).unwrap();
     assert_eq!(failure(&["eval", "--run", dir.to_str().unwrap()]), format!("{}: has no checkpoint yet (no epoch finished)", dir.display()));
+    let html = dir.join("replay.html");
+    let replay = failure(&["replay", "--run", dir.to_str().unwrap(), "--html", html.to_str().unwrap()]);
+    assert_eq!(replay, format!("{}: has no checkpoint yet (no epoch finished)", dir.display()));
+    assert!(!html.exists(), "no page for a run without a checkpoint");
     fs::write(dir.join("checkpoint.safetensors"), b"\x08\x00\x00\x00\x00\x00\x00\x00{}garbage").unwrap();
     let message = failure(&["eval", "--run", dir.to_str().unwrap()]);
     assert!(message.starts_with(&format!("{}/checkpoint.safetensors: not a valid safetensors file", dir.display())), "{message}");
