@@ -117,6 +117,12 @@ pub fn meta<T: std::str::FromStr>(path: &Path, metadata: &Metadata, key: &str) -
         .map_err(|_| CliError::file(path, None, format!("checkpoint has a malformed '{key}'")))
 }
 
+/// The generator state a trainer wrote with [`run_metadata`].
+pub fn meta_rng(path: &Path, metadata: &Metadata) -> CliResult<rand::rngs::Xoshiro256PlusPlus> {
+    let rng = metadata.get("rng").ok_or_else(|| CliError::file(path, None, "checkpoint lacks 'rng'"))?;
+    serde_json::from_str(rng).map_err(|_| CliError::file(path, None, "checkpoint has a malformed 'rng'"))
+}
+
 /// The tensors and string metadata of a safetensors file's bytes.
 fn parse<'a>(path: &Path, bytes: &'a [u8]) -> CliResult<(SafeTensors<'a>, Metadata)> {
     let invalid = |e: safetensors::SafeTensorError| CliError::file(path, None, format!("not a valid safetensors file: {e}"));

@@ -443,8 +443,7 @@ impl HerTrainer {
         self.env_steps = checkpoint::meta(path, &metadata, "env_steps")?;
         self.episodes = checkpoint::meta(path, &metadata, "episodes")?;
         self.updates = checkpoint::meta(path, &metadata, "updates")?;
-        let rng = metadata.get("rng").ok_or_else(|| CliError::file(path, None, "checkpoint lacks 'rng'"))?;
-        self.rng = serde_json::from_str(rng).map_err(|_| CliError::file(path, None, "checkpoint has a malformed 'rng'"))?;
+        self.rng = checkpoint::meta_rng(path, &metadata)?;
         // Checkpoints of an epoch's end carry a zero position; those before this key existed too.
         if metadata.contains_key("epoch_collects") {
             self.epoch_collects = checkpoint::meta(path, &metadata, "epoch_collects")?;
