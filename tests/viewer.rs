@@ -45,7 +45,11 @@ fn replay_page_is_self_contained_and_holds_every_frame() {
     let frames = trace.rows.len();
     let data = replay_from_fetch_trace(&trace, &path, TaskKind::PickAndPlace).unwrap();
     assert_eq!(data.frames(), frames);
-    assert_eq!(data.bodies.iter().map(|b| b.name.as_str()).collect::<Vec<_>>(), ["palm", "right finger", "left finger", "block"]);
+    // The observed bodies first, then the arm's links (solved from the gripper, left out of overlays).
+    let observed: Vec<&str> = data.bodies.iter().filter(|b| !b.arm).map(|b| b.name.as_str()).collect();
+    assert_eq!(observed, ["palm", "right finger", "left finger", "block"]);
+    assert!(data.bodies[..4].iter().all(|b| !b.arm) && data.bodies[4..].iter().all(|b| b.arm));
+    assert!(data.bodies.iter().any(|b| b.name == "shoulder_pan_link"));
     // Nothing is fetched: no external script, stylesheet, image or URL at all.
     for needle in ["http://", "https://", "src=", "<link", "import("] {
         assert!(!html.contains(needle), "the page references '{needle}'");
@@ -72,7 +76,8 @@ fn replay_page_is_self_contained_and_holds_every_frame() {
 fn replay_of_reach_and_slide_traces() {
     let (trace, path) = mujoco_trace("free_reach_sine.trace.csv");
     let data = replay_from_fetch_trace(&trace, &path, TaskKind::Reach).unwrap();
-    assert_eq!(data.bodies.len(), 3, "reach has no block");
+    let observed: Vec<&str> = data.bodies.iter().filter(|b| !b.arm).map(|b| b.name.as_str()).collect();
+    assert_eq!(observed, ["palm", "right finger", "left finger"], "reach has no block");
     assert!(replay_html(&data).is_ok());
     let err = replay_from_fetch_trace(&trace, &path, TaskKind::Slide).unwrap_err();
     assert!(err.0.contains("free_reach_sine.trace.csv") && err.0.contains("25 observations"), "{err}");
