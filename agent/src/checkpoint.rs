@@ -176,6 +176,15 @@ pub fn load(path: &Path, td3: &mut Td3, normalizers: &mut [(&'static str, &mut N
     Ok(metadata)
 }
 
+/// Writes a run's checkpoint into `dir`, and first, when `buffer` is given (`--save-buffer`), its
+/// replay buffer: written before the checkpoint, a checkpoint never refers to an older buffer.
+pub fn save_run(dir: &Path, state: &AgentState, metadata: Metadata, buffer: Option<&impl StoredBuffer>) -> CliResult<()> {
+    if let Some(buffer) = buffer {
+        save_buffer(&dir.join(BUFFER_FILE), buffer)?;
+    }
+    save(&dir.join(CHECKPOINT_FILE), state, metadata)
+}
+
 /// File name of the saved replay buffer inside a run folder (`--save-buffer`).
 pub const BUFFER_FILE: &str = "replay_buffer.safetensors";
 

@@ -3,7 +3,7 @@
 //! and every `eval_every` steps an evaluation of the deterministic policy over `eval_episodes` episodes.
 //! Observations are fed raw, as in sfujim/TD3.
 
-use crate::checkpoint::{self, AgentState, CHECKPOINT_FILE};
+use crate::checkpoint::{self, AgentState};
 use crate::config::TrainConfig;
 use crate::error::{CliError, CliResult};
 use crate::replay::TransitionBuffer;
@@ -170,12 +170,9 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
                         self.evaluations
                     )));
                 }
-                if self.config.save_buffer {
-                    // Written before the checkpoint: a checkpoint never refers to an older buffer.
-                    checkpoint::save_buffer(&run.path().join(checkpoint::BUFFER_FILE), &self.buffer)?;
-                }
                 let state = AgentState { td3: &self.td3, normalizers: vec![] };
-                checkpoint::save(&run.path().join(CHECKPOINT_FILE), &state, self.metadata(wall))?;
+                let buffer = self.config.save_buffer.then_some(&self.buffer);
+                checkpoint::save_run(run.path(), &state, self.metadata(wall), buffer)?;
                 run.append_progress(&row)?;
                 let evals = self.config.steps / self.config.eval_every;
                 progress.message(&format!(

@@ -6,7 +6,7 @@
 //! Episodes are collected `envs` at a time in lockstep, so one forward pass computes every
 //! environment's action and the physics of the environments runs on all threads.
 
-use crate::checkpoint::{self, AgentState, CHECKPOINT_FILE};
+use crate::checkpoint::{self, AgentState};
 use crate::config::TrainConfig;
 use crate::error::{CliError, CliResult};
 use crate::normalizer::Normalizer;
@@ -349,11 +349,8 @@ impl HerTrainer {
     /// Writes the replay buffer (with `save_buffer`) and then the checkpoint.
     fn save(&mut self, run: &RunDir, wall: f64) -> CliResult<()> {
         let checkpoint_start = Instant::now();
-        if self.config.save_buffer {
-            // Written before the checkpoint: a checkpoint never refers to an older buffer.
-            checkpoint::save_buffer(&run.path().join(checkpoint::BUFFER_FILE), &self.buffer)?;
-        }
-        checkpoint::save(&run.path().join(CHECKPOINT_FILE), &self.agent.state(), self.metadata(wall))?;
+        let buffer = self.config.save_buffer.then_some(&self.buffer);
+        checkpoint::save_run(run.path(), &self.agent.state(), self.metadata(wall), buffer)?;
         self.profile.checkpoint += checkpoint_start.elapsed().as_secs_f64();
         Ok(())
     }
