@@ -16,7 +16,8 @@ pub struct TraceCase {
     pub name: String,
     /// Environment name (`reach`, `push`, `pick-place`, `slide`, `half-cheetah`).
     pub env: String,
-    /// What the actions do: `free`, `push`, `pick-place`, `slide`, `stand`, `gait`.
+    /// What the actions do: `free`, `free-path` (an expert's recorded actions with the block parked
+    /// out of the way), `push`, `pick-place`, `slide`, `stand`, `gait`.
     pub kind: String,
     /// The block's start x, y.
     pub object: Option<[f32; 2]>,
@@ -25,6 +26,10 @@ pub struct TraceCase {
     /// Whether the episode ended in success in MuJoCo.
     #[serde(default)]
     pub success: Option<bool>,
+    /// Geom pairs that touched in MuJoCo during a free-space trace but not at its start (the arm
+    /// against the robot's head, say), which the gripper model cannot reproduce.
+    #[serde(default)]
+    pub new_contacts: Vec<[String; 2]>,
 }
 
 /// Reads `manifest.json` in `dir`.

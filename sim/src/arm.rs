@@ -75,6 +75,8 @@ pub type BoxPose = ([f32; 3], [f32; 4]);
 #[derive(Debug, Clone)]
 pub struct FetchArm {
     frames: Vec<Frame>,
+    /// The link name of each frame.
+    names: Vec<String>,
     end: usize,
     limits: [[f32; 2]; 7],
     boxes: Vec<LinkBox>,
@@ -164,7 +166,7 @@ impl FetchArm {
                 }
             }
         }
-        Ok(FetchArm { frames, end, limits, boxes })
+        Ok(FetchArm { frames, names, end, limits, boxes })
     }
 
     /// World poses of every frame for arm angles `q`.
@@ -183,6 +185,13 @@ impl FetchArm {
             poses.push(parent * f.origin * motion);
         }
         poses
+    }
+
+    /// The world position of a link's frame (its parent joint) for arm angles `q`; `None` for a link
+    /// the model does not have.
+    pub fn link_position(&self, link: &str, q: &[f32; 7]) -> Option<[f32; 3]> {
+        let frame = self.names.iter().position(|n| n == link)?;
+        Some(self.frame_poses(q)[frame].translation.into())
     }
 
     /// The gripper link's world pose for arm angles `q`.
@@ -272,6 +281,23 @@ mod tests {
         assert!((pose.translation - expected).length() < 2e-3, "{:?}", pose.translation);
         let down = pose.rotation * Vector::X;
         assert!(down.z < -0.999, "gripper x axis {down:?}");
+    }
+
+    #[test]
+    fn reach_limit_circle_is_the_urdf_shoulder() {
+        // FetchEnv's reach limit is measured from the circle the shoulder-lift joint draws around the
+        // shoulder-pan axis; its constants must be this model's.
+        let arm = FetchArm::new().unwrap();
+        for pan in [0.0, 0.7, -1.2] {
+            let q = [pan, 0.3, 0.0, 0.5, 0.0, 0.2, 0.0];
+            let axis = arm.link_position("shoulder_pan_link", &q).unwrap();
+            let lift = arm.link_position("shoulder_lift_link", &q).unwrap();
+            assert!((axis[0] - crate::fetch::SHOULDER_PAN_XY[0]).abs() < 1e-4 && (axis[1] - crate::fetch::SHOULDER_PAN_XY[1]).abs() < 1e-4);
+            let radius = ((lift[0] - axis[0]).powi(2) + (lift[1] - axis[1]).powi(2)).sqrt();
+            assert!((radius - crate::fetch::SHOULDER_LIFT_RADIUS).abs() < 1e-4, "radius {radius}");
+            assert!((lift[2] - crate::fetch::SHOULDER_LIFT_Z).abs() < 1e-4, "height {}", lift[2]);
+        }
+        assert!(arm.link_position("no_such_link", &RESET_ARM_ANGLES).is_none());
     }
 
     #[test]

@@ -7,9 +7,11 @@
 //! **The controller.** MuJoCo's tasks move a mocap body to `gripper + 0.05 * action[:3]` at the start of
 //! each 40 ms control period and let a soft weld pull the gripper link (and the 7-joint arm behind it)
 //! toward it. Here the arm is not simulated: the gripper link is one rotation-locked rigid body and the
-//! weld is the spring-damper `accel = k (target - x) - c v`, integrated implicitly in each physics
-//! substep. `k` and `c` were fitted to MuJoCo's gripper step response (free-space traces in
-//! `tests/data/mujoco`), which this spring reproduces to a fraction of a millimetre per step. The fingers
+//! weld is the spring-damper `accel = k (target - x) - c (v - v_drift)`, integrated implicitly in each
+//! physics substep, where `v_drift` stands for what the arm does to the gripper: its gravity drift at a
+//! pose, its recoil after fast moves (a decaying velocity state), and its reach (no motion past the
+//! surface where MuJoCo's elbow is straight). All of it is fitted to MuJoCo's free-space traces in
+//! `tests/data/mujoco` by `tools/mujoco_traces/fit_weld.py` ([`FetchPhysics`]). The fingers
 //! are prismatic joints driven like MuJoCo's position actuators (`kp = 30000`, target = finger position +
 //! `action[3]`, clipped to `[0, 0.2]`), with MuJoCo's joint damping, and with the joint armature folded
 //! into each finger's mass.
@@ -23,6 +25,13 @@ use rand::{RngExt, SeedableRng};
 use rapier3d::prelude::*;
 use std::str::FromStr;
 use std::sync::OnceLock;
+
+/// The shoulder-pan axis of the Fetch arm (world x, y; m), from `robots/urdf/fetch.urdf` at the reset pose.
+pub const SHOULDER_PAN_XY: [f32; 2] = [0.7245, 0.7441];
+/// Distance of the shoulder-lift joint from the shoulder-pan axis (m).
+pub const SHOULDER_LIFT_RADIUS: f32 = 0.117;
+/// Height of the shoulder-lift joint at the reset torso height (m).
+pub const SHOULDER_LIFT_Z: f32 = 0.78726;
 
 /// Seconds of simulated time per action (MuJoCo: 20 substeps of 2 ms).
 pub const CONTROL_DT: f32 = 0.04;
@@ -180,8 +189,25 @@ pub struct FetchPhysics {
     pub gripper_mass: f32,
     /// The arm's drift under a mocap reset onto the gripper every step (gravity on the stretched or folded
     /// arm, which the simulated gripper does not feel): drift velocity (m/s) = `drift_weights` times
-    /// `[dx, dy, dz, dx², dz²]`, `d` the gripper's offset from its reset position.
+    /// `[dx, dy, dz, dx², dz²]`, `d` the gripper's offset from its reset position, plus the recoil.
     pub drift_weights: [[f32; 5]; 3],
+    /// The arm's memory of its own motion, the recoil velocity added to the drift: MuJoCo's arm lags a
+    /// fast move and then creeps back for up to a second, more slowly when stretched, which a drift
+    /// that depends on the pose alone cannot show. Each substep of length `h`,
+    /// `recoil <- lam recoil - (1 - lam) tau (recoil_gain v)` with `lam = exp(-h / tau)`.
+    pub recoil_gain: [[f32; 3]; 3],
+    /// Per axis, `ln tau` of the recoil's time constant `tau` (s) at the reset pose.
+    pub recoil_log_time: [f32; 3],
+    /// Change of `ln tau` per metre of the gripper's x offset from its reset pose.
+    pub recoil_log_time_per_dx: [f32; 3],
+    /// The arm's reach (m). MuJoCo's gripper stops where the elbow straightens; here the point
+    /// `reach_offset` (outward from the shoulder-pan axis, up) from the grip site stays within `reach`
+    /// of the circle the shoulder-lift joint draws around that axis ([`SHOULDER_PAN_XY`],
+    /// [`SHOULDER_LIFT_RADIUS`], [`SHOULDER_LIFT_Z`]). The point and the reach are fitted rather than
+    /// the wrist and the arm's length, because MuJoCo's soft weld lets the gripper tilt there.
+    pub reach: f32,
+    /// See [`FetchPhysics::reach`]: the limited point's offset from the grip site, [outward, up] (m).
+    pub reach_offset: [f32; 2],
     /// Softness of contacts with fixed bodies, the table above all: rapier's contact spring, natural
     /// frequency (Hz) and damping ratio. MuJoCo's contacts are soft (solref 0.02 s); on rapier's stiff
     /// default (60 Hz) a block pushed along the table pivots on its front edge and tips or turns where
@@ -203,14 +229,19 @@ impl Default for FetchPhysics {
         FetchPhysics {
             substeps: 4,
             solver_iterations: 4,
-            weld_stiffness: 5329.6,
-            weld_damping: 187.15,
+            weld_stiffness: 2601.0,
+            weld_damping: 89.34,
             gripper_mass: 200.0,
             drift_weights: [
-                [-0.25386, 0.004797, -0.009461, -0.427259, -0.108227],
-                [-0.000519, 0.01879, 0.003189, 0.005071, -0.008892],
-                [0.0353, -0.003468, 0.045023, -0.436652, -0.272735],
+                [0.1272135, 0.001954225, 0.004140981, 1.45628, -0.1904452],
+                [0.0007855478, 0.01336727, 0.0008397988, 0.003031644, 0.01040117],
+                [0.02102504, -0.003140653, 0.02162282, -0.3710495, -0.21869],
             ],
+            recoil_gain: [[0.966465, -0.019596, 0.045191], [0.002201, 0.095713, 0.012682], [-0.437547, 0.099822, 1.409427]],
+            recoil_log_time: [-1.944289, -1.162048, -4.113719],
+            recoil_log_time_per_dx: [12.565392, -17.492533, -11.601209],
+            reach: 0.47469,
+            reach_offset: [-0.25584, 0.27816],
             table_contact_hz: 8.0,
             table_contact_damping: 5.0,
             table_sink: 0.0036,
@@ -249,6 +280,8 @@ struct Scene {
     finger_axes: [Vector; 2],
     finger_origins: [Vector; 2],
     object: Option<RigidBodyHandle>,
+    /// The arm's recoil velocity ([`FetchPhysics::recoil_gain`]), zero at reset.
+    arm_recoil: Vector,
 }
 
 /// A Fetch task on rapier, with Gymnasium-Robotics' observations, reward and reset distribution.
@@ -638,7 +671,14 @@ fn build_scene(
         finger_axes,
         finger_origins,
         object,
+        arm_recoil: Vector::ZERO,
     }
+}
+
+/// `matrix * v` for a row-major 3x3 matrix.
+fn mat3_mul(matrix: &[[f32; 3]; 3], v: Vector) -> Vector {
+    let row = |r: &[f32; 3]| r[0] * v.x + r[1] * v.y + r[2] * v.z;
+    Vector::new(row(&matrix[0]), row(&matrix[1]), row(&matrix[2]))
 }
 
 impl Env for FetchEnv {
@@ -685,15 +725,39 @@ impl Env for FetchEnv {
         let reset_site = Vector::new(p[0], p[1], p[2]);
         let site = gripper_to_world(models().gripper.grip_site);
         let w = &self.physics.drift_weights;
-        for _ in 0..self.physics.substeps {
+        let physics = &self.physics;
+        for _ in 0..physics.substeps {
             let body = &scene.world.bodies[scene.gripper];
             let (x, v) = (body.translation(), body.linvel());
-            let d = x + site - reset_site;
+            let grip = x + site;
+            let d = grip - reset_site;
             let features = [d.x, d.y, d.z, d.x * d.x, d.z * d.z];
             let drift = |row: &[f32; 5]| row.iter().zip(&features).map(|(w, f)| w * f).sum::<f32>();
-            let v_drift = Vector::new(drift(&w[0]), drift(&w[1]), drift(&w[2]));
+            let v_drift = Vector::new(drift(&w[0]), drift(&w[1]), drift(&w[2])) + scene.arm_recoil;
             // Implicit Euler of the weld spring-damper: stable for any substep length.
-            let v_next = (v + (target - x) * (h * k) + v_drift * (h * c)) / (1.0 + h * c + h * h * k);
+            let mut v_next = (v + (target - x) * (h * k) + v_drift * (h * c)) / (1.0 + h * c + h * h * k);
+            // The arm's reach: no outward velocity beyond what lands the limited point on the boundary.
+            let radial = Vector::new(grip.x - SHOULDER_PAN_XY[0], grip.y - SHOULDER_PAN_XY[1], 0.0);
+            let rho = radial.length();
+            let out_radial = rho + physics.reach_offset[0] - SHOULDER_LIFT_RADIUS;
+            let out_up = grip.z + physics.reach_offset[1] - SHOULDER_LIFT_Z;
+            let dist = (out_radial * out_radial + out_up * out_up).sqrt();
+            if dist > 0.0 && rho > 0.0 {
+                let normal = radial * (out_radial / (rho * dist)) + Vector::Z * (out_up / dist);
+                let excess = v_next.dot(normal) - (physics.reach - dist) / h;
+                if excess > 0.0 {
+                    v_next -= normal * excess;
+                }
+            }
+            let tau = [0, 1, 2].map(|i| (physics.recoil_log_time[i] + physics.recoil_log_time_per_dx[i] * d.x).exp());
+            let lam = tau.map(|t| (-h / t).exp());
+            let pull = mat3_mul(&physics.recoil_gain, v_next);
+            let r = scene.arm_recoil;
+            scene.arm_recoil = Vector::new(
+                lam[0] * r.x - (1.0 - lam[0]) * tau[0] * pull.x,
+                lam[1] * r.y - (1.0 - lam[1]) * tau[1] * pull.y,
+                lam[2] * r.z - (1.0 - lam[2]) * tau[2] * pull.z,
+            );
             for i in 0..2 {
                 // Carry the fingers along so that the joints start each solve satisfied; only their
                 // motion along the slide axis is their own.

@@ -518,7 +518,8 @@ def main():
         manifest.append(dict(
             name=name, env=env_key, gym_id=runner.gym_id, object=res["obj"],
             goal=res["goal"], steps=len(res["acts"]), kind=kind,
-            description=desc, success=res["success"]))
+            description=desc, success=res["success"],
+            new_contacts=sorted(map(list, res["new_contacts"]))))
         summary[name] = res["success"]
         if res["new_contacts"]:
             print(f"  WARNING {name}: new contacts {sorted(res['new_contacts'])}")
@@ -564,6 +565,23 @@ def main():
         res = run_fetch_trace(r, s, ExpertPick())
         save_fetch(f"pick_{s}", r, res, "pick-place",
                    f"EXPERT_PICK closed loop, reset seed {s}", "pick-place")
+    # 3b. the experts' paths without the block --------------------------------
+    # The free programs above stay near the reset pose; the tasks grasp and push near the table, where
+    # the arm is folded differently. These replay the recorded push and pick actions open loop with the
+    # block parked in a table corner, so the gripper moves along the task paths touching nothing.
+    corners = [(1.10, 0.45), (1.10, 1.05), (1.50, 0.45), (1.50, 1.05)]
+    for env_key, source, n in (("push", "push", 6), ("pick-place", "pick", 10)):
+        r = FetchRunner(env_key)
+        for s in range(n):
+            acts = np.loadtxt(os.path.join(args.out, f"{source}_{s}.actions.csv"),
+                              delimiter=",", skiprows=1)
+            for corner in corners:
+                res = run_fetch_trace(r, s, replay(acts), obj_xy=list(corner), check_free=True)
+                if not any("object0" in g for pair in res["new_contacts"] for g in pair):
+                    break
+            save_fetch(f"free_path_{source}_{s}", r, res, "free-path", env_key=env_key,
+                       desc=f"the actions of {source}_{s} open loop, reset seed {s}, "
+                            f"block parked at {corner}")
     # 4. slide --------------------------------------------------------------
     r = FetchRunner("slide")
     for s in range(2):
