@@ -18,23 +18,42 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.safetensors";
 /// Everything a checkpoint holds besides the tensors: counters and generator states, as JSON strings.
 pub type Metadata = HashMap<String, String>;
 
+/// The counters both trainers checkpoint (the half-cheetah's `epoch` counts its evaluations).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RunCounters {
+    /// Epochs (or evaluations) completed.
+    pub epoch: usize,
+    /// Environment steps taken.
+    pub env_steps: u64,
+    /// Episodes started.
+    pub episodes: u64,
+    /// Gradient updates done.
+    pub updates: u64,
+}
+
 /// The metadata of a training run's checkpoint: its configuration, counters and generator state.
-pub fn run_metadata(
-    config: &crate::config::TrainConfig,
-    epoch: usize,
-    env_steps: u64,
-    episodes: u64,
-    updates: u64,
-    rng: &rand::rngs::Xoshiro256PlusPlus,
-) -> Metadata {
+pub fn run_metadata(config: &crate::config::TrainConfig, counters: RunCounters, rng: &rand::rngs::Xoshiro256PlusPlus) -> Metadata {
     let mut m = Metadata::new();
     m.insert("config".into(), serde_json::to_string(config).expect("config serialises"));
-    m.insert("epoch".into(), epoch.to_string());
-    m.insert("env_steps".into(), env_steps.to_string());
-    m.insert("episodes".into(), episodes.to_string());
-    m.insert("updates".into(), updates.to_string());
+    m.insert("epoch".into(), counters.epoch.to_string());
+    m.insert("env_steps".into(), counters.env_steps.to_string());
+    m.insert("episodes".into(), counters.episodes.to_string());
+    m.insert("updates".into(), counters.updates.to_string());
     m.insert("rng".into(), serde_json::to_string(rng).expect("rng serialises"));
     m
+}
+
+/// Reads back what [`run_metadata`] wrote: the counters and the generator state.
+pub fn read_run_metadata(path: &Path, metadata: &Metadata) -> CliResult<(RunCounters, rand::rngs::Xoshiro256PlusPlus)> {
+    let counters = RunCounters {
+        epoch: meta(path, metadata, "epoch")?,
+        env_steps: meta(path, metadata, "env_steps")?,
+        episodes: meta(path, metadata, "episodes")?,
+        updates: meta(path, metadata, "updates")?,
+    };
+    let rng = metadata.get("rng").ok_or_else(|| CliError::file(path, None, "checkpoint lacks 'rng'"))?;
+    let rng = serde_json::from_str(rng).map_err(|_| CliError::file(path, None, "checkpoint has a malformed 'rng'"))?;
+    Ok((counters, rng))
 }
 
 fn f32_bytes(values: &[f32]) -> Vec<u8> {
@@ -115,12 +134,6 @@ pub fn meta<T: std::str::FromStr>(path: &Path, metadata: &Metadata, key: &str) -
         .ok_or_else(|| CliError::file(path, None, format!("checkpoint lacks '{key}'")))?
         .parse()
         .map_err(|_| CliError::file(path, None, format!("checkpoint has a malformed '{key}'")))
-}
-
-/// The generator state a trainer wrote with [`run_metadata`].
-pub fn meta_rng(path: &Path, metadata: &Metadata) -> CliResult<rand::rngs::Xoshiro256PlusPlus> {
-    let rng = metadata.get("rng").ok_or_else(|| CliError::file(path, None, "checkpoint lacks 'rng'"))?;
-    serde_json::from_str(rng).map_err(|_| CliError::file(path, None, "checkpoint has a malformed 'rng'"))
 }
 
 /// The tensors and string metadata of a safetensors file's bytes.
@@ -214,4 +227,28 @@ pub fn load_buffer<B: StoredBuffer>(path: &Path, buffer: &mut B) -> CliResult<()
         arrays.push((name, read_f32(path, &view, name)?));
     }
     buffer.restore(arrays, len, next).map_err(|e| CliError::file(path, None, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn run_metadata_reads_back_and_names_what_is_missing() {
+        let config = crate::config::TrainConfig::preset("reach", crate::config::Preset::Fast);
+        let counters = RunCounters { epoch: 3, env_steps: 24_000, episodes: 480, updates: 4_800 };
+        let rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(7);
+        let mut metadata = run_metadata(&config, counters, &rng);
+        let path = Path::new("run/checkpoint.safetensors");
+        let (read, read_rng) = read_run_metadata(path, &metadata).unwrap();
+        assert_eq!((read, read_rng), (counters, rng));
+        metadata.insert("updates".into(), "many".into());
+        let error = read_run_metadata(path, &metadata).unwrap_err().to_string();
+        assert!(error.contains("checkpoint.safetensors") && error.contains("malformed 'updates'"), "{error}");
+        metadata.remove("rng");
+        metadata.insert("updates".into(), "1".into());
+        let error = read_run_metadata(path, &metadata).unwrap_err().to_string();
+        assert!(error.contains("lacks 'rng'"), "{error}");
+    }
 }

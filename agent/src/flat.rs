@@ -93,7 +93,11 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
     }
 
     fn metadata(&self, wall: f64) -> checkpoint::Metadata {
-        let mut m = checkpoint::run_metadata(&self.config, self.evaluations, self.env_steps, self.episodes, self.updates, &self.rng);
+        let mut m = checkpoint::run_metadata(
+            &self.config,
+            checkpoint::RunCounters { epoch: self.evaluations, env_steps: self.env_steps, episodes: self.episodes, updates: self.updates },
+            &self.rng,
+        );
         m.insert("episode_steps".into(), self.episode_steps.to_string());
         m.insert("wall_s".into(), format!("{wall:?}"));
         m
@@ -107,12 +111,10 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
     /// mid-episode restarts that episode from its reset.
     pub fn restore(&mut self, path: &std::path::Path) -> CliResult<()> {
         let metadata = checkpoint::load(path, &mut self.td3, &mut [])?;
-        self.evaluations = checkpoint::meta(path, &metadata, "epoch")?;
-        self.env_steps = checkpoint::meta(path, &metadata, "env_steps")?;
-        self.episodes = checkpoint::meta(path, &metadata, "episodes")?;
-        self.updates = checkpoint::meta(path, &metadata, "updates")?;
+        let (counters, rng) = checkpoint::read_run_metadata(path, &metadata)?;
+        let checkpoint::RunCounters { epoch, env_steps, episodes, updates } = counters;
+        (self.evaluations, self.env_steps, self.episodes, self.updates, self.rng) = (epoch, env_steps, episodes, updates, rng);
         self.wall_at_checkpoint = Some(checkpoint::meta(path, &metadata, "wall_s")?);
-        self.rng = checkpoint::meta_rng(path, &metadata)?;
         self.episode_steps = 0;
         self.obs = self.env.reset(Some(self.config.seed.wrapping_add(self.episodes)));
         let buffer = path.with_file_name(checkpoint::BUFFER_FILE);

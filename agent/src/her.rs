@@ -338,7 +338,7 @@ impl HerTrainer {
     }
 
     fn metadata(&self, wall: f64) -> checkpoint::Metadata {
-        let mut m = checkpoint::run_metadata(&self.config, self.epoch, self.env_steps, self.episodes, self.updates, &self.rng);
+        let mut m = checkpoint::run_metadata(&self.config, self.counters(), &self.rng);
         m.insert("epoch_collects".into(), self.epoch_collects.to_string());
         m.insert("epoch_unstable".into(), self.epoch_unstable.to_string());
         m.insert("epoch_totals".into(), serde_json::to_string(&self.epoch_totals).expect("totals serialise"));
@@ -436,11 +436,9 @@ impl HerTrainer {
     /// with `save_buffer`, its replay buffer; otherwise the buffer starts empty.
     pub fn restore(&mut self, path: &std::path::Path) -> CliResult<()> {
         let metadata = self.agent.load(path)?;
-        self.epoch = checkpoint::meta(path, &metadata, "epoch")?;
-        self.env_steps = checkpoint::meta(path, &metadata, "env_steps")?;
-        self.episodes = checkpoint::meta(path, &metadata, "episodes")?;
-        self.updates = checkpoint::meta(path, &metadata, "updates")?;
-        self.rng = checkpoint::meta_rng(path, &metadata)?;
+        let (counters, rng) = checkpoint::read_run_metadata(path, &metadata)?;
+        let checkpoint::RunCounters { epoch, env_steps, episodes, updates } = counters;
+        (self.epoch, self.env_steps, self.episodes, self.updates, self.rng) = (epoch, env_steps, episodes, updates, rng);
         // Checkpoints of an epoch's end carry a zero position; those before this key existed too.
         if metadata.contains_key("epoch_collects") {
             self.epoch_collects = checkpoint::meta(path, &metadata, "epoch_collects")?;
@@ -468,5 +466,9 @@ impl HerTrainer {
     /// Epochs completed.
     pub fn epoch(&self) -> usize {
         self.epoch
+    }
+
+    fn counters(&self) -> checkpoint::RunCounters {
+        checkpoint::RunCounters { epoch: self.epoch, env_steps: self.env_steps, episodes: self.episodes, updates: self.updates }
     }
 }
