@@ -9,8 +9,8 @@
 //! toward it. Here the arm is not simulated: the gripper link is one rotation-locked rigid body and the
 //! weld is the spring-damper `accel = k (target - x) - c (v - v_drift)`, integrated implicitly in each
 //! physics substep, where `v_drift` stands for what the arm does to the gripper: its gravity drift at a
-//! pose, its recoil after fast moves (a decaying velocity state), and its reach (no motion past the
-//! surface where MuJoCo's elbow is straight). All of it is fitted to MuJoCo's free-space traces in
+//! pose, its recoil after fast moves (a decaying velocity state), and its reach (a pull back toward the
+//! region the arm reaches, and a hard stop where MuJoCo's elbow is straight). All of it is fitted to MuJoCo's free-space traces in
 //! `tests/data/mujoco` by `tools/mujoco_traces/fit_weld.py` ([`FetchPhysics`]). The fingers
 //! are prismatic joints driven like MuJoCo's position actuators (`kp = 30000`, target = finger position +
 //! `action[3]`, clipped to `[0, 0.2]`), with MuJoCo's joint damping, and with the joint armature folded
@@ -200,14 +200,20 @@ pub struct FetchPhysics {
     pub recoil_log_time: [f32; 3],
     /// Change of `ln tau` per metre of the gripper's x offset from its reset pose.
     pub recoil_log_time_per_dx: [f32; 3],
-    /// The arm's reach (m). MuJoCo's gripper stops where the elbow straightens; here the point
-    /// `reach_offset` (outward from the shoulder-pan axis, up) from the grip site stays within `reach`
-    /// of the circle the shoulder-lift joint draws around that axis ([`SHOULDER_PAN_XY`],
-    /// [`SHOULDER_LIFT_RADIUS`], [`SHOULDER_LIFT_Z`]). The point and the reach are fitted rather than
-    /// the wrist and the arm's length, because MuJoCo's soft weld lets the gripper tilt there.
+    /// The arm's reach (m). Toward the elbow's full stretch MuJoCo's gripper slows, tilts in the soft
+    /// weld and springs back when the command stops. Here the distance `dist` of the point
+    /// `reach_offset` (outward from the shoulder-pan axis, up) from the grip site to the circle the
+    /// shoulder-lift joint draws around that axis ([`SHOULDER_PAN_XY`], [`SHOULDER_LIFT_RADIUS`],
+    /// [`SHOULDER_LIFT_Z`]) is limited: beyond `reach` the drift pulls the gripper back at
+    /// `reach_pull` times the excess, and at `reach_hard` it stops. The point and the distances are
+    /// fitted rather than the wrist and the arm's length, because the weld's tilt moves them.
     pub reach: f32,
     /// See [`FetchPhysics::reach`]: the limited point's offset from the grip site, [outward, up] (m).
     pub reach_offset: [f32; 2],
+    /// See [`FetchPhysics::reach`]: pull-back rate (1/s) per metre beyond `reach`.
+    pub reach_pull: f32,
+    /// See [`FetchPhysics::reach`]: where the gripper stops (m).
+    pub reach_hard: f32,
     /// Softness of contacts with fixed bodies, the table above all: rapier's contact spring, natural
     /// frequency (Hz) and damping ratio. MuJoCo's contacts are soft (solref 0.02 s); on rapier's stiff
     /// default (60 Hz) a block pushed along the table pivots on its front edge and tips or turns where
@@ -229,19 +235,21 @@ impl Default for FetchPhysics {
         FetchPhysics {
             substeps: 4,
             solver_iterations: 4,
-            weld_stiffness: 2601.0,
-            weld_damping: 89.34,
+            weld_stiffness: 2811.1,
+            weld_damping: 97.13,
             gripper_mass: 200.0,
             drift_weights: [
-                [0.1272135, 0.001954225, 0.004140981, 1.45628, -0.1904452],
-                [0.0007855478, 0.01336727, 0.0008397988, 0.003031644, 0.01040117],
-                [0.02102504, -0.003140653, 0.02162282, -0.3710495, -0.21869],
+                [0.018887, 0.003503, 0.019954, 0.796283, -0.256316],
+                [-0.005411, -0.005119, -0.000961, 0.019933, 0.007531],
+                [-0.012811, -0.001503, 0.018031, -0.283586, -0.189505],
             ],
-            recoil_gain: [[0.966465, -0.019596, 0.045191], [0.002201, 0.095713, 0.012682], [-0.437547, 0.099822, 1.409427]],
-            recoil_log_time: [-1.944289, -1.162048, -4.113719],
-            recoil_log_time_per_dx: [12.565392, -17.492533, -11.601209],
-            reach: 0.47469,
-            reach_offset: [-0.25584, 0.27816],
+            recoil_gain: [[1.264599, -0.022086, 0.277994], [-0.188985, 1.845814, -0.99773], [-0.229087, 0.008971, 0.513685]],
+            recoil_log_time: [-2.623986, -6.224131, -3.259479],
+            recoil_log_time_per_dx: [8.821381, 11.224245, -14.226546],
+            reach: 0.4493,
+            reach_offset: [-0.24209, 0.23468],
+            reach_pull: 3.043,
+            reach_hard: 0.64608,
             table_contact_hz: 8.0,
             table_contact_damping: 5.0,
             table_sink: 0.0036,
@@ -733,21 +741,21 @@ impl Env for FetchEnv {
             let d = grip - reset_site;
             let features = [d.x, d.y, d.z, d.x * d.x, d.z * d.z];
             let drift = |row: &[f32; 5]| row.iter().zip(&features).map(|(w, f)| w * f).sum::<f32>();
-            let v_drift = Vector::new(drift(&w[0]), drift(&w[1]), drift(&w[2])) + scene.arm_recoil;
-            // Implicit Euler of the weld spring-damper: stable for any substep length.
-            let mut v_next = (v + (target - x) * (h * k) + v_drift * (h * c)) / (1.0 + h * c + h * h * k);
-            // The arm's reach: no outward velocity beyond what lands the limited point on the boundary.
+            // The arm's reach: the limited point's distance from the shoulder circle, and its outward direction.
             let radial = Vector::new(grip.x - SHOULDER_PAN_XY[0], grip.y - SHOULDER_PAN_XY[1], 0.0);
             let rho = radial.length();
             let out_radial = rho + physics.reach_offset[0] - SHOULDER_LIFT_RADIUS;
             let out_up = grip.z + physics.reach_offset[1] - SHOULDER_LIFT_Z;
             let dist = (out_radial * out_radial + out_up * out_up).sqrt();
-            if dist > 0.0 && rho > 0.0 {
-                let normal = radial * (out_radial / (rho * dist)) + Vector::Z * (out_up / dist);
-                let excess = v_next.dot(normal) - (physics.reach - dist) / h;
-                if excess > 0.0 {
-                    v_next -= normal * excess;
-                }
+            let normal = if dist > 0.0 && rho > 0.0 { radial * (out_radial / (rho * dist)) + Vector::Z * (out_up / dist) } else { Vector::ZERO };
+            let pull_back = normal * (physics.reach_pull * (dist - physics.reach).max(0.0));
+            let v_drift = Vector::new(drift(&w[0]), drift(&w[1]), drift(&w[2])) + scene.arm_recoil - pull_back;
+            // Implicit Euler of the weld spring-damper: stable for any substep length.
+            let mut v_next = (v + (target - x) * (h * k) + v_drift * (h * c)) / (1.0 + h * c + h * h * k);
+            // No outward velocity beyond what lands the limited point on the hard reach.
+            let excess = v_next.dot(normal) - (physics.reach_hard - dist) / h;
+            if excess > 0.0 {
+                v_next -= normal * excess;
             }
             let tau = [0, 1, 2].map(|i| (physics.recoil_log_time[i] + physics.recoil_log_time_per_dx[i] * d.x).exp());
             let lam = tau.map(|t| (-h / t).exp());

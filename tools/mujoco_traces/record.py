@@ -336,6 +336,22 @@ def sine_program(fingers):
     return pol
 
 
+def edge_program(sx, sy, high):
+    """Out toward a corner of the goal range until the arm's reach stops the gripper: high (up and
+    out, where pick-and-place goals in the air lie) or low (out over the table at block height, where
+    the pushes end), then still. sx, sy = +-1 pick the corner; toward the robot (sx = -1) the goal range
+    ends sooner and the arm would meet the torso, so x moves a third as far."""
+    ax = sx if sx > 0 else -0.35
+
+    def pol(o, t):
+        if high:
+            a = [0.6 * ax, 0.6 * sy, 1.0] if t < 12 else [0.3 * ax, 0.3 * sy, 0.3] if t < 32 else [0, 0, 0]
+        else:
+            a = [ax, 0.5 * sy, -0.25] if t < 10 else [0.5 * ax, 0.3 * sy, 0.0] if t < 30 else [0, 0, 0]
+        return np.array(a + [0.0])
+    return pol
+
+
 def smooth_random_actions(seed, steps=FETCH_STEPS, fingers=True):
     rng = np.random.default_rng(seed)
     a = np.zeros(4)
@@ -553,6 +569,16 @@ def main():
         save_fetch(f"free_{tag}_random", r, res, "free",
                    "seeded smooth random (AR(1) 0.8, numpy default_rng(1234))", env_key)
 
+    # 1b. out to the arm's reach --------------------------------------------
+    r = FetchRunner("pick-place")
+    obj = [float(r.u.initial_gripper_xpos[0] + 0.13), float(r.u.initial_gripper_xpos[1] - 0.13)]
+    for high, htag in ((True, "high"), (False, "low")):
+        for sx, xtag in ((1, "px"), (-1, "mx")):
+            for sy, ytag in ((1, "py"), (-1, "my")):
+                res = run_fetch_trace(r, 0, edge_program(sx, sy, high), obj_xy=obj, check_free=True)
+                desc = (f"toward the {htag} {xtag}{ytag} corner of the goal range until the reach stops "
+                        f"the gripper (record.py edge_program), fingers still")
+                save_fetch(f"free_edge_{htag}_{xtag}{ytag}", r, res, "free-edge", desc, "pick-place")
     # 2. pushes -------------------------------------------------------------
     r = FetchRunner("push")
     for s in range(6):
