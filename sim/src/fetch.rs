@@ -10,8 +10,9 @@
 //! weld is the spring-damper `accel = k (target - x) - c (v - v_drift)`, integrated implicitly in each
 //! physics substep, where `v_drift` stands for what the arm does to the gripper: its gravity drift at a
 //! pose, its recoil after fast moves (a decaying velocity state), and its reach (a pull back toward the
-//! region the arm reaches, and a hard stop where MuJoCo's elbow is straight). All of it is fitted to MuJoCo's free-space traces in
-//! `tests/data/mujoco` by `tools/mujoco_traces/fit_weld.py` ([`FetchPhysics`]). The fingers
+//! region the arm reaches, and a hard stop where MuJoCo's elbow is straight). All of it is fitted to
+//! MuJoCo's free-space traces in `tests/data/mujoco` by `tools/mujoco_traces/fit_weld.py`
+//! ([`FetchPhysics`]). The fingers
 //! are prismatic joints driven like MuJoCo's position actuators (`kp = 30000`, target = finger position +
 //! `action[3]`, clipped to `[0, 0.2]`), with MuJoCo's joint damping, and with the joint armature folded
 //! into each finger's mass.
@@ -683,10 +684,41 @@ fn build_scene(
     }
 }
 
-/// `matrix * v` for a row-major 3x3 matrix.
-fn mat3_mul(matrix: &[[f32; 3]; 3], v: Vector) -> Vector {
-    let row = |r: &[f32; 3]| r[0] * v.x + r[1] * v.y + r[2] * v.z;
-    Vector::new(row(&matrix[0]), row(&matrix[1]), row(&matrix[2]))
+impl FetchPhysics {
+    /// The arm's gravity drift (m/s) with the grip site at offset `d` from its reset position.
+    fn pose_drift(&self, d: Vector) -> Vector {
+        let features = [d.x, d.y, d.z, d.x * d.x, d.z * d.z];
+        let row = |weights: &[f32; 5]| weights.iter().zip(&features).map(|(w, f)| w * f).sum::<f32>();
+        Vector::new(row(&self.drift_weights[0]), row(&self.drift_weights[1]), row(&self.drift_weights[2]))
+    }
+
+    /// The distance that [`FetchPhysics::reach`] limits, with the grip site at `grip`, and the
+    /// direction in which it grows (zero on the shoulder's axis or circle, where it has none).
+    fn reach_distance(&self, grip: Vector) -> (f32, Vector) {
+        let radial = Vector::new(grip.x - SHOULDER_PAN_XY[0], grip.y - SHOULDER_PAN_XY[1], 0.0);
+        let rho = radial.length();
+        let out_radial = rho + self.reach_offset[0] - SHOULDER_LIFT_RADIUS;
+        let out_up = grip.z + self.reach_offset[1] - SHOULDER_LIFT_Z;
+        let dist = (out_radial * out_radial + out_up * out_up).sqrt();
+        if dist > 0.0 && rho > 0.0 {
+            (dist, radial * (out_radial / (rho * dist)) + Vector::Z * (out_up / dist))
+        } else {
+            (dist, Vector::ZERO)
+        }
+    }
+
+    /// The recoil after a substep of `h` seconds at gripper velocity `v`, `dx` the grip site's x offset
+    /// from its reset position ([`FetchPhysics::recoil_gain`]).
+    fn next_recoil(&self, recoil: Vector, v: Vector, dx: f32, h: f32) -> Vector {
+        let g = &self.recoil_gain;
+        let pull = [0, 1, 2].map(|i| g[i][0] * v.x + g[i][1] * v.y + g[i][2] * v.z);
+        let [rx, ry, rz] = [0, 1, 2].map(|i| {
+            let tau = (self.recoil_log_time[i] + self.recoil_log_time_per_dx[i] * dx).exp();
+            let lam = (-h / tau).exp();
+            lam * recoil[i] - (1.0 - lam) * tau * pull[i]
+        });
+        Vector::new(rx, ry, rz)
+    }
 }
 
 impl Env for FetchEnv {
@@ -732,40 +764,23 @@ impl Env for FetchEnv {
         let p = self.task.initial_gripper_pos;
         let reset_site = Vector::new(p[0], p[1], p[2]);
         let site = gripper_to_world(models().gripper.grip_site);
-        let w = &self.physics.drift_weights;
         let physics = &self.physics;
         for _ in 0..physics.substeps {
             let body = &scene.world.bodies[scene.gripper];
             let (x, v) = (body.translation(), body.linvel());
             let grip = x + site;
             let d = grip - reset_site;
-            let features = [d.x, d.y, d.z, d.x * d.x, d.z * d.z];
-            let drift = |row: &[f32; 5]| row.iter().zip(&features).map(|(w, f)| w * f).sum::<f32>();
-            // The arm's reach: the limited point's distance from the shoulder circle, and its outward direction.
-            let radial = Vector::new(grip.x - SHOULDER_PAN_XY[0], grip.y - SHOULDER_PAN_XY[1], 0.0);
-            let rho = radial.length();
-            let out_radial = rho + physics.reach_offset[0] - SHOULDER_LIFT_RADIUS;
-            let out_up = grip.z + physics.reach_offset[1] - SHOULDER_LIFT_Z;
-            let dist = (out_radial * out_radial + out_up * out_up).sqrt();
-            let normal = if dist > 0.0 && rho > 0.0 { radial * (out_radial / (rho * dist)) + Vector::Z * (out_up / dist) } else { Vector::ZERO };
-            let pull_back = normal * (physics.reach_pull * (dist - physics.reach).max(0.0));
-            let v_drift = Vector::new(drift(&w[0]), drift(&w[1]), drift(&w[2])) + scene.arm_recoil - pull_back;
+            let (dist, outward) = physics.reach_distance(grip);
+            let pull_back = outward * (physics.reach_pull * (dist - physics.reach).max(0.0));
+            let v_drift = physics.pose_drift(d) + scene.arm_recoil - pull_back;
             // Implicit Euler of the weld spring-damper: stable for any substep length.
             let mut v_next = (v + (target - x) * (h * k) + v_drift * (h * c)) / (1.0 + h * c + h * h * k);
             // No outward velocity beyond what lands the limited point on the hard reach.
-            let excess = v_next.dot(normal) - (physics.reach_hard - dist) / h;
+            let excess = v_next.dot(outward) - (physics.reach_hard - dist) / h;
             if excess > 0.0 {
-                v_next -= normal * excess;
+                v_next -= outward * excess;
             }
-            let tau = [0, 1, 2].map(|i| (physics.recoil_log_time[i] + physics.recoil_log_time_per_dx[i] * d.x).exp());
-            let lam = tau.map(|t| (-h / t).exp());
-            let pull = mat3_mul(&physics.recoil_gain, v_next);
-            let r = scene.arm_recoil;
-            scene.arm_recoil = Vector::new(
-                lam[0] * r.x - (1.0 - lam[0]) * tau[0] * pull.x,
-                lam[1] * r.y - (1.0 - lam[1]) * tau[1] * pull.y,
-                lam[2] * r.z - (1.0 - lam[2]) * tau[2] * pull.z,
-            );
+            scene.arm_recoil = physics.next_recoil(scene.arm_recoil, v_next, d.x, h);
             for i in 0..2 {
                 // Carry the fingers along so that the joints start each solve satisfied; only their
                 // motion along the slide axis is their own.
