@@ -9,6 +9,13 @@ fn comparisons() -> Vec<FetchComparison> {
     compare_all_fetch(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mujoco")).expect("traces replay")
 }
 
+/// The comparisons of one kind of trace, checking that all `count` of them are there.
+fn of_kind<'a>(all: &'a [FetchComparison], kind: &str, count: usize) -> Vec<&'a FetchComparison> {
+    let cases: Vec<_> = all.iter().filter(|c| c.case.kind == kind).collect();
+    assert_eq!(cases.len(), count, "{kind} traces");
+    cases
+}
+
 fn gripper_stats<'a>(cases: impl Iterator<Item = &'a FetchComparison>) -> (f64, f64) {
     let errors: Vec<f64> = cases.flat_map(|c| c.gripper_errors.iter().copied()).collect();
     let mean = errors.iter().sum::<f64>() / errors.len() as f64;
@@ -18,8 +25,7 @@ fn gripper_stats<'a>(cases: impl Iterator<Item = &'a FetchComparison>) -> (f64, 
 #[test]
 fn free_space_gripper_follows_mujoco() {
     let all = comparisons();
-    let free: Vec<_> = all.iter().filter(|c| c.case.kind == "free").collect();
-    assert_eq!(free.len(), 28);
+    let free = of_kind(&all, "free", 28);
     for env in ["reach", "pick-place"] {
         // Issue target: mean <= 5 mm, max <= 15 mm over 50 steps. Measured: 4.2 / 13.4 (reach) and
         // 4.3 / 12.4 (pick-and-place), README.
@@ -37,8 +43,7 @@ fn free_space_gripper_follows_mujoco() {
 fn the_experts_paths_without_the_block_follow_mujoco() {
     // The tasks move low over the table and out to the arm's reach, where the free programs do not go.
     let all = comparisons();
-    let paths: Vec<_> = all.iter().filter(|c| c.case.kind == "free-path").collect();
-    assert_eq!(paths.len(), 16);
+    let paths = of_kind(&all, "free-path", 16);
     let (mean, _) = gripper_stats(paths.iter().copied());
     // Measured: 4.5 mm mean over all 16; 20.8 mm max over the 15 in which MuJoCo's arm touched nothing
     // (pick 4's lift, which ends at the arm's full stretch).
@@ -53,8 +58,7 @@ fn the_gripper_stops_near_where_mujocos_arm_runs_out_of_reach() {
     // Past the goal range's corners, high and low, until the elbow is straight: the reach terms must
     // stop the gripper near MuJoCo's, not let it fly on (without them: 95 mm mean, 309 mm max).
     let all = comparisons();
-    let edges: Vec<_> = all.iter().filter(|c| c.case.kind == "free-edge").collect();
-    assert_eq!(edges.len(), 8);
+    let edges = of_kind(&all, "free-edge", 8);
     let (mean, max) = gripper_stats(edges.iter().copied());
     // Measured: 10.2 mm mean, 27.5 mm max.
     assert!(mean <= 0.012 && max <= 0.035, "edge traces: mean {:.1} mm, max {:.1} mm", mean * 1000.0, max * 1000.0);
@@ -63,8 +67,7 @@ fn the_gripper_stops_near_where_mujocos_arm_runs_out_of_reach() {
 #[test]
 fn scripted_pick_and_place_replays_open_loop_to_mujocos_block_position() {
     let all = comparisons();
-    let picks: Vec<_> = all.iter().filter(|c| c.case.kind == "pick-place").collect();
-    assert_eq!(picks.len(), 10);
+    let picks = of_kind(&all, "pick-place", 10);
     let within = picks.iter().filter(|c| c.final_object_error.unwrap() <= 0.03).count();
     // Measured: 10 of 10 (9 of 10 before the arm's recoil and reach were modelled).
     assert!(within >= 9, "block within 3 cm of MuJoCo's in {within} of 10 pick-and-place replays");
@@ -74,8 +77,7 @@ fn scripted_pick_and_place_replays_open_loop_to_mujocos_block_position() {
 #[test]
 fn pushes_replay_close_to_mujoco() {
     let all = comparisons();
-    let pushes: Vec<_> = all.iter().filter(|c| c.case.kind == "push").collect();
-    assert_eq!(pushes.len(), 6);
+    let pushes = of_kind(&all, "push", 6);
     let within = pushes.iter().filter(|c| c.final_object_error.unwrap() <= 0.03).count();
     // Pushing is chaotic open-loop (a block that starts to rotate diverges); measured 6 of 6 with the
     // soft table contact (4 of 6 on rapier's stiff default).
