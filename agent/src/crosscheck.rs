@@ -17,7 +17,8 @@ pub struct TraceCase {
     /// Environment name (`reach`, `push`, `pick-place`, `slide`, `half-cheetah`).
     pub env: String,
     /// What the actions do: `free`, `free-path` (an expert's recorded actions with the block parked
-    /// out of the way), `push`, `pick-place`, `slide`, `stand`, `gait`.
+    /// out of the way), `free-edge` (out past the goal range until the arm's reach stops the gripper),
+    /// `push`, `pick-place`, `slide`, `stand`, `gait`.
     pub kind: String,
     /// The block's start x, y.
     pub object: Option<[f32; 2]>,

@@ -90,7 +90,7 @@ def load():
         actions = np.loadtxt(DATA / f"{entry['name']}.actions.csv", delimiter=",", skiprows=1)
         rows = list(csv.DictReader(open(DATA / f"{entry['name']}.trace.csv")))
         positions = np.array([[float(r[f"obs_{i}"]) for i in range(3)] for r in rows])
-        cases.append((entry["name"], bool(entry.get("new_contacts")), actions, positions))
+        cases.append((entry["name"], entry["kind"], bool(entry.get("new_contacts")), actions, positions))
     return cases
 
 
@@ -102,11 +102,11 @@ def main():
     args = ap.parse_args()
     held = set(filter(None, args.hold_out.split(",")))
     cases = load()
-    fitted = [c for c in cases if not c[1] and c[0] not in held and not (args.free_only and not c[0].startswith(("free_reach", "free_pp")))]
-    actions, positions = np.stack([c[2] for c in fitted]), np.stack([c[3] for c in fitted])
+    fitted = [c for c in cases if not c[2] and c[0] not in held and not (args.free_only and c[1] != "free")]
+    actions, positions = np.stack([c[3] for c in fitted]), np.stack([c[4] for c in fitted])
     reach = not args.no_reach
 
-    weights = np.array([EDGE_WEIGHT if c[0].startswith("free_edge") else 1.0 for c in fitted])[:, None, None]
+    weights = np.array([EDGE_WEIGHT if c[1] == "free-edge" else 1.0 for c in fitted])[:, None, None]
 
     def residuals(p):
         return ((simulate(p, actions, positions[:, 0], reach) - positions) * weights).ravel()
@@ -122,7 +122,7 @@ def main():
     print("recoil_gain:", fmt(q["G"]))
     print("recoil_log_time:", fmt(q["log_tau"]), "recoil_log_time_per_dx:", fmt(q["log_tau_dx"]))
     print(f"reach: {q['L']:.5f}, reach_radial_offset: {q['radial']:.5f}, reach_up_offset: {q['up']:.5f}, reach_pull: {q['kappa']:.4f}, reach_hard: {q['L_hard']:.5f}")
-    all_actions, all_positions = np.stack([c[2] for c in cases]), np.stack([c[3] for c in cases])
+    all_actions, all_positions = np.stack([c[3] for c in cases]), np.stack([c[4] for c in cases])
     errors = np.linalg.norm(simulate(p, all_actions, all_positions[:, 0], reach) - all_positions, axis=2)[:, 1:] * 1000
     groups = [(prefix, np.array([c[0].startswith(prefix) for c in cases]))
               for prefix in ("free_reach", "free_pp", "free_path_push", "free_path_pick", "free_edge")]
