@@ -523,6 +523,10 @@ fn write_curve(run: &RunDir) -> CliResult<()> {
     Ok(())
 }
 
+/// Goal heights above the table (m) that `agent eval` reports success between: on the table (exactly 0),
+/// then three equal bands up to the 0.45 m of gymnasium-robotics' air goals.
+const GOAL_HEIGHT_BANDS: [f32; 5] = [0.0, 0.001, 0.15, 0.30, 0.4501];
+
 fn eval(args: EvalArgs) -> CliResult<()> {
     let config = read_config(&args.run)?;
     let checkpoint = args.run.join(crate::checkpoint::CHECKPOINT_FILE);
@@ -545,11 +549,22 @@ fn eval(args: EvalArgs) -> CliResult<()> {
     let mut agent = crate::her::GoalAgent::new(&config, probe.observation_dim(), probe.action_dim(), &mut rng);
     agent.load(&checkpoint)?;
     let threads = all_cores();
-    let (success, mean_return) =
+    let evaluation =
         crate::parallel::install(threads, || crate::her::evaluate(&agent, kind, args.episodes as usize, threads, args.seed));
     println!("episodes: {}", args.episodes);
-    println!("mean_return: {mean_return:.3}");
-    println!("success_rate: {success:.3}");
+    if probe.task().has_object && probe.task().target_in_the_air {
+        // Half the goals are on the table and half up to 0.45 m above it; the bands say where it misses.
+        for band in evaluation.by_goal_height(&GOAL_HEIGHT_BANDS) {
+            let label = if band.from == 0.0 {
+                "goal on the table".to_string()
+            } else {
+                format!("goal {:.2}-{:.2} m above the table", band.from, band.to)
+            };
+            println!("{label}: success_rate {:.3} over {} episodes", band.success_rate, band.episodes);
+        }
+    }
+    println!("mean_return: {:.3}", evaluation.mean_return());
+    println!("success_rate: {:.3}", evaluation.success_rate());
     Ok(())
 }
 

@@ -110,7 +110,10 @@ impl TrainConfig {
             td3: Td3Config::default(),
         };
         if preset == Preset::Fast && !cheetah {
-            config.eval_episodes = 20;
+            // 100 and not 20: the first 20 evaluation episodes hold 13 goals on the table and 1 above 0.30 m
+            // (half and a third are expected), so they read 0.95 for pick-and-place policies that succeed in
+            // 0.83 of 100 fresh episodes and miss every goal that high. 100 cost under 1 % of an epoch.
+            config.eval_episodes = 100;
             config.batch_size = 256;
             config.updates_per_episode = 10;
             let td3 = &mut config.td3;

@@ -92,29 +92,91 @@ struct Worker {
     unstable: bool,
 }
 
-/// Evaluates `agent` over `episodes` episodes (seeds `EVAL_SEED_BASE + i`); returns success rate and
-/// mean return. Success is counted at the last step, as gymnasium-robotics evaluations do.
-pub fn evaluate(agent: &GoalAgent, kind: TaskKind, episodes: usize, threads: usize, seed_base: u64) -> (f64, f64) {
-    let mut envs: Vec<(FetchEnv, GoalObservation, f64, bool)> = (0..episodes)
+/// How one evaluation episode ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvalEpisode {
+    /// Whether the last step was within the success radius.
+    pub success: bool,
+    /// Sum of the episode's rewards.
+    pub episode_return: f64,
+    /// How far the goal is above the table's resting height for the object (m); 0 for goals on the table.
+    pub goal_height: f32,
+}
+
+/// The episodes of one evaluation.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Evaluation {
+    /// One entry per episode, in seed order.
+    pub episodes: Vec<EvalEpisode>,
+}
+
+/// Success over the evaluation episodes whose goal height falls in one band.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeightBand {
+    /// Lowest goal height of the band (m), inclusive.
+    pub from: f32,
+    /// Highest goal height of the band (m), exclusive.
+    pub to: f32,
+    /// Episodes in the band.
+    pub episodes: usize,
+    /// Their success rate (0 when the band is empty).
+    pub success_rate: f64,
+}
+
+impl Evaluation {
+    /// Fraction of episodes that ended in success.
+    pub fn success_rate(&self) -> f64 {
+        self.episodes.iter().filter(|e| e.success).count() as f64 / self.episodes.len().max(1) as f64
+    }
+
+    /// Mean of the episode returns.
+    pub fn mean_return(&self) -> f64 {
+        self.episodes.iter().map(|e| e.episode_return).sum::<f64>() / self.episodes.len().max(1) as f64
+    }
+
+    /// Success by goal height, one band per pair of consecutive `edges` (ascending): where in the air a
+    /// pick-and-place policy starts to miss, which one success rate hides.
+    pub fn by_goal_height(&self, edges: &[f32]) -> Vec<HeightBand> {
+        edges
+            .windows(2)
+            .map(|band| {
+                let inside: Vec<&EvalEpisode> =
+                    self.episodes.iter().filter(|e| e.goal_height >= band[0] && e.goal_height < band[1]).collect();
+                let successes = inside.iter().filter(|e| e.success).count();
+                HeightBand {
+                    from: band[0],
+                    to: band[1],
+                    episodes: inside.len(),
+                    success_rate: if inside.is_empty() { 0.0 } else { successes as f64 / inside.len() as f64 },
+                }
+            })
+            .collect()
+    }
+}
+
+/// Evaluates `agent` over `episodes` episodes (seeds `seed_base + i`) with the deterministic policy.
+/// Success is counted at the last step, as gymnasium-robotics evaluations do.
+pub fn evaluate(agent: &GoalAgent, kind: TaskKind, episodes: usize, threads: usize, seed_base: u64) -> Evaluation {
+    let mut envs: Vec<(FetchEnv, GoalObservation, EvalEpisode)> = (0..episodes)
         .map(|i| {
             let mut env = FetchEnv::new(kind);
             let obs = env.reset(Some(seed_base + i as u64));
-            (env, obs, 0.0, false)
+            let goal_height = if env.task().has_object { obs.desired_goal[2] - env.height_offset() } else { 0.0 };
+            (env, obs, EvalEpisode { success: false, episode_return: 0.0, goal_height })
         })
         .collect();
     let horizon = envs[0].0.max_episode_steps();
     for _ in 0..horizon {
         let observations: Vec<GoalObservation> = envs.iter().map(|e| e.1.clone()).collect();
         let actions = agent.act(&observations);
-        parallel::for_each_mut(&mut envs, threads > 1, |i, (env, obs, ret, success)| {
+        parallel::for_each_mut(&mut envs, threads > 1, |i, (env, obs, outcome)| {
             let step = env.step(&actions[i * 4..(i + 1) * 4]);
-            *ret += step.reward as f64;
-            *success = step.info.is_success;
+            outcome.episode_return += step.reward as f64;
+            outcome.success = step.info.is_success;
             *obs = step.observation;
         });
     }
-    let n = episodes as f64;
-    (envs.iter().filter(|e| e.3).count() as f64 / n, envs.iter().map(|e| e.2).sum::<f64>() / n)
+    Evaluation { episodes: envs.into_iter().map(|e| e.2).collect() }
 }
 
 /// Where a run's wall time goes, accumulated over the run (`agent` prints it at the end).
@@ -402,9 +464,10 @@ impl HerTrainer {
                     return self.save_interrupted(run, progress, wall_now());
                 }
             }
-            let (success, mean_return) = timed(&mut self.profile.evaluation, || {
+            let evaluation = timed(&mut self.profile.evaluation, || {
                 evaluate(&self.agent, self.kind, self.config.eval_episodes, self.config.threads, EVAL_SEED_BASE)
             });
+            let (success, mean_return) = (evaluation.success_rate(), evaluation.mean_return());
             self.epoch += 1;
             let wall = wall_now();
             let totals = std::mem::take(&mut self.epoch_totals);
@@ -470,5 +533,34 @@ impl HerTrainer {
 
     fn counters(&self) -> checkpoint::RunCounters {
         checkpoint::RunCounters { epoch: self.epoch, env_steps: self.env_steps, episodes: self.episodes, updates: self.updates }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn episode(success: bool, goal_height: f32) -> EvalEpisode {
+        EvalEpisode { success, episode_return: if success { -10.0 } else { -50.0 }, goal_height }
+    }
+
+    #[test]
+    fn evaluation_splits_success_by_goal_height() {
+        let evaluation = Evaluation {
+            episodes: vec![
+                episode(true, 0.0),
+                episode(true, 0.0),
+                episode(false, 0.0),
+                episode(true, 0.05),
+                episode(false, 0.40),
+                episode(false, 0.44),
+            ],
+        };
+        assert!((evaluation.success_rate() - 0.5).abs() < 1e-12);
+        assert!((evaluation.mean_return() - (-30.0)).abs() < 1e-12);
+        let bands = evaluation.by_goal_height(&[0.0, 0.001, 0.15, 0.30, 0.4501]);
+        let summary: Vec<(usize, f64)> = bands.iter().map(|b| (b.episodes, b.success_rate)).collect();
+        assert_eq!(summary, vec![(3, 2.0 / 3.0), (1, 1.0), (0, 0.0), (2, 0.0)]);
+        assert_eq!((bands[3].from, bands[3].to), (0.30, 0.4501));
     }
 }
