@@ -524,7 +524,8 @@ fn write_curve(run: &RunDir) -> CliResult<()> {
 }
 
 /// Goal heights above the table (m) that `agent eval` reports success between: on the table (exactly 0),
-/// then three equal bands up to the 0.45 m of gymnasium-robotics' air goals.
+/// then three equal bands up to the 0.45 m of gymnasium-robotics' air goals. The last edge sits a hair above
+/// 0.45 because a goal drawn just under 0.45 m can round to 0.45 once the table height is subtracted in f32.
 const GOAL_HEIGHT_BANDS: [f32; 5] = [0.0, 0.001, 0.15, 0.30, 0.4501];
 
 fn eval(args: EvalArgs) -> CliResult<()> {
