@@ -563,6 +563,14 @@ fn eval(args: EvalArgs) -> CliResult<()> {
             };
             println!("{label}: success_rate {:.3} over {} episodes", band.success_rate, band.episodes);
         }
+        // Past mean + clip * std the observation normaliser clips, so the networks cannot tell higher apart.
+        let (mean, std) = (agent.obs_norm.mean(), agent.obs_norm.std());
+        let seen_up_to = |i: usize| mean[i] + config.norm_clip * std[i] - probe.height_offset();
+        println!(
+            "heights the clipped observation tells apart, above the table: gripper up to {:.2} m, block up to {:.2} m",
+            seen_up_to(sim::fetch::OBS_GRIPPER_POS + 2),
+            seen_up_to(sim::fetch::OBS_OBJECT_POS + 2)
+        );
     }
     println!("mean_return: {:.3}", evaluation.mean_return());
     println!("success_rate: {:.3}", evaluation.success_rate());

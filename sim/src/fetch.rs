@@ -40,6 +40,10 @@ pub const CONTROL_DT: f32 = 0.04;
 pub const EPISODE_STEPS: usize = 50;
 /// Largest gripper displacement per action (m), as `pos_ctrl *= 0.05` in gymnasium-robotics.
 pub const MAX_DISPLACEMENT: f32 = 0.05;
+/// Where the gripper's position starts in a Fetch observation (gymnasium-robotics' layout).
+pub const OBS_GRIPPER_POS: usize = 0;
+/// Where the object's position starts in a Fetch observation with an object.
+pub const OBS_OBJECT_POS: usize = 3;
 /// Upper end of the finger actuators' control range (MuJoCo `ctrlrange="0 0.2"`).
 const FINGER_CTRL_MAX: f32 = 0.2;
 /// Finger actuator gain (MuJoCo `kp="30000"`).
@@ -505,11 +509,13 @@ impl FetchEnv {
         let fingers = self.finger_positions();
         let finger_vel = self.finger_velocities().map(|v| v * dt);
         let mut observation = Vec::with_capacity(if self.task.has_object { 25 } else { 10 });
+        debug_assert_eq!(observation.len(), OBS_GRIPPER_POS);
         observation.extend_from_slice(&grip_pos);
         let achieved_goal = if let Some(handle) = self.scene.object {
             let body = self.body(handle);
             let pos = to_array(body.translation());
             let q = body.rotation();
+            debug_assert_eq!(observation.len(), OBS_OBJECT_POS);
             let rot = mat2euler(quat_to_mat(q.w, q.x, q.y, q.z));
             let velp = body.linvel() * dt - grip_vel;
             let velr = body.angvel() * dt;
