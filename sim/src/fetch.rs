@@ -18,6 +18,7 @@
 //! into each finger's mass.
 
 use crate::env::{Env, GoalEnv, GoalObservation, Info, Step};
+use crate::fetch_robot::{JointState, Robot, RobotModel, RobotOptions, Weld};
 use crate::model::{self, FINGER_ARMATURE, GripperModel, PlacedShape, RigidModel, Shape};
 use crate::rotations::{mat2euler, quat_to_mat};
 use crate::SimError;
@@ -130,6 +131,11 @@ pub struct FetchTask {
     pub object_urdf: &'static str,
     /// Friction of the object.
     pub object_friction: f32,
+    /// Where MuJoCo's reset leaves `base_link` (its body position plus the base slides).
+    pub base_position: [f32; 3],
+    /// The arm and finger joints after MuJoCo's reset (the arm's initial angles, moved for 10 control
+    /// steps by the weld toward the start pose), `tests/data/mujoco/facts.json`.
+    pub initial_joints: JointState,
 }
 
 impl FetchTask {
@@ -150,6 +156,11 @@ impl FetchTask {
             table_friction: 1.0,
             object_urdf: robots::BLOCK_URDF,
             object_friction: 1.0,
+            base_position: [0.6919, 0.7441, 0.0],
+            initial_joints: JointState {
+                q: [0.00995056, -0.825639, -0.00362417, 1.44389, 0.00306072, 0.953218, 0.00551815, 3.83588e-06, 6.44539e-08],
+                qd: [0.0007464, 0.006471, -0.001392, -0.0022, 0.001103, -0.00116, -0.0009284, -2.47e-05, 1.913e-06],
+            },
         };
         match kind {
             TaskKind::Reach => FetchTask {
@@ -157,9 +168,22 @@ impl FetchTask {
                 block_gripper: true,
                 target_in_the_air: true,
                 initial_gripper_pos: [1.341_835, 0.749_101, 0.534_724],
+                base_position: [0.6918, 0.7441, 0.0],
+                initial_joints: JointState {
+                    q: [0.00995173, -0.825639, -0.00362485, 1.44389, 0.00305931, 0.953219, 0.00551964, 0.000390056, 1.17026e-05],
+                    qd: [0.0007445, 0.006471, -0.00139, -0.0022, 0.001103, -0.00116, -0.0009285, 0.0001664, -7.355e-05],
+                },
                 ..base
             },
-            TaskKind::Push => FetchTask { block_gripper: true, initial_gripper_pos: [1.345_541, 0.749_024, 0.413_617], ..base },
+            TaskKind::Push => FetchTask {
+                block_gripper: true,
+                initial_gripper_pos: [1.345_541, 0.749_024, 0.413_617],
+                initial_joints: JointState {
+                    q: [0.0123825, -0.589417, -0.00543522, 1.45314, 0.00213883, 0.699145, 0.00758073, -2.45575e-06, 0.00121363],
+                    qd: [0.005322, 0.002758, -0.003969, 0.007774, 0.0002822, 0.02166, 0.003076, 6.279e-06, 0.001871],
+                },
+                ..base
+            },
             TaskKind::PickAndPlace => FetchTask { target_in_the_air: true, ..base },
             TaskKind::Slide => FetchTask {
                 block_gripper: true,
@@ -172,8 +196,45 @@ impl FetchTask {
                 table_friction: 0.1,
                 object_urdf: robots::PUCK_URDF,
                 object_friction: 0.1,
+                base_position: [0.3369, 0.7441, 0.0],
+                initial_joints: JointState {
+                    q: [0.0139815, -0.586467, -0.00672922, 1.45074, 0.00103377, 0.693259, 0.00915512, -4.16428e-06, 0.00155594],
+                    qd: [0.009601, 0.0007918, -0.006938, 0.01193, -0.002065, 0.03572, 0.007464, 5.677e-06, 0.002959],
+                },
                 ..base
             },
+        }
+    }
+}
+
+/// What moves the gripper.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PhysicsModel {
+    /// The whole arm, simulated as a multibody behind MuJoCo's mocap weld ([`crate::fetch_robot`]).
+    Arm,
+    /// An approximation: the gripper alone, a rotation-locked body on a spring-damper weld with the
+    /// arm's drift, recoil and reach as terms fitted to MuJoCo's free-space traces. Faster, and only as
+    /// good as the fit inside the region those traces cover.
+    Gripper,
+}
+
+impl PhysicsModel {
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            PhysicsModel::Arm => "arm",
+            PhysicsModel::Gripper => "gripper",
+        }
+    }
+}
+
+impl FromStr for PhysicsModel {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "arm" => Ok(PhysicsModel::Arm),
+            "gripper" => Ok(PhysicsModel::Gripper),
+            _ => Err(format!("unknown physics model '{s}' (expected arm or gripper)")),
         }
     }
 }
@@ -181,10 +242,16 @@ impl FetchTask {
 /// Physics settings of the Fetch scenes. The defaults are the ones the MuJoCo cross-check was run with.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FetchPhysics {
+    /// What moves the gripper.
+    pub model: PhysicsModel,
     /// rapier steps per action (each of `CONTROL_DT / substeps` seconds).
     pub substeps: usize,
     /// rapier's solver iterations per step (its internal substeps).
     pub solver_iterations: usize,
+    /// Gauss-Seidel passes of each solver iteration.
+    pub pgs_iterations: usize,
+    /// The mocap weld's MuJoCo softness ([`PhysicsModel::Arm`]).
+    pub weld: Weld,
     /// Weld stiffness `k` (1/s²): acceleration per metre of gripper-to-mocap error.
     pub weld_stiffness: f32,
     /// Weld damping `c` (1/s): acceleration per m/s of gripper velocity.
@@ -236,10 +303,27 @@ pub struct FetchPhysics {
 
 impl Default for FetchPhysics {
     fn default() -> Self {
+        FetchPhysics::arm()
+    }
+}
+
+impl FetchPhysics {
+    /// The simulated arm ([`PhysicsModel::Arm`]). One solver iteration per 10 ms step, so that the weld's
+    /// motors reproduce MuJoCo's soft constraint ([`crate::fetch_robot`]); several Gauss-Seidel passes
+    /// in it, for the coupled weld, joint limits and contacts.
+    pub fn arm() -> Self {
+        FetchPhysics { model: PhysicsModel::Arm, solver_iterations: 1, pgs_iterations: 8, ..FetchPhysics::gripper() }
+    }
+
+    /// The single-body approximation ([`PhysicsModel::Gripper`]), as fitted.
+    pub fn gripper() -> Self {
         // Fitted to MuJoCo's free-space traces by tools/mujoco_traces/fit_weld.py.
         FetchPhysics {
+            model: PhysicsModel::Gripper,
             substeps: 4,
             solver_iterations: 4,
+            pgs_iterations: 1,
+            weld: Weld::FETCH,
             weld_stiffness: 2811.1,
             weld_damping: 97.13,
             gripper_mass: 200.0,
@@ -265,6 +349,7 @@ impl Default for FetchPhysics {
 /// The parsed models, read once per process.
 struct Models {
     gripper: GripperModel,
+    robot: RobotModel,
 }
 
 fn models() -> &'static Models {
@@ -272,6 +357,7 @@ fn models() -> &'static Models {
     MODELS.get_or_init(|| Models {
         // The embedded model is checked by tests; failing here is a build defect, not user input.
         gripper: model::gripper_from_urdf("fetch.urdf", robots::FETCH_URDF).expect("embedded fetch.urdf is valid"),
+        robot: RobotModel::fetch().expect("embedded fetch.urdf is valid"),
     })
 }
 
@@ -289,12 +375,22 @@ struct Scene {
     world: PhysicsWorld,
     gripper: RigidBodyHandle,
     fingers: [RigidBodyHandle; 2],
-    finger_joints: [ImpulseJointHandle; 2],
-    finger_axes: [Vector; 2],
-    finger_origins: [Vector; 2],
     object: Option<RigidBodyHandle>,
-    /// The arm's recoil velocity ([`FetchPhysics::recoil_gain`]), zero at reset.
-    arm_recoil: Vector,
+    drive: Drive,
+}
+
+/// What moves the gripper ([`PhysicsModel`]).
+enum Drive {
+    /// The simulated robot.
+    Arm(Robot),
+    /// The single gripper body and its fitted weld.
+    Gripper {
+        finger_joints: [ImpulseJointHandle; 2],
+        finger_axes: [Vector; 2],
+        finger_origins: [Vector; 2],
+        /// The arm's recoil velocity ([`FetchPhysics::recoil_gain`]), zero at reset.
+        arm_recoil: Vector,
+    },
 }
 
 /// A Fetch task on rapier, with Gymnasium-Robotics' observations, reward and reset distribution.
@@ -472,22 +568,54 @@ impl FetchEnv {
 
     /// The grip site's position (the observed gripper position).
     pub fn gripper_pos(&self) -> [f32; 3] {
-        let site = gripper_to_world(models().gripper.grip_site);
-        to_array(self.body(self.scene.gripper).translation() + site)
+        to_array(self.grip_site().0)
+    }
+
+    /// The grip site's world position and velocity.
+    fn grip_site(&self) -> (Vector, Vector) {
+        match &self.scene.drive {
+            Drive::Arm(robot) => robot.grip_site(&self.scene.world),
+            Drive::Gripper { .. } => {
+                let body = self.body(self.scene.gripper);
+                (body.translation() + gripper_to_world(models().gripper.grip_site), body.linvel())
+            }
+        }
     }
 
     /// The finger joint positions (right, left), in metres of opening.
     pub fn finger_positions(&self) -> [f32; 2] {
-        let gripper = self.body(self.scene.gripper).translation();
-        [0, 1].map(|i| {
-            let finger = self.body(self.scene.fingers[i]).translation();
-            (finger - gripper - self.scene.finger_origins[i]).dot(self.scene.finger_axes[i])
-        })
+        self.finger_state().0
     }
 
-    fn finger_velocities(&self) -> [f32; 2] {
-        let gripper = self.body(self.scene.gripper).linvel();
-        [0, 1].map(|i| (self.body(self.scene.fingers[i]).linvel() - gripper).dot(self.scene.finger_axes[i]))
+    /// The finger joint positions and velocities.
+    fn finger_state(&self) -> ([f32; 2], [f32; 2]) {
+        match &self.scene.drive {
+            Drive::Arm(robot) => {
+                let s = robot.joint_state(&self.scene.world);
+                ([s.q[7], s.q[8]], [s.qd[7], s.qd[8]])
+            }
+            Drive::Gripper { finger_axes, finger_origins, .. } => {
+                let gripper = self.body(self.scene.gripper);
+                let q = [0, 1].map(|i| {
+                    let finger = self.body(self.scene.fingers[i]).translation();
+                    (finger - gripper.translation() - finger_origins[i]).dot(finger_axes[i])
+                });
+                let qd = [0, 1].map(|i| (self.body(self.scene.fingers[i]).linvel() - gripper.linvel()).dot(finger_axes[i]));
+                (q, qd)
+            }
+        }
+    }
+
+    /// The arm's joint angles (rad) in MuJoCo's order ([`crate::fetch_robot::ARM_JOINTS`]), with the
+    /// simulated arm; `None` with the single-body approximation, which has no arm.
+    pub fn arm_joint_angles(&self) -> Option<[f32; 7]> {
+        match &self.scene.drive {
+            Drive::Arm(robot) => {
+                let q = robot.joint_state(&self.scene.world).q;
+                Some(std::array::from_fn(|i| q[i]))
+            }
+            Drive::Gripper { .. } => None,
+        }
     }
 
     /// The object's position, if the task has one.
@@ -512,10 +640,11 @@ impl FetchEnv {
 
     fn observe(&self) -> GoalObservation {
         let dt = CONTROL_DT;
-        let grip_pos = self.gripper_pos();
-        let grip_vel = self.body(self.scene.gripper).linvel() * dt;
-        let fingers = self.finger_positions();
-        let finger_vel = self.finger_velocities().map(|v| v * dt);
+        let (grip, grip_velocity) = self.grip_site();
+        let grip_pos = to_array(grip);
+        let grip_vel = grip_velocity * dt;
+        let (fingers, finger_velocity) = self.finger_state();
+        let finger_vel = finger_velocity.map(|v| v * dt);
         let mut observation = Vec::with_capacity(if self.task.has_object { 25 } else { 10 });
         debug_assert_eq!(observation.len(), OBS_GRIPPER_POS);
         observation.extend_from_slice(&grip_pos);
@@ -554,6 +683,71 @@ impl FetchEnv {
     fn distance(a: &[f32], b: &[f32]) -> f32 {
         a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f32>().sqrt()
     }
+
+    /// One control step of the simulated arm: MuJoCo's mocap and finger actuators, then the physics.
+    fn step_arm(&mut self, displacement: Vector, finger_targets: Option<[f32; 2]>) {
+        let scene = &mut self.scene;
+        let Drive::Arm(robot) = &scene.drive else { unreachable!("step_arm runs the arm drive") };
+        robot.move_mocap(&mut scene.world, displacement);
+        if let Some(targets) = finger_targets {
+            robot.set_finger_targets(&mut scene.world, targets, FINGER_KP);
+        }
+        let h = scene.world.integration_parameters.dt / scene.world.integration_parameters.num_solver_iterations as f32;
+        for _ in 0..self.physics.substeps {
+            robot.update_weld(&mut scene.world, &self.physics.weld, h);
+            scene.world.step();
+        }
+    }
+
+    /// One control step of the single-body approximation.
+    fn step_gripper(&mut self, displacement: Vector, finger_targets: Option<[f32; 2]>) {
+        let scene = &mut self.scene;
+        let Drive::Gripper { finger_joints, finger_axes, arm_recoil, .. } = &mut scene.drive else {
+            unreachable!("step_gripper runs the gripper drive")
+        };
+        let target = scene.world.bodies[scene.gripper].translation() + displacement;
+        if let Some(targets) = finger_targets {
+            for i in 0..2 {
+                let damping = models().gripper.fingers[i].damping;
+                if let Some(joint) = scene.world.impulse_joints.get_mut(finger_joints[i], false) {
+                    joint.data.set_motor_position(JointAxis::LinX, targets[i], FINGER_KP, damping);
+                }
+            }
+        }
+        let h = scene.world.integration_parameters.dt;
+        let (k, c) = (self.physics.weld_stiffness, self.physics.weld_damping);
+        let p = self.task.initial_gripper_pos;
+        let reset_site = Vector::new(p[0], p[1], p[2]);
+        let site = gripper_to_world(models().gripper.grip_site);
+        let physics = &self.physics;
+        for _ in 0..physics.substeps {
+            let body = &scene.world.bodies[scene.gripper];
+            let (x, v) = (body.translation(), body.linvel());
+            let grip = x + site;
+            let d = grip - reset_site;
+            let (dist, outward) = physics.reach_distance(grip);
+            let pull_back = outward * (physics.reach_pull * (dist - physics.reach).max(0.0));
+            let v_drift = physics.pose_drift(d) + *arm_recoil - pull_back;
+            // Implicit Euler of the weld spring-damper: stable for any substep length.
+            let mut v_next = (v + (target - x) * (h * k) + v_drift * (h * c)) / (1.0 + h * c + h * h * k);
+            // No outward velocity beyond what lands the limited point on the hard reach.
+            let excess = v_next.dot(outward) - (physics.reach_hard - dist) / h;
+            if excess > 0.0 {
+                v_next -= outward * excess;
+            }
+            *arm_recoil = physics.next_recoil(*arm_recoil, v_next, d.x, h);
+            for i in 0..2 {
+                // Carry the fingers along so that the joints start each solve satisfied; only their
+                // motion along the slide axis is their own.
+                let finger = &mut scene.world.bodies[scene.fingers[i]];
+                let axis = finger_axes[i];
+                let along = (finger.linvel() - v).dot(axis);
+                finger.set_linvel(v_next + axis * along, false);
+            }
+            scene.world.bodies[scene.gripper].set_linvel(v_next, false);
+            scene.world.step();
+        }
+    }
 }
 
 fn to_array(v: Vector) -> [f32; 3] {
@@ -567,7 +761,6 @@ fn build_scene(
     table_model: &RigidModel,
     object_pos: Option<[f32; 3]>,
 ) -> Scene {
-    let gripper_model = &models().gripper;
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::new(0.0, 0.0, GRAVITY);
     world.integration_parameters.dt = CONTROL_DT / physics.substeps as f32;
@@ -575,8 +768,69 @@ fn build_scene(
     world.integration_parameters.static_contact_softness =
         SpringCoefficients::new(physics.table_contact_hz, physics.table_contact_damping);
 
-    let robot_groups = InteractionGroups::new(ROBOT_GROUP, SCENE_GROUP, InteractionTestMode::And);
+    world.integration_parameters.num_internal_pgs_iterations = physics.pgs_iterations;
     let scene_groups = InteractionGroups::new(SCENE_GROUP, Group::ALL, InteractionTestMode::And);
+    let (gripper, fingers, drive) = match physics.model {
+        PhysicsModel::Arm => {
+            let b = task.base_position;
+            let options = RobotOptions { block_gripper: task.block_gripper, friction: 1.0 };
+            let robot = Robot::insert(&mut world, &models().robot, Vector::new(b[0], b[1], b[2]), &task.initial_joints, options);
+            (robot.gripper, robot.fingers, Drive::Arm(robot))
+        }
+        PhysicsModel::Gripper => insert_gripper(&mut world, task, physics),
+    };
+
+    let table_half = cuboid_half_extents(&table_model.collider);
+    let table = world.bodies.insert(
+        RigidBodyBuilder::fixed().translation(Vector::new(task.table_center[0], task.table_center[1], task.table_center[2] + physics.table_sink)),
+    );
+    world.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(table_half[0], table_half[1], table_half[2])
+            .friction(task.table_friction)
+            .friction_combine_rule(CoefficientCombineRule::Max)
+            .collision_groups(scene_groups),
+        table,
+        &mut world.bodies,
+    );
+    // MuJoCo's floor plane at z = 0, as a thick slab.
+    let floor = world.bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(0.8, 0.75, -0.5)));
+    world.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(5.0, 5.0, 0.5).friction(1.0).collision_groups(scene_groups),
+        floor,
+        &mut world.bodies,
+    );
+
+    let object = object_pos.map(|pos| {
+        let shape = &object_model.collider;
+        // MuJoCo's free-joint damping (0.01 N s/m and N m s/rad) as rapier's per-mass damping rates.
+        let h = cuboid_half_extents(shape);
+        let inertia = object_model.mass * (h[0] * h[0] + h[2] * h[2]) / 3.0;
+        let body = world.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(pos[0], pos[1], pos[2]))
+                .linear_damping(0.01 / object_model.mass)
+                .angular_damping(0.01 / inertia)
+                .can_sleep(false),
+        );
+        world.colliders.insert_with_parent(
+            collider_for(&PlacedShape { shape: shape.shape, offset: [0.0; 3] })
+                .mass(object_model.mass)
+                .friction(task.object_friction)
+                .friction_combine_rule(CoefficientCombineRule::Max)
+                .collision_groups(scene_groups),
+            body,
+            &mut world.bodies,
+        );
+        body
+    });
+
+    Scene { world, gripper, fingers, object, drive }
+}
+
+/// The single-body approximation's gripper and fingers ([`PhysicsModel::Gripper`]).
+fn insert_gripper(world: &mut PhysicsWorld, task: &FetchTask, physics: &FetchPhysics) -> (RigidBodyHandle, [RigidBodyHandle; 2], Drive) {
+    let gripper_model = &models().gripper;
+    let robot_groups = InteractionGroups::new(ROBOT_GROUP, SCENE_GROUP, InteractionTestMode::And);
     let site = gripper_to_world(gripper_model.grip_site);
     let p = task.initial_gripper_pos;
     let gripper_origin = Vector::new(p[0], p[1], p[2]) - site;
@@ -642,60 +896,13 @@ fn build_scene(
         finger_origins[i] = origin;
     }
 
-    let table_half = cuboid_half_extents(&table_model.collider);
-    let table = world.bodies.insert(
-        RigidBodyBuilder::fixed().translation(Vector::new(task.table_center[0], task.table_center[1], task.table_center[2] + physics.table_sink)),
-    );
-    world.colliders.insert_with_parent(
-        ColliderBuilder::cuboid(table_half[0], table_half[1], table_half[2])
-            .friction(task.table_friction)
-            .friction_combine_rule(CoefficientCombineRule::Max)
-            .collision_groups(scene_groups),
-        table,
-        &mut world.bodies,
-    );
-    // MuJoCo's floor plane at z = 0, as a thick slab.
-    let floor = world.bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(0.8, 0.75, -0.5)));
-    world.colliders.insert_with_parent(
-        ColliderBuilder::cuboid(5.0, 5.0, 0.5).friction(1.0).collision_groups(scene_groups),
-        floor,
-        &mut world.bodies,
-    );
-
-    let object = object_pos.map(|pos| {
-        let shape = &object_model.collider;
-        // MuJoCo's free-joint damping (0.01 N s/m and N m s/rad) as rapier's per-mass damping rates.
-        let h = cuboid_half_extents(shape);
-        let inertia = object_model.mass * (h[0] * h[0] + h[2] * h[2]) / 3.0;
-        let body = world.bodies.insert(
-            RigidBodyBuilder::dynamic()
-                .translation(Vector::new(pos[0], pos[1], pos[2]))
-                .linear_damping(0.01 / object_model.mass)
-                .angular_damping(0.01 / inertia)
-                .can_sleep(false),
-        );
-        world.colliders.insert_with_parent(
-            collider_for(&PlacedShape { shape: shape.shape, offset: [0.0; 3] })
-                .mass(object_model.mass)
-                .friction(task.object_friction)
-                .friction_combine_rule(CoefficientCombineRule::Max)
-                .collision_groups(scene_groups),
-            body,
-            &mut world.bodies,
-        );
-        body
-    });
-
-    Scene {
-        world,
-        gripper,
-        fingers,
+    let drive = Drive::Gripper {
         finger_joints: [finger_joints[0], finger_joints[1]],
         finger_axes,
         finger_origins,
-        object,
         arm_recoil: Vector::ZERO,
-    }
+    };
+    (gripper, fingers, drive)
 }
 
 impl FetchPhysics {
@@ -758,53 +965,14 @@ impl Env for FetchEnv {
         assert_eq!(action.len(), 4, "Fetch actions have 4 components");
         // NaN actions count as 0, like a zeroed command, rather than poisoning the physics.
         let a = [0, 1, 2, 3].map(|i| if action[i].is_nan() { 0.0 } else { action[i].clamp(-1.0, 1.0) });
-        let scene = &mut self.scene;
-        let gripper_pos = scene.world.bodies[scene.gripper].translation();
-        let target = gripper_pos + Vector::new(a[0], a[1], a[2]) * MAX_DISPLACEMENT;
-        if !self.task.block_gripper {
+        let displacement = Vector::new(a[0], a[1], a[2]) * MAX_DISPLACEMENT;
+        let finger_targets = (!self.task.block_gripper).then(|| {
             let fingers = self.finger_positions();
-            let scene = &mut self.scene;
-            for i in 0..2 {
-                let target = (fingers[i] + a[3]).clamp(0.0, FINGER_CTRL_MAX);
-                let damping = models().gripper.fingers[i].damping;
-                if let Some(joint) = scene.world.impulse_joints.get_mut(scene.finger_joints[i], false) {
-                    joint.data.set_motor_position(JointAxis::LinX, target, FINGER_KP, damping);
-                }
-            }
-        }
-        let scene = &mut self.scene;
-        let h = scene.world.integration_parameters.dt;
-        let (k, c) = (self.physics.weld_stiffness, self.physics.weld_damping);
-        let p = self.task.initial_gripper_pos;
-        let reset_site = Vector::new(p[0], p[1], p[2]);
-        let site = gripper_to_world(models().gripper.grip_site);
-        let physics = &self.physics;
-        for _ in 0..physics.substeps {
-            let body = &scene.world.bodies[scene.gripper];
-            let (x, v) = (body.translation(), body.linvel());
-            let grip = x + site;
-            let d = grip - reset_site;
-            let (dist, outward) = physics.reach_distance(grip);
-            let pull_back = outward * (physics.reach_pull * (dist - physics.reach).max(0.0));
-            let v_drift = physics.pose_drift(d) + scene.arm_recoil - pull_back;
-            // Implicit Euler of the weld spring-damper: stable for any substep length.
-            let mut v_next = (v + (target - x) * (h * k) + v_drift * (h * c)) / (1.0 + h * c + h * h * k);
-            // No outward velocity beyond what lands the limited point on the hard reach.
-            let excess = v_next.dot(outward) - (physics.reach_hard - dist) / h;
-            if excess > 0.0 {
-                v_next -= outward * excess;
-            }
-            scene.arm_recoil = physics.next_recoil(scene.arm_recoil, v_next, d.x, h);
-            for i in 0..2 {
-                // Carry the fingers along so that the joints start each solve satisfied; only their
-                // motion along the slide axis is their own.
-                let finger = &mut scene.world.bodies[scene.fingers[i]];
-                let axis = scene.finger_axes[i];
-                let along = (finger.linvel() - v).dot(axis);
-                finger.set_linvel(v_next + axis * along, false);
-            }
-            scene.world.bodies[scene.gripper].set_linvel(v_next, false);
-            scene.world.step();
+            fingers.map(|q| (q + a[3]).clamp(0.0, FINGER_CTRL_MAX))
+        });
+        match self.scene.drive {
+            Drive::Arm(_) => self.step_arm(displacement, finger_targets),
+            Drive::Gripper { .. } => self.step_gripper(displacement, finger_targets),
         }
         self.elapsed_steps += 1;
         let observation = self.observe();
@@ -944,4 +1112,24 @@ mod tests {
         let closed = env.finger_positions();
         assert!(closed.iter().all(|q| *q < 0.006), "{closed:?}");
     }
+}
+
+impl FetchEnv {
+    /// Debug: contact pairs with positive contact.
+    pub fn debug_contacts(&self) -> Vec<String> {
+        let w = &self.scene.world;
+        let mut out = vec![];
+        for pair in w.narrow_phase.contact_pairs() {
+            if pair.has_any_active_contact() {
+                let b1 = w.colliders[pair.collider1].parent().unwrap();
+                let b2 = w.colliders[pair.collider2].parent().unwrap();
+                let name = |b: RigidBodyHandle| match &self.scene.drive { Drive::Arm(r) => r.link_bodies.iter().find(|(_, h)| *h == b).map(|(n, _)| n.clone()).unwrap_or(format!("{:?}", b.into_raw_parts())), _ => String::new() };
+                let d = pair.manifolds().iter().flat_map(|m| m.points.iter().map(|p| p.dist)).fold(f32::MAX, f32::min);
+                out.push(format!("{}-{} {:.4}", name(b1), name(b2), d));
+            }
+        }
+        out
+    }
+    /// Debug: gripper rotation.
+    pub fn debug_rot(&self) -> [f32; 4] { let q = self.body(self.scene.gripper).rotation(); [q.w, q.x, q.y, q.z] }
 }

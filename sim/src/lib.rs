@@ -10,10 +10,11 @@ pub mod cheetah;
 pub mod env;
 pub mod error;
 pub mod fetch;
+pub mod fetch_robot;
 pub mod model;
 pub mod rotations;
 
 pub use cheetah::{CheetahConfig, HalfCheetahEnv};
 pub use env::{Env, GoalEnv, GoalObservation, Info, Step};
 pub use error::SimError;
-pub use fetch::{FetchEnv, FetchTask, TaskKind};
+pub use fetch::{FetchEnv, FetchPhysics, FetchTask, PhysicsModel, TaskKind};

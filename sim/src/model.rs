@@ -99,7 +99,23 @@ fn first_collision(model: &str, robot: &Robot, link: &str) -> Result<PlacedShape
         .collision
         .first()
         .ok_or_else(|| model_error(model, format!("link '{link}' has no <collision>")))?;
-    let shape = match &collision.geometry {
+    placed_shape(model, link, &collision.geometry, &collision.origin)
+}
+
+/// The first `<visual>` box of a link: the gripper approximation's palm, whose collision mesh the
+/// single-body model replaces by its bounding box.
+fn first_visual(model: &str, robot: &Robot, link: &str) -> Result<PlacedShape, SimError> {
+    let link_data = robot
+        .links
+        .iter()
+        .find(|l| l.name == link)
+        .ok_or_else(|| model_error(model, format!("no link named '{link}'")))?;
+    let visual = link_data.visual.first().ok_or_else(|| model_error(model, format!("link '{link}' has no <visual>")))?;
+    placed_shape(model, link, &visual.geometry, &visual.origin)
+}
+
+fn placed_shape(model: &str, link: &str, geometry: &Geometry, origin: &urdf_rs::Pose) -> Result<PlacedShape, SimError> {
+    let shape = match geometry {
         Geometry::Box { size } => {
             let s = vec3(size);
             Shape::Cuboid { half_extents: [s[0] / 2.0, s[1] / 2.0, s[2] / 2.0] }
@@ -118,7 +134,7 @@ fn first_collision(model: &str, robot: &Robot, link: &str) -> Result<PlacedShape
     if !dims_ok {
         return Err(model_error(model, format!("link '{link}': collision shape sizes must be positive")));
     }
-    Ok(PlacedShape { shape, offset: vec3(&collision.origin.xyz) })
+    Ok(PlacedShape { shape, offset: vec3(&origin.xyz) })
 }
 
 fn link_mass(model: &str, robot: &Robot, link: &str) -> Result<f32, SimError> {
@@ -168,7 +184,7 @@ pub fn gripper_from_urdf(model: &str, text: &str) -> Result<GripperModel, SimErr
     };
     let grip = joint("grip_site")?;
     Ok(GripperModel {
-        palm: first_collision(model, &robot, "gripper_link")?,
+        palm: first_visual(model, &robot, "gripper_link")?,
         fingers: [
             finger("r_gripper_finger_link", "r_gripper_finger_joint")?,
             finger("l_gripper_finger_link", "l_gripper_finger_joint")?,
