@@ -3,10 +3,28 @@
 //! physics change that makes the match worse fails here.
 
 use agent::crosscheck::{compare_all_fetch, FetchComparison};
+use sim::PhysicsModel;
 use std::path::Path;
 
+fn comparisons_with(physics: PhysicsModel) -> Vec<FetchComparison> {
+    compare_all_fetch(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mujoco"), physics).expect("traces replay")
+}
+
 fn comparisons() -> Vec<FetchComparison> {
-    compare_all_fetch(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mujoco")).expect("traces replay")
+    comparisons_with(PhysicsModel::Gripper)
+}
+
+#[test]
+fn the_simulated_arm_stays_at_its_measured_distance_from_mujoco() {
+    // The simulated arm (docs/arm-physics.md), not yet the default: measured 12.6 / 34.7 mm (reach) and
+    // 14.7 / 36.5 mm (pick-and-place) free-space mean / max, with no fitted term. A change that makes it
+    // worse fails here; the target is 5 / 15.
+    let all = comparisons_with(PhysicsModel::Arm);
+    let free = of_kind(&all, "free", 28);
+    for env in ["reach", "pick-place"] {
+        let (mean, max) = gripper_stats(free.iter().copied().filter(|c| c.case.env == env));
+        assert!(mean <= 0.016 && max <= 0.040, "{env} arm free-space error mean {:.1} mm, max {:.1} mm", mean * 1000.0, max * 1000.0);
+    }
 }
 
 /// The comparisons of one kind of trace, checking that all `count` of them are there.

@@ -185,6 +185,14 @@ struct CrosscheckArgs {
     /// Also print one line per trace.
     #[arg(long)]
     details: bool,
+    /// What moves the Fetch gripper: `gripper` (the single-body approximation, the default) or `arm`
+    /// (the simulated 7-joint arm behind MuJoCo's weld).
+    #[arg(long, default_value = "gripper", value_parser = parse_physics)]
+    physics: sim::PhysicsModel,
+}
+
+fn parse_physics(s: &str) -> Result<sim::PhysicsModel, String> {
+    s.parse()
 }
 
 #[derive(Subcommand, Debug)]
@@ -768,7 +776,7 @@ fn bench_updates(args: BenchUpdatesArgs) -> CliResult<()> {
 }
 
 fn crosscheck(args: CrosscheckArgs) -> CliResult<()> {
-    let comparisons = crate::crosscheck::compare_all_fetch(&args.data)?;
+    let comparisons = crate::crosscheck::compare_all_fetch(&args.data, args.physics)?;
     if args.details {
         print!("{}", crate::crosscheck::fetch_details(&comparisons));
     }

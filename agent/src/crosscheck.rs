@@ -6,7 +6,7 @@ use crate::csvio::{read_actions, Table};
 use crate::error::{CliError, CliResult};
 use crate::rollout::{rollout_cheetah, rollout_fetch};
 use serde::Deserialize;
-use sim::{CheetahConfig, Env, FetchEnv, HalfCheetahEnv, TaskKind};
+use sim::{CheetahConfig, Env, FetchEnv, HalfCheetahEnv, PhysicsModel, TaskKind};
 use std::path::Path;
 
 /// One recorded trace, as listed in `manifest.json`.
@@ -66,9 +66,9 @@ fn columns(table: &Table, row: usize, names: &[String]) -> Vec<f64> {
 }
 
 /// Replays one Fetch trace and compares it.
-pub fn compare_fetch(dir: &Path, case: &TraceCase) -> CliResult<FetchComparison> {
+pub fn compare_fetch(dir: &Path, case: &TraceCase, physics: PhysicsModel) -> CliResult<FetchComparison> {
     let kind: TaskKind = case.env.parse().map_err(CliError)?;
-    let mut env = FetchEnv::new(kind);
+    let mut env = FetchEnv::with_model(kind, physics);
     let actions = read_actions(&dir.join(format!("{}.actions.csv", case.name)), env.action_dim())?;
     let reference_path = dir.join(format!("{}.trace.csv", case.name));
     let reference = Table::read(&reference_path, false)?;
@@ -105,11 +105,11 @@ pub fn compare_fetch(dir: &Path, case: &TraceCase) -> CliResult<FetchComparison>
 }
 
 /// Replays every Fetch trace of the manifest.
-pub fn compare_all_fetch(dir: &Path) -> CliResult<Vec<FetchComparison>> {
+pub fn compare_all_fetch(dir: &Path, physics: PhysicsModel) -> CliResult<Vec<FetchComparison>> {
     load_manifest(dir)?
         .iter()
         .filter(|c| c.env != "half-cheetah")
-        .map(|c| compare_fetch(dir, c))
+        .map(|c| compare_fetch(dir, c, physics))
         .collect()
 }
 

@@ -6,7 +6,11 @@
 //!
 //! **The controller.** MuJoCo's tasks move a mocap body to `gripper + 0.05 * action[:3]` at the start of
 //! each 40 ms control period and let a soft weld pull the gripper link (and the 7-joint arm behind it)
-//! toward it. Here the arm is not simulated: the gripper link is one rotation-locked rigid body and the
+//! toward it. Two models of that are here ([`PhysicsModel`]). The simulated arm
+//! ([`PhysicsModel::Arm`], [`crate::fetch_robot`]): the 7-joint chain as a multibody behind MuJoCo's
+//! weld, nothing fitted; not yet the default, because it does not yet follow MuJoCo's traces as closely
+//! (`docs/arm-physics.md`). And the default, [`PhysicsModel::Gripper`], described next, where the arm is
+//! not simulated: the gripper link is one rotation-locked rigid body and the
 //! weld is the spring-damper `accel = k (target - x) - c (v - v_drift)`, integrated implicitly in each
 //! physics substep, where `v_drift` stands for what the arm does to the gripper: its gravity drift at a
 //! pose, its recoil after fast moves (a decaying velocity state), and its reach (a pull back toward the
@@ -302,8 +306,10 @@ pub struct FetchPhysics {
 }
 
 impl Default for FetchPhysics {
+    /// The single-body approximation, for now: the simulated arm does not yet follow MuJoCo's traces as
+    /// closely (`docs/arm-physics.md`).
     fn default() -> Self {
-        FetchPhysics::arm()
+        FetchPhysics::gripper()
     }
 }
 
@@ -427,6 +433,15 @@ impl FetchEnv {
     /// The task with default physics.
     pub fn new(kind: TaskKind) -> Self {
         Self::with_physics(FetchTask::new(kind), FetchPhysics::default())
+    }
+
+    /// The task with the physics of `model` ([`FetchPhysics::arm`] or [`FetchPhysics::gripper`]).
+    pub fn with_model(kind: TaskKind, model: PhysicsModel) -> Self {
+        let physics = match model {
+            PhysicsModel::Arm => FetchPhysics::arm(),
+            PhysicsModel::Gripper => FetchPhysics::gripper(),
+        };
+        Self::with_physics(FetchTask::new(kind), physics)
     }
 
     /// A task with explicit physics settings.
@@ -1112,24 +1127,29 @@ mod tests {
         let closed = env.finger_positions();
         assert!(closed.iter().all(|q| *q < 0.006), "{closed:?}");
     }
-}
 
-impl FetchEnv {
-    /// Debug: contact pairs with positive contact.
-    pub fn debug_contacts(&self) -> Vec<String> {
-        let w = &self.scene.world;
-        let mut out = vec![];
-        for pair in w.narrow_phase.contact_pairs() {
-            if pair.has_any_active_contact() {
-                let b1 = w.colliders[pair.collider1].parent().unwrap();
-                let b2 = w.colliders[pair.collider2].parent().unwrap();
-                let name = |b: RigidBodyHandle| match &self.scene.drive { Drive::Arm(r) => r.link_bodies.iter().find(|(_, h)| *h == b).map(|(n, _)| n.clone()).unwrap_or(format!("{:?}", b.into_raw_parts())), _ => String::new() };
-                let d = pair.manifolds().iter().flat_map(|m| m.points.iter().map(|p| p.dist)).fold(f32::MAX, f32::min);
-                out.push(format!("{}-{} {:.4}", name(b1), name(b2), d));
+    #[test]
+    fn the_simulated_arm_starts_where_mujocos_does_and_reports_its_joints() {
+        for kind in TaskKind::ALL {
+            let mut env = FetchEnv::with_model(kind, PhysicsModel::Arm);
+            let obs = env.reset(Some(0));
+            let want = env.task().initial_gripper_pos;
+            let error = FetchEnv::distance(&obs.observation[0..3], &want);
+            assert!(error < 1e-4, "{}: grip site {error} m from MuJoCo's after reset", kind.name());
+            let q = env.arm_joint_angles().expect("the arm has joints");
+            assert!((q[3] - env.task().initial_joints.q[3]).abs() < 1e-5, "elbow starts at MuJoCo's angle");
+            for _ in 0..5 {
+                env.step(&[0.0, 0.0, 1.0, 1.0]);
             }
+            let moved = env.arm_joint_angles().unwrap();
+            assert!(moved.iter().zip(&q).any(|(a, b)| (a - b).abs() > 0.01), "lifting the gripper turns the arm's joints");
         }
-        out
+        let mut env = FetchEnv::with_model(TaskKind::PickAndPlace, PhysicsModel::Arm);
+        env.reset(Some(0));
+        for _ in 0..3 {
+            env.step(&[0.0, 0.0, 0.0, 1.0]);
+        }
+        assert!(env.finger_positions().iter().all(|q| (q - 0.05).abs() < 0.003), "{:?}", env.finger_positions());
+        assert!(FetchEnv::new(TaskKind::Reach).arm_joint_angles().is_none(), "the single-body model has no arm");
     }
-    /// Debug: gripper rotation.
-    pub fn debug_rot(&self) -> [f32; 4] { let q = self.body(self.scene.gripper).rotation(); [q.w, q.x, q.y, q.z] }
 }
