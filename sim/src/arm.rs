@@ -82,7 +82,8 @@ pub struct FetchArm {
     boxes: Vec<LinkBox>,
 }
 
-fn pose_of(origin: &urdf_rs::Pose) -> Pose {
+/// A URDF `<origin>` as a pose.
+pub(crate) fn pose_of(origin: &urdf_rs::Pose) -> Pose {
     let [x, y, z] = origin.xyz.0.map(|v| v as f32);
     let [roll, pitch, yaw] = origin.rpy.0.map(|v| v as f32);
     // URDF rpy: fixed-axis roll about x, then pitch about y, then yaw about z.

@@ -26,6 +26,7 @@
 //! per row from the row's error each solver step, so nothing in the weld is fitted.
 
 use crate::SimError;
+use crate::arm::pose_of;
 use crate::model::parse_urdf;
 use rapier3d::prelude::*;
 use urdf_rs::{Geometry, JointType};
@@ -134,12 +135,6 @@ pub struct RobotModel {
     gripper: usize,
     /// The `grip` site in `gripper_link`'s frame.
     grip_site: Vector,
-}
-
-fn pose_of(origin: &urdf_rs::Pose) -> Pose {
-    let [x, y, z] = origin.xyz.0.map(|v| v as f32);
-    let [roll, pitch, yaw] = origin.rpy.0.map(|v| v as f32);
-    Pose::from_parts(Vector::new(x, y, z), Rotation::from_euler(rapier3d::glamx::EulerRot::ZYX, yaw, pitch, roll))
 }
 
 impl RobotModel {

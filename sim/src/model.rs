@@ -89,12 +89,12 @@ fn vec3(v: &[f64; 3]) -> [f32; 3] {
     [v[0] as f32, v[1] as f32, v[2] as f32]
 }
 
+fn find_link<'a>(model: &str, robot: &'a Robot, link: &str) -> Result<&'a urdf_rs::Link, SimError> {
+    robot.links.iter().find(|l| l.name == link).ok_or_else(|| model_error(model, format!("no link named '{link}'")))
+}
+
 fn first_collision(model: &str, robot: &Robot, link: &str) -> Result<PlacedShape, SimError> {
-    let link_data = robot
-        .links
-        .iter()
-        .find(|l| l.name == link)
-        .ok_or_else(|| model_error(model, format!("no link named '{link}'")))?;
+    let link_data = find_link(model, robot, link)?;
     let collision = link_data
         .collision
         .first()
@@ -105,11 +105,7 @@ fn first_collision(model: &str, robot: &Robot, link: &str) -> Result<PlacedShape
 /// The first `<visual>` box of a link: the gripper approximation's palm, whose collision mesh the
 /// single-body model replaces by its bounding box.
 fn first_visual(model: &str, robot: &Robot, link: &str) -> Result<PlacedShape, SimError> {
-    let link_data = robot
-        .links
-        .iter()
-        .find(|l| l.name == link)
-        .ok_or_else(|| model_error(model, format!("no link named '{link}'")))?;
+    let link_data = find_link(model, robot, link)?;
     let visual = link_data.visual.first().ok_or_else(|| model_error(model, format!("link '{link}' has no <visual>")))?;
     placed_shape(model, link, &visual.geometry, &visual.origin)
 }
