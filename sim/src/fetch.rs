@@ -22,7 +22,7 @@
 //! into each finger's mass.
 
 use crate::env::{Env, GoalEnv, GoalObservation, Info, Step};
-use crate::fetch_robot::{JointState, Robot, RobotModel, RobotOptions, Weld};
+use crate::fetch_robot::{JointState, Robot, RobotModel, RobotOptions, SoftConstraint};
 use crate::model::{self, FINGER_ARMATURE, GripperModel, PlacedShape, RigidModel, Shape};
 use crate::rotations::{mat2euler, quat_to_mat};
 use crate::SimError;
@@ -255,7 +255,11 @@ pub struct FetchPhysics {
     /// Gauss-Seidel passes of each solver iteration.
     pub pgs_iterations: usize,
     /// The mocap weld's MuJoCo softness ([`PhysicsModel::Arm`]).
-    pub weld: Weld,
+    pub weld: SoftConstraint,
+    /// The arm joint limits' MuJoCo softness ([`PhysicsModel::Arm`]).
+    pub joint_limits: SoftConstraint,
+    /// Joint damping as explicit forces ([`crate::fetch_robot::RobotOptions::explicit_damping`]).
+    pub explicit_damping: bool,
     /// Weld stiffness `k` (1/s²): acceleration per metre of gripper-to-mocap error.
     pub weld_stiffness: f32,
     /// Weld damping `c` (1/s): acceleration per m/s of gripper velocity.
@@ -318,7 +322,7 @@ impl FetchPhysics {
     /// motors reproduce MuJoCo's soft constraint ([`crate::fetch_robot`]); several Gauss-Seidel passes
     /// in it, for the coupled weld, joint limits and contacts.
     pub fn arm() -> Self {
-        FetchPhysics { model: PhysicsModel::Arm, solver_iterations: 1, pgs_iterations: 8, ..FetchPhysics::gripper() }
+        FetchPhysics { model: PhysicsModel::Arm, solver_iterations: std::env::var("SOLV").ok().and_then(|v| v.parse().ok()).unwrap_or(1), substeps: std::env::var("SUBS").ok().and_then(|v| v.parse().ok()).unwrap_or(5), pgs_iterations: std::env::var("PGS").ok().and_then(|v| v.parse().ok()).unwrap_or(8), explicit_damping: std::env::var("EXPD").is_ok(), ..FetchPhysics::gripper() }
     }
 
     /// The single-body approximation ([`PhysicsModel::Gripper`]), as fitted.
@@ -329,7 +333,9 @@ impl FetchPhysics {
             substeps: 4,
             solver_iterations: 4,
             pgs_iterations: 1,
-            weld: Weld::FETCH,
+            weld: SoftConstraint::MUJOCO_DEFAULT,
+            joint_limits: SoftConstraint::MUJOCO_DEFAULT,
+            explicit_damping: false,
             weld_stiffness: 2811.1,
             weld_damping: 97.13,
             gripper_mass: 200.0,
@@ -633,6 +639,12 @@ impl FetchEnv {
         }
     }
 
+    /// The gripper link's orientation as a quaternion `(w, x, y, z)` (MuJoCo's `xquat`).
+    pub fn gripper_rotation(&self) -> [f32; 4] {
+        let q = self.body(self.scene.gripper).rotation();
+        [q.w, q.x, q.y, q.z]
+    }
+
     /// The object's position, if the task has one.
     pub fn object_pos(&self) -> Option<[f32; 3]> {
         self.scene.object.map(|h| to_array(self.body(h).translation()))
@@ -710,6 +722,9 @@ impl FetchEnv {
         let h = scene.world.integration_parameters.dt / scene.world.integration_parameters.num_solver_iterations as f32;
         for _ in 0..self.physics.substeps {
             robot.update_weld(&mut scene.world, &self.physics.weld, h);
+            robot.update_limits(&mut scene.world, &self.physics.joint_limits, h);
+            robot.clear_damping(&mut scene.world);
+            robot.apply_damping(&mut scene.world);
             scene.world.step();
         }
     }
@@ -777,7 +792,7 @@ fn build_scene(
     object_pos: Option<[f32; 3]>,
 ) -> Scene {
     let mut world = PhysicsWorld::new();
-    world.gravity = Vector::new(0.0, 0.0, GRAVITY);
+    world.gravity = Vector::new(0.0, 0.0, GRAVITY * std::env::var("GSCALE").ok().and_then(|v| v.parse::<f32>().ok()).unwrap_or(1.0));
     world.integration_parameters.dt = CONTROL_DT / physics.substeps as f32;
     world.integration_parameters.num_solver_iterations = physics.solver_iterations;
     world.integration_parameters.static_contact_softness =
@@ -788,7 +803,7 @@ fn build_scene(
     let (gripper, fingers, drive) = match physics.model {
         PhysicsModel::Arm => {
             let b = task.base_position;
-            let options = RobotOptions { block_gripper: task.block_gripper, friction: 1.0 };
+            let options = RobotOptions { block_gripper: task.block_gripper, friction: 1.0, explicit_damping: physics.explicit_damping };
             let robot = Robot::insert(&mut world, &models().robot, Vector::new(b[0], b[1], b[2]), &task.initial_joints, options);
             (robot.gripper, robot.fingers, Drive::Arm(robot))
         }

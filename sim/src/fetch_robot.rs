@@ -5,7 +5,8 @@
 //! damping, collision shapes: the convex hulls MuJoCo collides with) except what URDF has no field for, which is MuJoCo's and named here:
 //! the joint armature ([`JOINT_ARMATURE`], carried by rapier's per-DoF armature, which adds to the
 //! joint-space inertia's diagonal exactly as MuJoCo's does), the joints MuJoCo holds still
-//! ([`HELD_JOINTS`]), and the weld's `solref`/`solimp` ([`Weld`]).
+//! ([`HELD_JOINTS`]), and the `solref`/`solimp` of the weld and of the arm's joint limits
+//! ([`SoftConstraint`]).
 //!
 //! **What is held.** The base slides on joints with damping 1e11 and the torso lift has damping 1e7:
 //! in MuJoCo they do not move within an episode (the torso creeps up by about 3 mm/s, pushed by its
@@ -68,17 +69,17 @@ pub struct JointState {
 /// A MuJoCo soft-constraint setting: `solref = (timeconst, dampratio)` and
 /// `solimp = (dmin, dmax, width, midpoint, power)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Weld {
+pub struct SoftConstraint {
     /// `solref`: time constant (s) and damping ratio.
     pub solref: [f32; 2],
     /// `solimp`: impedance at zero error, impedance from `width` on, width (m or rad), midpoint, power.
     pub solimp: [f32; 5],
 }
 
-impl Weld {
-    /// The weld of gymnasium-robotics' `fetch/robot.xml`: `solref="0.02 1"`, `solimp="0.9 0.95 0.001"`
-    /// (MuJoCo's default midpoint 0.5 and power 2).
-    pub const FETCH: Weld = Weld { solref: [0.02, 1.0], solimp: [0.9, 0.95, 0.001, 0.5, 2.0] };
+impl SoftConstraint {
+    /// MuJoCo's default, which the Fetch weld (`fetch/shared.xml`: `solref="0.02 1"`,
+    /// `solimp="0.9 0.95 0.001"`) and the arm's joint limits (no `solreflimit` set) both use.
+    pub const MUJOCO_DEFAULT: SoftConstraint = SoftConstraint { solref: [0.02, 1.0], solimp: [0.9, 0.95, 0.001, 0.5, 2.0] };
 
     /// MuJoCo's impedance `d` at error `r` (`mju_impedance` in `engine_core_constraint.c`).
     pub fn impedance(&self, r: f32) -> f32 {
@@ -95,17 +96,21 @@ impl Weld {
         dmin + y * (dmax - dmin)
     }
 
-    /// The acceleration-based motor `(stiffness, damping)` that reproduces MuJoCo's soft row at error `r`
-    /// over a solver step of `h` seconds (see the module documentation).
-    pub fn motor(&self, r: f32, h: f32) -> (f32, f32) {
+    /// The acceleration-based motors that reproduce MuJoCo's soft row at error `r` over a solver step of
+    /// `h` seconds (see the module documentation): the spring's `(stiffness, damping)` and the drag's
+    /// damping toward the row's velocity at the start of the step. Valid for `h < dmax tau / 2`
+    /// (9.5 ms for the Fetch weld), where the drag is not negative.
+    pub fn motors(&self, r: f32, h: f32) -> (f32, f32, f32) {
         let [tau, zeta] = self.solref;
         let dmax = self.solimp[1];
         let d = self.impedance(r).clamp(1e-4, 0.9999);
         let k = d / (dmax * dmax * tau * tau * zeta * zeta);
+        let b = 2.0 / (dmax * tau);
         let s = 1.0 / (1.0 - d);
         let stiffness = d * k * s;
-        let damping = ((s - 1.0 - h * h * stiffness) / h).max(0.0);
-        (stiffness, damping)
+        let damping = (d * b * s - h * stiffness).max(0.0);
+        let drag = ((s - 1.0 - h * d * b * s) / h).max(0.0);
+        (stiffness, damping, drag)
     }
 }
 
@@ -315,7 +320,14 @@ pub struct Robot {
     /// Every moving link's body, in [`RobotModel`] order (for drawing).
     pub link_bodies: Vec<(String, RigidBodyHandle)>,
     weld: ImpulseJointHandle,
+    /// The weld's second half: a drag toward the velocity at the start of each step ([`SoftConstraint::motors`]).
+    weld_drag: ImpulseJointHandle,
+    /// The arm joints' limits (none for the continuous rolls).
+    arm_limits: [Option<[f32; 2]>; 7],
     grip_site: Vector,
+    /// Per DoF: child body, parent body, joint axis in the child's frame, whether it slides, damping
+    /// (N m s or N s/m), when the damping is applied explicitly ([`RobotOptions::explicit_damping`]).
+    explicit_damping: Vec<(RigidBodyHandle, RigidBodyHandle, Vector, bool, f32)>,
 }
 
 /// Options for [`Robot::insert`].
@@ -325,6 +337,9 @@ pub struct RobotOptions {
     pub block_gripper: bool,
     /// Friction of the robot's colliders (MuJoCo's 1, combined by maximum).
     pub friction: f32,
+    /// Apply the joint damping as forces from the step's starting velocities instead of rapier's
+    /// implicit damping, which adds `h D` to the joint-space inertia the constraints are solved with.
+    pub explicit_damping: bool,
 }
 
 impl Robot {
@@ -376,11 +391,13 @@ impl Robot {
                 let frame1 = l.origin;
                 let joint: GenericJoint = match l.joint_type {
                     JointType::Revolute | JointType::Continuous => {
-                        let mut b = RevoluteJointBuilder::new(l.axis).local_anchor1(frame1.translation).local_anchor2(Vector::ZERO);
-                        if let (JointType::Revolute, Some(limits)) = (&l.joint_type, l.limits) {
-                            b = b.limits(limits);
-                        }
-                        b.contacts_enabled(false).build().into()
+                        // The limits are MuJoCo's soft ones, motors set each step (`Robot::update_limits`).
+                        RevoluteJointBuilder::new(l.axis)
+                            .local_anchor1(frame1.translation)
+                            .local_anchor2(Vector::ZERO)
+                            .contacts_enabled(false)
+                            .build()
+                            .into()
                     }
                     JointType::Prismatic => {
                         let limits = if options.block_gripper { [0.0, 0.0] } else { l.limits.unwrap_or([0.0, 0.0]) };
@@ -413,12 +430,20 @@ impl Robot {
         mb.forward_kinematics(&world.bodies, true);
         debug_assert_eq!(mb.ndofs(), 9, "7 arm joints and 2 fingers");
         let mut q = vec![0.0; mb.ndofs()];
+        let mut explicit_damping = Vec::new();
         for (k, &link_id) in dof_link_ids.iter().enumerate() {
             let link = mb.link(link_id).expect("link exists");
             let (l, dof) = (&model.links[model.dof_links[k]], link.assembly_id());
             let name = &l.joint_name;
             let armature = JOINT_ARMATURE.iter().find(|(n, _)| n == name).map_or(0.0, |(_, a)| *a);
-            mb.damping_mut()[dof] = l.damping;
+            if options.explicit_damping {
+                let child = handles[model.dof_links[k]].expect("joint links are bodies");
+                let parent = handles[l.parent.expect("joints have parents")].expect("parents are bodies");
+                explicit_damping.push((child, parent, l.axis, k >= 7, l.damping));
+                mb.damping_mut()[dof] = 0.0;
+            } else {
+                mb.damping_mut()[dof] = l.damping;
+            }
             mb.armature_mut()[dof] = armature;
             q[dof] = state.q[k];
         }
@@ -440,8 +465,43 @@ impl Robot {
         for axis in [JointAxis::LinX, JointAxis::LinY, JointAxis::LinZ, JointAxis::AngX, JointAxis::AngY, JointAxis::AngZ] {
             weld.set_motor_model(axis, MotorModel::AccelerationBased);
         }
+        let weld_drag = world.impulse_joints.insert(anchor, gripper, weld.clone(), true);
         let weld = world.impulse_joints.insert(anchor, gripper, weld, true);
-        Robot { root_joint, dof_link_ids, gripper, fingers, link_bodies, weld, grip_site: model.grip_site }
+        let arm_limits = std::array::from_fn(|k| model.links[model.dof_links[k]].limits);
+        Robot {
+            weld_drag,
+            arm_limits, root_joint, dof_link_ids, gripper, fingers, link_bodies, weld, grip_site: model.grip_site, explicit_damping }
+    }
+
+    /// With [`RobotOptions::explicit_damping`], sets each joint's damping force for the coming step:
+    /// `-D qd` on the child link and its reaction on the parent.
+    pub fn apply_damping(&self, world: &mut PhysicsWorld) {
+        if self.explicit_damping.is_empty() {
+            return;
+        }
+        let qd = self.joint_state(world).qd;
+        for (k, &(child, parent, axis, slides, damping)) in self.explicit_damping.iter().enumerate() {
+            let world_axis = world.bodies[child].rotation() * axis;
+            let effort = world_axis * (-damping * qd[k]);
+            for (body, sign) in [(child, 1.0), (parent, -1.0)] {
+                let rb = &mut world.bodies[body];
+                if slides {
+                    rb.add_force(effort * sign, false);
+                } else {
+                    rb.add_torque(effort * sign, false);
+                }
+            }
+        }
+    }
+
+    /// Clears the forces [`Robot::apply_damping`] set.
+    pub fn clear_damping(&self, world: &mut PhysicsWorld) {
+        for &(child, parent, ..) in &self.explicit_damping {
+            for body in [child, parent] {
+                world.bodies[body].reset_forces(false);
+                world.bodies[body].reset_torques(false);
+            }
+        }
     }
 
     fn multibody<'a>(&self, world: &'a PhysicsWorld) -> &'a Multibody {
@@ -485,23 +545,55 @@ impl Robot {
         let n = (w * w + x * x + y * y + z * z).sqrt();
         let rotation = Rotation::from_xyzw(x / n, y / n, z / n, w / n);
         let mocap = Pose::from_parts(pose.translation + displacement, rotation);
-        let joint = world.impulse_joints.get_mut(self.weld, false).expect("weld exists");
-        joint.data.set_local_frame1(mocap);
+        for handle in [self.weld, self.weld_drag] {
+            world.impulse_joints.get_mut(handle, false).expect("weld exists").data.set_local_frame1(mocap);
+        }
     }
 
-    /// Sets the weld's motors for the current error, for a solver step of `h` seconds ([`Weld::motor`]).
-    pub fn update_weld(&self, world: &mut PhysicsWorld, weld: &Weld, h: f32) {
+    /// Sets the weld's motors for the current error and velocity, for a solver step of `h` seconds
+    /// ([`SoftConstraint::motors`]).
+    pub fn update_weld(&self, world: &mut PhysicsWorld, weld: &SoftConstraint, h: f32) {
         let pose = self.gripper_pose(world);
-        let joint = world.impulse_joints.get_mut(self.weld, false).expect("weld exists");
-        let mocap = joint.data.local_frame1;
-        let lin = mocap.rotation.inverse() * (pose.translation - mocap.translation);
-        let rel = mocap.rotation.inverse() * pose.rotation;
+        let body = &world.bodies[self.gripper];
+        let (linvel, angvel) = (body.velocity_at_point(pose.translation), body.angvel());
+        let mocap = world.impulse_joints.get(self.weld).expect("weld exists").data.local_frame1;
+        let inv = mocap.rotation.inverse();
+        let lin = inv * (pose.translation - mocap.translation);
+        let rel = inv * pose.rotation;
         let ang = Vector::new(rel.x, rel.y, rel.z) * (2.0 * rel.w.signum());
-        let errors = [lin.x, lin.y, lin.z, ang.x, ang.y, ang.z];
+        let (v, w) = (inv * linvel, inv * angvel);
+        let rows = [(lin.x, v.x), (lin.y, v.y), (lin.z, v.z), (ang.x, w.x), (ang.y, w.y), (ang.z, w.z)];
         let axes = [JointAxis::LinX, JointAxis::LinY, JointAxis::LinZ, JointAxis::AngX, JointAxis::AngY, JointAxis::AngZ];
-        for (axis, r) in axes.into_iter().zip(errors) {
-            let (stiffness, damping) = weld.motor(r, h);
-            joint.data.set_motor(axis, 0.0, 0.0, stiffness, damping);
+        for (axis, (r, velocity)) in axes.into_iter().zip(rows) {
+            let (stiffness, damping, drag) = weld.motors(r, h);
+            world.impulse_joints.get_mut(self.weld, false).expect("weld exists").data.set_motor(axis, 0.0, 0.0, stiffness, damping);
+            world.impulse_joints.get_mut(self.weld_drag, false).expect("weld exists").data.set_motor(axis, 0.0, velocity, 0.0, drag);
+        }
+    }
+
+    /// Sets the arm joints' limit motors for a solver step of `h` seconds: MuJoCo's soft limit
+    /// ([`SoftConstraint::motors`], with the drag folded into the motor's damping and target velocity),
+    /// on each joint that is past a limit at the start of the step, and none elsewhere.
+    pub fn update_limits(&self, world: &mut PhysicsWorld, limits: &SoftConstraint, h: f32) {
+        let state = self.joint_state(world);
+        let (mb, _) = world.multibody_joints.get_mut(self.root_joint).expect("root joint exists");
+        for (k, range) in self.arm_limits.iter().enumerate() {
+            let Some([lo, hi]) = *range else { continue };
+            let (q, qd) = (state.q[k], state.qd[k]);
+            let joint = &mut mb.link_mut(self.dof_link_ids[k]).expect("arm link exists").joint.data;
+            let bound = if q > hi { Some(hi) } else if q < lo { Some(lo) } else { None };
+            match bound {
+                Some(bound) => {
+                    let (stiffness, damping, drag) = limits.motors(q - bound, h);
+                    let total = damping + drag;
+                    joint.set_motor(JointAxis::AngX, bound, drag * qd / total, stiffness, total);
+                    joint.set_motor_max_force(JointAxis::AngX, Real::MAX);
+                }
+                None => {
+                    // A motor without gains would be a rigid velocity lock: switch it off instead.
+                    joint.set_motor_max_force(JointAxis::AngX, 0.0);
+                }
+            }
         }
     }
 
@@ -532,14 +624,14 @@ mod tests {
     }
 
     #[test]
-    fn weld_motor_reproduces_mujocos_leak_and_stiffness() {
-        let w = Weld::FETCH;
+    fn weld_motors_reproduce_mujocos_leak_stiffness_and_damping() {
+        let w = SoftConstraint::MUJOCO_DEFAULT;
         assert!((w.impedance(0.0) - 0.9).abs() < 1e-6 && (w.impedance(0.01) - 0.95).abs() < 1e-6);
-        let h = 0.01;
-        let (k, c) = w.motor(0.01, h);
-        let s = 1.0 + h * h * k + h * c;
+        let h = 0.008;
+        let (k, c, drag) = w.motors(0.01, h);
+        let s = 1.0 + h * h * k + h * c + h * drag;
         assert!((1.0 / s - 0.05).abs() < 1e-4, "leak {}", 1.0 / s);
         assert!((k / s - 2500.0).abs() < 1.0, "stiffness {}", k / s);
-        assert!(((c + h * k) / s - 95.0).abs() < 0.1, "damping {}", (c + h * k) / s);
+        assert!(((c + h * k) / s - 100.0).abs() < 0.1, "damping {}", (c + h * k) / s);
     }
 }
