@@ -1,0 +1,158 @@
+"""The single environments: registration, spaces, check_env, seeding, GoalEnv methods, rendering."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import fetch_rapier
+
+FETCH_IDS = [i for i in fetch_rapier.ENV_IDS if "Fetch" in i]
+ALL_IDS = list(fetch_rapier.ENV_IDS)
+
+#: gymnasium-robotics' observation sizes of the Fetch tasks (the block adds its pose and velocities).
+FETCH_OBS_DIM = {
+    "fetch_rapier/FetchReach-v4": 10,
+    "fetch_rapier/FetchPush-v4": 25,
+    "fetch_rapier/FetchPickAndPlace-v4": 25,
+    "fetch_rapier/FetchSlide-v4": 25,
+}
+
+
+@pytest.mark.parametrize("env_id", ALL_IDS)
+def test_check_env_passes_with_only_the_infinite_bound_warnings(env_id):
+    env = gym.make(env_id)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped)
+    # gymnasium-robotics' and Gymnasium's own observation boxes are unbounded too, and check_env warns
+    # about that; any other warning is a finding.
+    other = [str(w.message) for w in caught if "infinity" not in str(w.message)]
+    assert other == []
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", FETCH_IDS)
+def test_fetch_spaces_and_limits_are_gymnasium_robotics(env_id):
+    env = gym.make(env_id)
+    assert env.spec.max_episode_steps == 50
+    space = env.observation_space
+    assert isinstance(space, gym.spaces.Dict)
+    assert sorted(space.spaces) == ["achieved_goal", "desired_goal", "observation"]
+    assert space["observation"].shape == (FETCH_OBS_DIM[env_id],)
+    assert space["achieved_goal"].shape == space["desired_goal"].shape == (3,)
+    assert all(s.dtype == np.float64 for s in space.spaces.values())
+    assert env.action_space == gym.spaces.Box(-1.0, 1.0, (4,), np.float32)
+
+
+def test_half_cheetah_spaces_and_limits_are_gymnasium():
+    env = gym.make("fetch_rapier/HalfCheetah-v5")
+    assert env.spec.max_episode_steps == 1000
+    assert env.observation_space == gym.spaces.Box(-np.inf, np.inf, (17,), np.float64)
+    assert env.action_space == gym.spaces.Box(-1.0, 1.0, (6,), np.float32)
+    obs, info = env.reset(seed=0)
+    assert set(info) == {"x_position"}
+    obs, reward, terminated, truncated, info = env.step(np.full(6, 0.5, np.float32))
+    assert set(info) == {"x_position", "x_velocity", "reward_forward", "reward_ctrl", "unstable"}
+    assert info["reward_ctrl"] == pytest.approx(-0.1 * 6 * 0.25)
+    assert reward == pytest.approx(info["reward_forward"] + info["reward_ctrl"], abs=1e-5)
+
+
+def rollout(env, seed, steps=60):
+    """Observations of a seeded episode under a fixed action sequence."""
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    rng = np.random.default_rng(0)
+    for _ in range(steps):
+        obs, reward, terminated, truncated, info = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+        out.append((obs, reward, terminated, truncated, info))
+        if terminated or truncated:
+            obs, _ = env.reset()
+            out.append(obs)
+    return out
+
+
+@pytest.mark.parametrize("env_id", ALL_IDS)
+def test_seeded_reset_is_reproducible(env_id):
+    a = rollout(gym.make(env_id), seed=7)
+    b = rollout(gym.make(env_id), seed=7)
+    c = rollout(gym.make(env_id), seed=8)
+    assert gym.utils.env_checker.data_equivalence(a, b)
+    assert not gym.utils.env_checker.data_equivalence(a, c)
+
+
+def test_unseeded_first_resets_differ_between_envs():
+    # The first reset without a seed draws one from np_random (OS entropy), as Gymnasium's envs do, so
+    # envs made side by side do not all play the same episode.
+    goals = {tuple(gym.make("fetch_rapier/FetchReach-v4").reset()[0]["desired_goal"]) for _ in range(4)}
+    assert len(goals) == 4
+
+
+def test_fetch_episode_truncates_at_50_and_reports_success():
+    env = gym.make("fetch_rapier/FetchReach-v4")
+    obs, _ = env.reset(seed=3)
+    for t in range(50):
+        # A proportional controller toward the goal: FetchReach is solved by it.
+        action = np.clip(10 * (obs["desired_goal"] - obs["achieved_goal"]), -1, 1)
+        obs, reward, terminated, truncated, info = env.step(np.append(action, 0.0))
+        assert truncated == (t == 49) and not terminated
+    assert info["is_success"] == 1.0 and reward == 0.0
+
+
+def test_reset_options_prescribe_block_and_goal():
+    env = gym.make("fetch_rapier/FetchPickAndPlace-v4")
+    obs, _ = env.reset(seed=1, options={"object_xy": [1.25, 0.70], "goal": [1.3, 0.8, 0.6]})
+    assert obs["achieved_goal"][:2] == pytest.approx([1.25, 0.70], abs=1e-6)
+    assert obs["desired_goal"] == pytest.approx([1.3, 0.8, 0.6], abs=1e-6)
+
+
+def test_compute_reward_works_on_batches_and_matches_step():
+    env = gym.make("fetch_rapier/FetchPush-v4").unwrapped
+    obs, _ = env.reset(seed=2)
+    obs, reward, *_ , info = env.step(np.zeros(4, np.float32))
+    assert env.compute_reward(obs["achieved_goal"], obs["desired_goal"], info) == reward
+    rng = np.random.default_rng(1)
+    achieved = rng.uniform(1.0, 1.6, (7, 5, 3))
+    desired = achieved + rng.normal(0, 0.04, (7, 5, 3))
+    rewards = env.compute_reward(achieved, desired, None)
+    assert rewards.shape == (7, 5)
+    expected = -(np.linalg.norm(achieved - desired, axis=-1) > 0.05).astype(np.float64)
+    # Only goals within float32 rounding of the threshold may differ from the float64 formula.
+    near = np.abs(np.linalg.norm(achieved - desired, axis=-1) - 0.05) < 1e-6
+    assert np.array_equal(rewards[~near], expected[~near])
+    assert 0 < (rewards == 0).sum() < rewards.size
+    # One goal against a batch broadcasts, as numpy does.
+    assert env.compute_reward(achieved[0, 0], desired[0], None).shape == (5,)
+    infos = np.array([{"is_success": 0.0, "unstable": i == 2} for i in range(5)])
+    assert env.compute_terminated(achieved[0], desired[0], infos).tolist() == [False, False, True, False, False]
+    assert env.compute_truncated(achieved[0], desired[0], infos).tolist() == [False] * 5
+    assert env.compute_terminated(achieved[0, 0], desired[0, 0], {"unstable": False}) is False
+
+
+def test_rgb_array_render_draws_the_state():
+    env = gym.make("fetch_rapier/FetchPickAndPlace-v4", render_mode="rgb_array")
+    env.reset(seed=0)
+    first = env.render()
+    assert first.shape == (240, 480, 3) and first.dtype == np.uint8
+    for _ in range(10):
+        env.step(np.array([0.0, 1.0, 0.0, 0.0], np.float32))
+    moved = env.render()
+    # The gripper moved 10 steps along +y: the top view changed, the table is still there.
+    assert (moved != first).any()
+    assert (moved == 200).all(axis=-1).sum() > 1000
+
+
+def test_render_without_mode_raises_and_cheetah_has_no_renderer():
+    env = gym.make("fetch_rapier/FetchReach-v4")
+    env.reset(seed=0)
+    with pytest.raises(gym.error.Error, match="render_mode='rgb_array'"):
+        env.unwrapped.render()
+    with pytest.raises(ValueError, match="no renderer"):
+        gym.make("fetch_rapier/HalfCheetah-v5", render_mode="rgb_array")
+    # (gym.make(..., render_mode="human") wraps the rgb_array renderer in Gymnasium's HumanRendering.)
+    with pytest.raises(ValueError, match="'human' is not supported"):
+        fetch_rapier.FetchRapierEnv("reach", render_mode="human")

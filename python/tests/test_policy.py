@@ -1,0 +1,119 @@
+"""load_policy against the agent binary, and against the checkpoint format as docs/checkpoint-format.md
+describes it."""
+
+from __future__ import annotations
+
+import json
+import re
+import struct
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import fetch_rapier
+from conftest import run_agent
+
+
+def agent_eval(run, episodes, seed):
+    """`agent eval`'s printed numbers: {'mean_return': x, 'success_rate': y}."""
+    out = run_agent("eval", "--run", str(run), "--episodes", str(episodes), "--seed", str(seed))
+    return {k: float(v) for k, v in re.findall(r"^(mean_return|success_rate): (\S+)$", out, re.M)}
+
+
+def python_eval(policy, env_id, episodes, seed):
+    """The same evaluation in Python: episode i from seed + i, 50 policy steps, success at the last."""
+    env = gym.make(env_id)
+    returns, successes = [], []
+    for i in range(episodes):
+        obs, _ = env.reset(seed=seed + i)
+        total = 0.0
+        for _ in range(50):
+            obs, reward, terminated, truncated, info = env.step(policy(obs))
+            total += reward
+        returns.append(total)
+        successes.append(info["is_success"])
+    return {"mean_return": round(float(np.mean(returns)), 3), "success_rate": round(float(np.mean(successes)), 3)}
+
+
+@pytest.mark.parametrize("run_fixture, env_id", [("reach_run", "fetch_rapier/FetchReach-v4"), ("pick_place_run", "fetch_rapier/FetchPickAndPlace-v4")])
+def test_load_policy_reproduces_agent_eval(request, run_fixture, env_id):
+    run = request.getfixturevalue(run_fixture)
+    policy = fetch_rapier.load_policy(run)
+    assert policy.gym_id == env_id.split("/")[1]
+    # 40 closed-loop episodes of 50 steps: an action that differed in one bit would move the gripper
+    # differently from there on. agent eval steps its episodes in one batch, Python one by one.
+    assert python_eval(policy, env_id, 40, seed=1000) == agent_eval(run, 40, seed=1000)
+
+
+def test_batched_actions_equal_single_actions_bitwise(reach_run):
+    policy = fetch_rapier.load_policy(reach_run)
+    envs = gym.make_vec("fetch_rapier/FetchReach-v4", num_envs=8)
+    obs, _ = envs.reset(seed=0)
+    for _ in range(5):
+        batch = policy(obs)
+        assert batch.dtype == np.float32 and batch.shape == (8, 4)
+        for i in range(8):
+            single = policy({"observation": obs["observation"][i], "desired_goal": obs["desired_goal"][i]})
+            assert single.shape == (4,)
+            assert single.tobytes() == batch[i].tobytes()
+        obs, *_ = envs.step(batch)
+
+
+def read_safetensors(path):
+    """The tensors and metadata of a safetensors file, with numpy alone (the format in
+    docs/checkpoint-format.md)."""
+    data = open(path, "rb").read()
+    (size,) = struct.unpack("<Q", data[:8])
+    header = json.loads(data[8 : 8 + size])
+    metadata = header.pop("__metadata__", {})
+    dtypes = {"F32": np.float32, "F64": np.float64}
+    tensors = {}
+    for name, t in header.items():
+        begin, end = t["data_offsets"]
+        tensors[name] = np.frombuffer(data[8 + size + begin : 8 + size + end], dtype=dtypes[t["dtype"]]).reshape(t["shape"])
+    return tensors, metadata
+
+
+def reference_actions(run, observation, desired_goal):
+    """The actor of docs/checkpoint-format.md in numpy."""
+    tensors, metadata = read_safetensors(run / "checkpoint.safetensors")
+    config = json.load(open(run / "config.json"))
+    eps, clip = np.float32(config["norm_eps"]), np.float32(config["norm_clip"])
+
+    def normalise(x, name):
+        count = float(metadata[f"norm.{name}.count"])
+        mean64 = tensors[f"norm.{name}.sum"] / count
+        var = tensors[f"norm.{name}.sum_sq"] / count - mean64 * mean64
+        mean, std = mean64.astype(np.float32), np.sqrt(np.maximum(var, float(eps) ** 2)).astype(np.float32)
+        return np.clip((x.astype(np.float32) - mean) / std, -clip, clip)
+
+    h = np.concatenate([normalise(observation, "obs"), normalise(desired_goal, "goal")], axis=-1)
+    layers = len([n for n in tensors if n.startswith("actor.l") and n.endswith(".weight")])
+    for i in range(1, layers + 1):
+        h = h @ tensors[f"actor.l{i}.weight"].T + tensors[f"actor.l{i}.bias"]
+        h = np.maximum(h, 0) if i < layers else np.tanh(h)
+    return h * np.float32(config["td3"]["max_action"])
+
+
+def test_documented_format_rebuilds_the_actor(pick_place_run):
+    policy = fetch_rapier.load_policy(pick_place_run)
+    envs = gym.make_vec("fetch_rapier/FetchPickAndPlace-v4", num_envs=16)
+    obs, _ = envs.reset(seed=4)
+    for _ in range(3):
+        actions = policy(obs)
+        reference = reference_actions(pick_place_run, obs["observation"], obs["desired_goal"])
+        # Summation order differs between numpy's BLAS and the agent's sgemm: float32 rounding only.
+        assert np.abs(actions - reference).max() < 1e-5
+        obs, *_ = envs.step(actions)
+    assert policy.config["norm_clip"] == 10.0
+
+
+def test_policy_runs_in_any_env_with_the_same_spaces(reach_run):
+    # Observations from another simulator arrive as float64; the policy rounds them to float32.
+    policy = fetch_rapier.load_policy(reach_run)
+    obs = {"observation": np.linspace(0.5, 1.5, 10), "desired_goal": np.array([1.3, 0.75, 0.6])}
+    as32 = {k: v.astype(np.float32) for k, v in obs.items()}
+    assert policy(obs).tobytes() == policy(as32).tobytes()
+    actions, state = policy.predict(obs)
+    assert state is None and actions.shape == (4,)
