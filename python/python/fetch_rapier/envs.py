@@ -76,6 +76,9 @@ class FetchRapierEnv(gym.Env):
         self.block_gripper = block_gripper
         self.distance_threshold = float(threshold)
         self._scene = render.FetchScene(task, has_object, table_center, table_urdf, object_urdf)
+        #: Height of the object's centre resting on the table (gymnasium-robotics' ``height_offset``): the
+        #: height of on-table goals.
+        self.height_offset = float(self._scene.table_center[2] + self._scene.table_half[2] + self._scene.object_half[2])
         box = lambda n: spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)  # noqa: E731
         self.observation_space = spaces.Dict(
             {"observation": box(self._core.obs_dim), "achieved_goal": box(3), "desired_goal": box(3)}

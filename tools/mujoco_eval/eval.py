@@ -1,0 +1,98 @@
+"""Evaluates a policy trained by the `agent` binary in gymnasium-robotics' MuJoCo task.
+
+    python tools/mujoco_eval/eval.py --run RUN_DIR [--episodes 100] [--seed 0] [--rapier]
+
+The run folder is loaded by `fetch_rapier.load_policy` (the package's one loader: the agent crate's own
+actor code), and the policy drives MuJoCo's env of the run's task (`FetchReach-v4`, `FetchPush-v4`,
+`FetchPickAndPlace-v4`, `FetchSlide-v4`; `HalfCheetah-v5` for a half-cheetah run). Episode i is reset
+with seed `seed + i` and runs the task's 50 steps; success is `info["is_success"]` at the last step, as
+`agent eval` counts it. Pick-and-place also prints the success by the goal's height above the table
+(on the table, 0-0.15, 0.15-0.30, 0.30-0.45 m), as `agent eval` does. `--rapier` first runs the same
+episodes in `fetch_rapier`'s env, for a side-by-side line. The last line is `mujoco_success_rate: X`
+(`mujoco_mean_return: X` for the half-cheetah).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import gymnasium as gym
+import numpy as np
+
+import fetch_rapier
+
+#: Goal heights above the table (m) that the success is broken down by, as `agent eval` prints them:
+#: exactly on the table, then three bands up to gymnasium-robotics' 0.45 m (the last edge a hair above
+#: 0.45, where float rounding can put a goal drawn just below it).
+GOAL_HEIGHT_BANDS = [0.0, 0.001, 0.15, 0.30, 0.4501]
+
+
+def run_episodes(env, policy, episodes: int, seed: int, goal_task: bool):
+    """Returns, successes and goal heights above the table of `episodes` episodes."""
+    returns, successes, heights = [], [], []
+    height_offset = getattr(env.unwrapped, "height_offset", None)
+    for i in range(episodes):
+        obs, _ = env.reset(seed=seed + i)
+        if goal_task and height_offset is not None:
+            heights.append(float(obs["desired_goal"][2] - height_offset))
+        total, info = 0.0, {}
+        while True:
+            obs, reward, terminated, truncated, info = env.step(policy(obs))
+            total += float(reward)
+            if terminated or truncated:
+                break
+        returns.append(total)
+        successes.append(float(info.get("is_success", 0.0)))
+    return np.array(returns), np.array(successes), np.array(heights)
+
+
+def height_bands(successes: np.ndarray, heights: np.ndarray) -> list[str]:
+    """One line per goal-height band: its success rate and episode count."""
+    lines = []
+    for lo, hi in zip(GOAL_HEIGHT_BANDS[:-1], GOAL_HEIGHT_BANDS[1:]):
+        inside = (heights >= lo) & (heights < hi)
+        label = "goal on the table" if lo == 0.0 else f"goal {lo:.2f}-{min(hi, 0.45):.2f} m above the table"
+        rate = successes[inside].mean() if inside.any() else float("nan")
+        lines.append(f"{label}: success_rate {rate:.3f} over {int(inside.sum())} episodes")
+    return lines
+
+
+def main() -> None:
+    """Parses the flags, runs the episodes and prints the results."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--run", required=True, help="run folder with config.json and checkpoint.safetensors")
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed + i")
+    parser.add_argument("--rapier", action="store_true", help="also run the episodes in fetch_rapier's env")
+    args = parser.parse_args()
+    if args.episodes < 1:
+        parser.error("--episodes must be at least 1")
+
+    policy = fetch_rapier.load_policy(args.run)
+    goal_task = policy.task != "half-cheetah"
+    print(f"run: {args.run} ({policy.task}, MuJoCo id {policy.gym_id})")
+    print(f"episodes: {args.episodes}, seeds {args.seed}..{args.seed + args.episodes - 1}")
+
+    results = {}
+    if args.rapier:
+        results["rapier"] = run_episodes(gym.make(f"fetch_rapier/{policy.gym_id}"), policy, args.episodes, args.seed, goal_task)
+
+    import gymnasium_robotics  # noqa: F401  (registers the MuJoCo Fetch tasks)
+
+    gym.register_envs(gymnasium_robotics)
+    results["mujoco"] = run_episodes(gym.make(policy.gym_id), policy, args.episodes, args.seed, goal_task)
+
+    for name, (returns, successes, heights) in results.items():
+        if goal_task and len(heights) and policy.task == "pick-place":
+            for line in height_bands(successes, heights):
+                print(f"{name} {line}")
+        print(f"{name}_mean_return: {returns.mean():.3f}")
+    for name, (returns, successes, heights) in results.items():
+        if goal_task:
+            print(f"{name}_success_rate: {successes.mean():.3f}")
+    if not goal_task:
+        print(f"mujoco_mean_return: {results['mujoco'][0].mean():.3f}")
+
+
+if __name__ == "__main__":
+    main()
