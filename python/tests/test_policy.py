@@ -46,6 +46,40 @@ def test_load_policy_reproduces_agent_eval(request, run_fixture, env_id):
     assert python_eval(policy, env_id, 40, seed=1000) == agent_eval(run, 40, seed=1000)
 
 
+def agent_replay(run, episodes, seed, tmp_path):
+    """The data of `agent replay --run`'s page: the Rust actor's closed-loop episodes, frame by frame."""
+    page = tmp_path / "replay.html"
+    run_agent("replay", "--run", str(run), "--episodes", str(episodes), "--seed", str(seed), "--html", str(page))
+    line = re.search(r"^const D = (\{.*\});$", page.read_text(), re.M)
+    assert line, "agent replay's page has no `const D = {...};` line"
+    return json.loads(line.group(1))
+
+
+@pytest.mark.parametrize("run_fixture, env_id", [("reach_run", "fetch_rapier/FetchReach-v4"), ("pick_place_run", "fetch_rapier/FetchPickAndPlace-v4")])
+def test_closed_loop_episodes_equal_agent_replay_bitwise(request, tmp_path, run_fixture, env_id):
+    # agent replay steps each episode with the Rust actor (`GoalAgent::act`) one observation at a time and
+    # writes every frame's achieved goal (reach: the gripper; pick-and-place: the block) as float32. The
+    # same episodes driven from Python through load_policy must give the same numbers in every bit.
+    run = request.getfixturevalue(run_fixture)
+    data = agent_replay(run, 3, 21, tmp_path)
+    policy = fetch_rapier.load_policy(run)
+    env = gym.make(env_id)
+    achieved, rewards = [], []
+    for i in range(3):
+        obs, _ = env.reset(seed=21 + i)
+        achieved.append(obs["achieved_goal"])
+        rewards.append(env.unwrapped.compute_reward(obs["achieved_goal"], obs["desired_goal"]))
+        for _ in range(50):
+            obs, reward, *_ = env.step(policy(obs))
+            achieved.append(obs["achieved_goal"])
+            rewards.append(reward)
+    assert np.array_equal(np.array(achieved, dtype=np.float32), np.array(data["achieved"], dtype=np.float32))
+    assert rewards == data["reward"]
+    # The gripper moved: the comparison covers the policy's actions, not a resting state.
+    palm = np.array([position for position, _ in data["bodies"][0]["poses"]])
+    assert np.ptp(palm, axis=0).max() > 0.01
+
+
 def test_batched_actions_equal_single_actions_bitwise(reach_run):
     policy = fetch_rapier.load_policy(reach_run)
     envs = gym.make_vec("fetch_rapier/FetchReach-v4", num_envs=8)
