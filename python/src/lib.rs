@@ -36,11 +36,38 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
     }
 }
 
-/// Runs `f`, turning a panic into an error message naming `what`.
-fn no_panic<T>(what: &str, f: impl FnOnce() -> Result<T, String>) -> Result<T, String> {
+/// Why a call into the simulator or the agent failed.
+#[derive(Debug, Clone)]
+enum Failure {
+    /// The input was refused (a block off the table, a malformed checkpoint): Python's `ValueError`.
+    Input(String),
+    /// A panic, caught: Python's `RuntimeError`.
+    Internal(String),
+}
+
+impl Failure {
+    fn context(self, what: &str) -> Failure {
+        match self {
+            Failure::Input(e) => Failure::Input(format!("{what}: {e}")),
+            Failure::Internal(e) => Failure::Internal(format!("{what}: {e}")),
+        }
+    }
+}
+
+impl From<Failure> for PyErr {
+    fn from(f: Failure) -> PyErr {
+        match f {
+            Failure::Input(e) => PyValueError::new_err(e),
+            Failure::Internal(e) => PyRuntimeError::new_err(e),
+        }
+    }
+}
+
+/// Runs `f`, whose errors are refused input, turning a panic into a [`Failure::Internal`] naming `what`.
+fn no_panic<T>(what: &str, f: impl FnOnce() -> Result<T, String>) -> Result<T, Failure> {
     match catch_unwind(AssertUnwindSafe(f)) {
-        Ok(result) => result,
-        Err(payload) => Err(format!("internal error in {what}: {}", panic_message(payload.as_ref()))),
+        Ok(result) => result.map_err(Failure::Input),
+        Err(payload) => Err(Failure::Internal(format!("internal error in {what}: {}", panic_message(payload.as_ref())))),
     }
 }
 
@@ -134,7 +161,7 @@ impl Slot {
         out.desired_goal = obs.desired_goal;
     }
 
-    fn reset(&mut self, seed: Option<u64>, options: ResetOptions) -> Result<(), String> {
+    fn reset(&mut self, seed: Option<u64>, options: ResetOptions) -> Result<(), Failure> {
         let result = no_panic("reset", || {
             let mut out = Outcome::default();
             match &mut self.sim {
@@ -166,9 +193,9 @@ impl Slot {
     }
 
     /// One step of `action` (already checked: right length, no NaN). `max_steps` truncates.
-    fn step(&mut self, action: &[f32], max_steps: usize) -> Result<(), String> {
+    fn step(&mut self, action: &[f32], max_steps: usize) -> Result<(), Failure> {
         if self.broken {
-            return Err("this environment failed earlier and must be reset before it steps again".into());
+            return Err(Failure::Internal("this environment failed earlier and must be reset before it steps again".into()));
         }
         let result = no_panic("step", || {
             let mut out = Outcome::default();
@@ -235,10 +262,6 @@ fn dims_of(sim: &Sim) -> Dims {
     }
 }
 
-fn runtime_error(e: String) -> PyErr {
-    PyRuntimeError::new_err(e)
-}
-
 fn parse_options(object_xy: Option<Vec<f32>>, goal: Option<Vec<f32>>, task: Task) -> PyResult<ResetOptions> {
     if matches!(task, Task::Cheetah) && (object_xy.is_some() || goal.is_some()) {
         return Err(PyValueError::new_err("HalfCheetah has no object or goal to prescribe"));
@@ -282,8 +305,12 @@ fn goal_rewards(env: &FetchEnv, achieved: &PyReadonlyArray2<'_, f32>, desired: &
     Ok(out)
 }
 
-/// The task settings the Python side needs for spaces, rendering and docs.
-fn fetch_facts(env: &FetchEnv) -> (bool, bool, f32, [f32; 3], &'static str, &'static str) {
+/// The task settings the Python side needs for spaces and rendering: `(has_object, block_gripper,
+/// distance_threshold, table_center, table_urdf, object_urdf)`.
+type FetchFacts = (bool, bool, f32, [f32; 3], &'static str, &'static str);
+
+/// The [`FetchFacts`] of an environment.
+fn fetch_facts(env: &FetchEnv) -> FetchFacts {
     let t = env.task();
     (t.has_object, t.block_gripper, t.distance_threshold, t.table_center, t.table_urdf, t.object_urdf)
 }
@@ -359,7 +386,7 @@ impl SingleEnv {
 
     /// Fetch tasks: `(has_object, block_gripper, distance_threshold, table_center, table_urdf,
     /// object_urdf)`; `None` for the half-cheetah.
-    fn fetch_task(&self) -> Option<(bool, bool, f32, [f32; 3], &'static str, &'static str)> {
+    fn fetch_task(&self) -> Option<FetchFacts> {
         match &self.lock().sim {
             Sim::Fetch(env) => Some(fetch_facts(env)),
             Sim::Cheetah(_) => None,
@@ -373,7 +400,7 @@ impl SingleEnv {
     fn reset<'py>(&self, py: Python<'py>, seed: Option<u64>, object_xy: Option<Vec<f32>>, goal: Option<Vec<f32>>) -> PyResult<Observed<'py>> {
         let options = parse_options(object_xy, goal, self.task)?;
         let mut slot = self.lock();
-        slot.reset(seed, options).map_err(PyValueError::new_err)?;
+        slot.reset(seed, options)?;
         Ok(self.observed(py, &slot.out))
     }
 
@@ -394,7 +421,7 @@ impl SingleEnv {
             return Err(PyValueError::new_err("action contains NaN"));
         }
         let mut slot = self.lock();
-        slot.step(a, usize::MAX).map_err(runtime_error)?;
+        slot.step(a, usize::MAX)?;
         let out = &slot.out;
         let (obs, ag, dg) = self.observed(py, out);
         let cheetah = matches!(self.task, Task::Cheetah).then(|| out.cheetah_info());
@@ -472,12 +499,12 @@ impl VectorEnv {
     }
 
     /// Runs `f` on every slot, on the pool when there is one; the first error wins.
-    fn for_each(pool: &Option<rayon::ThreadPool>, slots: &mut [Slot], f: impl Fn(usize, &mut Slot) -> Result<(), String> + Sync) -> Result<(), String> {
-        let results: Vec<Result<(), String>> = match pool {
+    fn for_each(pool: &Option<rayon::ThreadPool>, slots: &mut [Slot], f: impl Fn(usize, &mut Slot) -> Result<(), Failure> + Sync) -> Result<(), Failure> {
+        let results: Vec<Result<(), Failure>> = match pool {
             Some(pool) => pool.install(|| slots.par_iter_mut().enumerate().map(|(i, s)| f(i, s)).collect()),
             None => slots.iter_mut().enumerate().map(|(i, s)| f(i, s)).collect(),
         };
-        results.into_iter().enumerate().try_for_each(|(i, r)| r.map_err(|e| format!("environment {i}: {e}")))
+        results.into_iter().enumerate().try_for_each(|(i, r)| r.map_err(|e| e.context(&format!("environment {i}"))))
     }
 }
 
@@ -568,8 +595,7 @@ impl VectorEnv {
         }
         let pool = &self.pool;
         let slots_ref: &mut [Slot] = &mut slots;
-        py.detach(|| Self::for_each(pool, slots_ref, |i, s| if mask[i] { s.reset(seeds[i], options) } else { Ok(()) }))
-            .map_err(PyValueError::new_err)?;
+        py.detach(|| Self::for_each(pool, slots_ref, |i, s| if mask[i] { s.reset(seeds[i], options) } else { Ok(()) }))?;
         Ok(self.observed(py, &slots))
     }
 
@@ -591,8 +617,7 @@ impl VectorEnv {
             Self::for_each(pool, slots_ref, |i, s| {
                 if autoreset[i] { s.reset(None, ResetOptions::default()) } else { s.step(&a[i * width..(i + 1) * width], limit) }
             })
-        })
-        .map_err(runtime_error)?;
+        })?;
         let (obs, ag, dg) = self.observed(py, &slots);
         let column = |f: &dyn Fn(&Outcome) -> bool| -> Vec<bool> { slots.iter().map(|s| f(&s.out)).collect() };
         let rewards: Vec<f64> = slots.iter().map(|s| s.out.reward as f64).collect();
@@ -625,9 +650,9 @@ impl VectorEnv {
 /// The networks of a loaded run.
 enum Actor {
     /// Fetch tasks: TD3's actor behind the observation and goal normalisers.
-    Goal(agent::her::GoalAgent),
+    Goal(Box<agent::her::GoalAgent>),
     /// The half-cheetah: TD3's actor on raw observations.
-    Flat(agent::td3::Td3),
+    Flat(Box<agent::td3::Td3>),
 }
 
 /// A run folder's trained policy (`config.json` + `checkpoint.safetensors`), evaluated by the `agent`
@@ -670,16 +695,16 @@ impl Policy {
                 let (obs_dim, action_dim) = (env.observation_dim(), env.action_dim());
                 let mut td3 = agent::td3::Td3::new(obs_dim, action_dim, config.td3.clone(), &mut rng);
                 agent::checkpoint::load(&checkpoint, &mut td3, &mut []).map_err(|e| e.to_string())?;
-                return Ok((config.task, obs_dim, action_dim, config_json, Actor::Flat(td3)));
+                return Ok((config.task, obs_dim, action_dim, config_json, Actor::Flat(Box::new(td3))));
             }
             let kind: TaskKind = config.task.parse()?;
             let probe = FetchEnv::new(kind);
             let (obs_dim, action_dim) = (probe.observation_dim(), probe.action_dim());
             let mut goal_agent = agent::her::GoalAgent::new(&config, obs_dim, action_dim, &mut rng);
             goal_agent.load(&checkpoint).map_err(|e| e.to_string())?;
-            Ok((config.task, obs_dim, action_dim, config_json, Actor::Goal(goal_agent)))
+            Ok((config.task, obs_dim, action_dim, config_json, Actor::Goal(Box::new(goal_agent))))
         });
-        let (task, obs_dim, action_dim, config_json, actor) = loaded.map_err(PyValueError::new_err)?;
+        let (task, obs_dim, action_dim, config_json, actor) = loaded?;
         Ok(Policy { task, obs_dim, action_dim, config_json, actor: Mutex::new(actor) })
     }
 
@@ -735,8 +760,7 @@ impl Policy {
             (Actor::Goal(_), None) => return Err(PyValueError::new_err(format!("a {} policy needs the desired_goal", self.task))),
             (Actor::Flat(td3), None) => no_panic("policy", || Ok(td3.act(obs))),
             (Actor::Flat(_), Some(_)) => return Err(PyValueError::new_err("a half-cheetah policy takes no goal")),
-        }
-        .map_err(runtime_error)?;
+        }?;
         Ok(Array2::from_shape_vec((n, self.action_dim), actions).expect("n * action_dim actions").into_pyarray(py))
     }
 }
