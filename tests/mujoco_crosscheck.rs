@@ -16,14 +16,18 @@ fn comparisons() -> Vec<FetchComparison> {
 
 #[test]
 fn the_simulated_arm_stays_at_its_measured_distance_from_mujoco() {
-    // The simulated arm (docs/arm-physics.md), not yet the default: measured 12.6 / 34.7 mm (reach) and
-    // 14.7 / 36.5 mm (pick-and-place) free-space mean / max, with no fitted term. A change that makes it
-    // worse fails here; the target is 5 / 15.
+    // The simulated arm (docs/arm-physics.md), not yet the default: measured 5.5 / 19.6 mm (reach) and
+    // 6.5 / 18.7 mm (pick-and-place) free-space mean / max, joint angles 0.020 and 0.022 rad RMS, with no
+    // fitted term. A change that makes it worse fails here; the target is 5 / 15 and 0.1 rad.
     let all = comparisons_with(PhysicsModel::Arm);
     let free = of_kind(&all, "free", 28);
     for env in ["reach", "pick-place"] {
-        let (mean, max) = gripper_stats(free.iter().copied().filter(|c| c.case.env == env));
-        assert!(mean <= 0.016 && max <= 0.040, "{env} arm free-space error mean {:.1} mm, max {:.1} mm", mean * 1000.0, max * 1000.0);
+        let cases: Vec<&FetchComparison> = free.iter().copied().filter(|c| c.case.env == env).collect();
+        let (mean, max) = gripper_stats(cases.iter().copied());
+        assert!(mean <= 0.007 && max <= 0.022, "{env} arm free-space error mean {:.1} mm, max {:.1} mm", mean * 1000.0, max * 1000.0);
+        let rms: Vec<f64> = cases.iter().map(|c| c.joint_rms.expect("traces and the arm have joint angles")).collect();
+        let rms = (rms.iter().map(|r| r * r).sum::<f64>() / rms.len() as f64).sqrt();
+        assert!(rms <= 0.03, "{env} arm joint angles {rms:.3} rad RMS from MuJoCo's");
     }
 }
 

@@ -120,6 +120,10 @@ struct RolloutArgs {
     /// Half-cheetah: start exactly at MuJoCo's init_qpos / init_qvel.
     #[arg(long)]
     no_reset_noise: bool,
+    /// What moves the Fetch gripper: `gripper` (the single-body approximation, the default) or `arm`
+    /// (the simulated 7-joint arm behind MuJoCo's weld).
+    #[arg(long, default_value = "gripper", value_parser = parse_physics)]
+    physics: sim::PhysicsModel,
     /// Actions CSV: header a0,a1,a2,a3 (a0..a5 for the cheetah), one row per step.
     #[arg(long)]
     actions: PathBuf,
@@ -140,6 +144,10 @@ struct ExpertArgs {
     /// Seed of the first episode; episode i uses seed + i.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// What moves the Fetch gripper: `gripper` (the single-body approximation, the default) or `arm`
+    /// (the simulated 7-joint arm behind MuJoCo's weld).
+    #[arg(long, default_value = "gripper", value_parser = parse_physics)]
+    physics: sim::PhysicsModel,
 }
 
 #[derive(Args, Debug)]
@@ -214,6 +222,10 @@ struct BenchEnvArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// What moves the Fetch gripper: `gripper` (the single-body approximation, the default) or `arm`
+    /// (the simulated 7-joint arm behind MuJoCo's weld).
+    #[arg(long, default_value = "gripper", value_parser = parse_physics)]
+    physics: sim::PhysicsModel,
 }
 
 #[derive(Args, Debug)]
@@ -654,7 +666,7 @@ fn rollout(args: RolloutArgs) -> CliResult<()> {
             if args.no_reset_noise {
                 return Err(CliError("--no-reset-noise applies to --env half-cheetah only".into()));
             }
-            let mut env = FetchEnv::new(kind);
+            let mut env = FetchEnv::with_model(kind, args.physics);
             let actions = read_actions(&args.actions, env.action_dim())?;
             rollout_fetch(&mut env, args.seed, args.object, args.goal, &actions)?
         }
@@ -674,7 +686,7 @@ fn rollout(args: RolloutArgs) -> CliResult<()> {
 
 fn expert(args: ExpertArgs) -> CliResult<()> {
     let kind = args.env.task().ok_or_else(|| CliError("--env half-cheetah has no scripted expert".into()))?;
-    let mut env = FetchEnv::new(kind);
+    let mut env = FetchEnv::with_model(kind, args.physics);
     let mut successes = 0u64;
     for i in 0..args.episodes {
         let seed = args.seed + i;
@@ -742,7 +754,7 @@ fn peak_memory_mib() -> Option<f64> {
 fn bench_env(args: BenchEnvArgs) -> CliResult<()> {
     let (run, name) = match args.env.task() {
         Some(kind) => (
-            random_steps(&mut FetchEnv::new(kind), args.steps, args.seed, |o| o.observation.iter().all(|v| v.is_finite())),
+            random_steps(&mut FetchEnv::with_model(kind, args.physics), args.steps, args.seed, |o| o.observation.iter().all(|v| v.is_finite())),
             kind.gym_id(),
         ),
         None => (

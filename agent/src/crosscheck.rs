@@ -51,6 +51,8 @@ pub struct FetchComparison {
     pub finger_errors: Vec<f64>,
     /// Object position error (m) at the last step, with an object.
     pub final_object_error: Option<f64>,
+    /// RMS of the 7 arm joint angles' difference (rad) over the trace, where both sides have them.
+    pub joint_rms: Option<f64>,
     /// Success at the last step here.
     pub success_here: bool,
     /// Success at the last step in MuJoCo.
@@ -73,7 +75,10 @@ pub fn compare_fetch(dir: &Path, case: &TraceCase, physics: PhysicsModel) -> Cli
     let reference_path = dir.join(format!("{}.trace.csv", case.name));
     let reference = Table::read(&reference_path, false)?;
     let ours = rollout_fetch(&mut env, 0, case.object, case.goal, &actions)?;
-    if reference.columns != ours.columns || reference.rows.len() != ours.rows.len() {
+    // MuJoCo's traces may carry the arm's joint angles where the model here has none: compare by name.
+    let has = |table: &Table, name: &String| table.column_index(name).is_some();
+    let shared: Vec<&String> = ours.columns.iter().filter(|c| !c.starts_with("q_")).collect();
+    if !shared.iter().all(|c| has(&reference, c)) || reference.rows.len() != ours.rows.len() {
         return Err(CliError::file(&reference_path, None, "trace does not have this task's columns and rows"));
     }
     let grip: Vec<String> = (0..3).map(|i| format!("obs_{i}")).collect();
@@ -93,13 +98,21 @@ pub fn compare_fetch(dir: &Path, case: &TraceCase, physics: PhysicsModel) -> Cli
         .task()
         .has_object
         .then(|| distance(&columns(&ours, last, &achieved), &columns(&reference, last, &achieved)));
+    let joints: Vec<String> = (0..7).map(|i| format!("q_{i}")).collect();
+    let joint_rms = joints.iter().all(|c| has(&ours, c) && has(&reference, c)).then(|| {
+        let squares: Vec<f64> = (1..reference.rows.len())
+            .flat_map(|t| columns(&ours, t, &joints).into_iter().zip(columns(&reference, t, &joints)).map(|(a, b)| (a - b) * (a - b)))
+            .collect();
+        mean(squares.into_iter()).sqrt()
+    });
     let success_column = reference.column_index("success").expect("trace column");
     Ok(FetchComparison {
         case: case.clone(),
         gripper_errors,
         finger_errors,
         final_object_error,
-        success_here: ours.rows[last][success_column] == 1.0,
+        joint_rms,
+        success_here: ours.rows[last][ours.column_index("success").expect("trace column")] == 1.0,
         success_mujoco: reference.rows[last][success_column] == 1.0,
     })
 }
@@ -121,8 +134,8 @@ fn mean(values: impl Iterator<Item = f64>) -> f64 {
 /// The README's cross-check table, as markdown rows.
 pub fn fetch_report(comparisons: &[FetchComparison]) -> String {
     let mut out = String::from(
-        "| traces | kind | n | gripper error mean / max (mm) | finger error mean (mm) | final object error median / max (mm) | object within 3 cm | success here / MuJoCo |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        "| traces | kind | n | gripper error mean / max (mm) | finger error mean (mm) | arm joint RMS (rad) | final object error median / max (mm) | object within 3 cm | success here / MuJoCo |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     let mut groups: Vec<(String, String)> = Vec::new();
     for c in comparisons {
@@ -147,10 +160,12 @@ pub fn fetch_report(comparisons: &[FetchComparison]) -> String {
                 format!("{within} / {}", object.len()),
             )
         };
+        let rms: Vec<f64> = group.iter().filter_map(|c| c.joint_rms).collect();
+        let joint_cell = if rms.is_empty() { "-".to_string() } else { format!("{:.3}", (rms.iter().map(|r| r * r).sum::<f64>() / rms.len() as f64).sqrt()) };
         let here = group.iter().filter(|c| c.success_here).count();
         let mujoco = group.iter().filter(|c| c.success_mujoco).count();
         out.push_str(&format!(
-            "| {env} | {kind} | {} | {grip_mean:.1} / {grip_max:.1} | {finger_mean:.1} | {object_cell} | {within_cell} | {here} / {mujoco} |\n",
+            "| {env} | {kind} | {} | {grip_mean:.1} / {grip_max:.1} | {finger_mean:.1} | {joint_cell} | {object_cell} | {within_cell} | {here} / {mujoco} |\n",
             group.len()
         ));
     }

@@ -6,14 +6,19 @@ use crate::csvio::Table;
 use crate::error::{CliError, CliResult};
 use sim::{Env, FetchEnv, GoalEnv, GoalObservation, HalfCheetahEnv};
 
-/// The columns of a Fetch trace: `t,obs_0..,ag_0..2,dg_0..2,reward,success`.
-pub fn fetch_trace_columns(obs_dim: usize) -> Vec<String> {
+/// The columns of a Fetch trace: `t,obs_0..,ag_0..2,dg_0..2,reward,success`, then, where the arm is
+/// simulated, its joint angles `q_0..q_6` (rad, MuJoCo's order: shoulder pan, shoulder lift, upper-arm
+/// roll, elbow flex, forearm roll, wrist flex, wrist roll).
+pub fn fetch_trace_columns(env: &FetchEnv) -> Vec<String> {
     let mut columns = vec!["t".to_string()];
-    columns.extend((0..obs_dim).map(|i| format!("obs_{i}")));
+    columns.extend((0..env.observation_dim()).map(|i| format!("obs_{i}")));
     columns.extend((0..3).map(|i| format!("ag_{i}")));
     columns.extend((0..3).map(|i| format!("dg_{i}")));
     columns.push("reward".into());
     columns.push("success".into());
+    if env.arm_joint_angles().is_some() {
+        columns.extend((0..7).map(|i| format!("q_{i}")));
+    }
     columns
 }
 
@@ -25,13 +30,16 @@ fn fetch_row(env: &FetchEnv, t: usize, obs: &GoalObservation) -> Vec<f64> {
     row.extend(obs.desired_goal.iter().map(|v| *v as f64));
     row.push(reward as f64);
     row.push(if reward == 0.0 { 1.0 } else { 0.0 });
+    if let Some(q) = env.arm_joint_angles() {
+        row.extend(q.iter().map(|v| *v as f64));
+    }
     row
 }
 
 /// Runs `policy` closed-loop for one episode per seed, all rows in one trace (`t` restarts at 0 with
 /// each episode): what `agent replay --run` shows.
 pub fn rollout_policy(env: &mut FetchEnv, seeds: &[u64], mut policy: impl FnMut(&GoalObservation) -> Vec<f32>) -> Table {
-    let mut table = Table::new(fetch_trace_columns(env.observation_dim()));
+    let mut table = Table::new(fetch_trace_columns(env));
     for &seed in seeds {
         let mut obs = env.reset(Some(seed));
         table.rows.push(fetch_row(env, 0, &obs));
@@ -53,7 +61,7 @@ pub fn rollout_fetch(
     actions: &[Vec<f32>],
 ) -> CliResult<Table> {
     let obs = env.reset_to(Some(seed), object_xy, goal)?;
-    let mut table = Table::new(fetch_trace_columns(env.observation_dim()));
+    let mut table = Table::new(fetch_trace_columns(env));
     table.rows.push(fetch_row(env, 0, &obs));
     for (t, action) in actions.iter().enumerate() {
         let step = env.step(action);

@@ -258,8 +258,6 @@ pub struct FetchPhysics {
     pub weld: SoftConstraint,
     /// The arm joint limits' MuJoCo softness ([`PhysicsModel::Arm`]).
     pub joint_limits: SoftConstraint,
-    /// Joint damping as explicit forces ([`crate::fetch_robot::RobotOptions::explicit_damping`]).
-    pub explicit_damping: bool,
     /// Weld stiffness `k` (1/s²): acceleration per metre of gripper-to-mocap error.
     pub weld_stiffness: f32,
     /// Weld damping `c` (1/s): acceleration per m/s of gripper velocity.
@@ -318,11 +316,23 @@ impl Default for FetchPhysics {
 }
 
 impl FetchPhysics {
-    /// The simulated arm ([`PhysicsModel::Arm`]). One solver iteration per 10 ms step, so that the weld's
-    /// motors reproduce MuJoCo's soft constraint ([`crate::fetch_robot`]); several Gauss-Seidel passes
-    /// in it, for the coupled weld, joint limits and contacts.
+    /// The simulated arm ([`PhysicsModel::Arm`]): steps of 4 ms with one solver iteration each, so that
+    /// the weld's and the joint limits' motors, set at the start of each step, reproduce MuJoCo's soft
+    /// constraints ([`crate::fetch_robot`]); 4 Gauss-Seidel passes for the coupled weld, limits and
+    /// contacts. Of the settings measured (`docs/arm-physics.md`), the one closest to MuJoCo's traces.
     pub fn arm() -> Self {
-        FetchPhysics { model: PhysicsModel::Arm, solver_iterations: std::env::var("SOLV").ok().and_then(|v| v.parse().ok()).unwrap_or(1), substeps: std::env::var("SUBS").ok().and_then(|v| v.parse().ok()).unwrap_or(5), pgs_iterations: std::env::var("PGS").ok().and_then(|v| v.parse().ok()).unwrap_or(8), explicit_damping: std::env::var("EXPD").is_ok(), ..FetchPhysics::gripper() }
+        FetchPhysics {
+            model: PhysicsModel::Arm,
+            substeps: 10,
+            solver_iterations: 1,
+            pgs_iterations: 4,
+            // rapier's default contact with fixed bodies: the 8 Hz softness the single-body model uses
+            // lets the weld press the fingers through the table.
+            table_contact_hz: 60.0,
+            table_contact_damping: 10.0,
+            table_sink: 0.0,
+            ..FetchPhysics::gripper()
+        }
     }
 
     /// The single-body approximation ([`PhysicsModel::Gripper`]), as fitted.
@@ -335,7 +345,6 @@ impl FetchPhysics {
             pgs_iterations: 1,
             weld: SoftConstraint::MUJOCO_DEFAULT,
             joint_limits: SoftConstraint::MUJOCO_DEFAULT,
-            explicit_damping: false,
             weld_stiffness: 2811.1,
             weld_damping: 97.13,
             gripper_mass: 200.0,
@@ -723,8 +732,6 @@ impl FetchEnv {
         for _ in 0..self.physics.substeps {
             robot.update_weld(&mut scene.world, &self.physics.weld, h);
             robot.update_limits(&mut scene.world, &self.physics.joint_limits, h);
-            robot.clear_damping(&mut scene.world);
-            robot.apply_damping(&mut scene.world);
             scene.world.step();
         }
     }
@@ -792,7 +799,7 @@ fn build_scene(
     object_pos: Option<[f32; 3]>,
 ) -> Scene {
     let mut world = PhysicsWorld::new();
-    world.gravity = Vector::new(0.0, 0.0, GRAVITY * std::env::var("GSCALE").ok().and_then(|v| v.parse::<f32>().ok()).unwrap_or(1.0));
+    world.gravity = Vector::new(0.0, 0.0, GRAVITY);
     world.integration_parameters.dt = CONTROL_DT / physics.substeps as f32;
     world.integration_parameters.num_solver_iterations = physics.solver_iterations;
     world.integration_parameters.static_contact_softness =
@@ -803,7 +810,7 @@ fn build_scene(
     let (gripper, fingers, drive) = match physics.model {
         PhysicsModel::Arm => {
             let b = task.base_position;
-            let options = RobotOptions { block_gripper: task.block_gripper, friction: 1.0, explicit_damping: physics.explicit_damping };
+            let options = RobotOptions { block_gripper: task.block_gripper, friction: 1.0 };
             let robot = Robot::insert(&mut world, &models().robot, Vector::new(b[0], b[1], b[2]), &task.initial_joints, options);
             (robot.gripper, robot.fingers, Drive::Arm(robot))
         }

@@ -325,9 +325,6 @@ pub struct Robot {
     /// The arm joints' limits (none for the continuous rolls).
     arm_limits: [Option<[f32; 2]>; 7],
     grip_site: Vector,
-    /// Per DoF: child body, parent body, joint axis in the child's frame, whether it slides, damping
-    /// (N m s or N s/m), when the damping is applied explicitly ([`RobotOptions::explicit_damping`]).
-    explicit_damping: Vec<(RigidBodyHandle, RigidBodyHandle, Vector, bool, f32)>,
 }
 
 /// Options for [`Robot::insert`].
@@ -337,9 +334,6 @@ pub struct RobotOptions {
     pub block_gripper: bool,
     /// Friction of the robot's colliders (MuJoCo's 1, combined by maximum).
     pub friction: f32,
-    /// Apply the joint damping as forces from the step's starting velocities instead of rapier's
-    /// implicit damping, which adds `h D` to the joint-space inertia the constraints are solved with.
-    pub explicit_damping: bool,
 }
 
 impl Robot {
@@ -430,20 +424,12 @@ impl Robot {
         mb.forward_kinematics(&world.bodies, true);
         debug_assert_eq!(mb.ndofs(), 9, "7 arm joints and 2 fingers");
         let mut q = vec![0.0; mb.ndofs()];
-        let mut explicit_damping = Vec::new();
         for (k, &link_id) in dof_link_ids.iter().enumerate() {
             let link = mb.link(link_id).expect("link exists");
             let (l, dof) = (&model.links[model.dof_links[k]], link.assembly_id());
             let name = &l.joint_name;
             let armature = JOINT_ARMATURE.iter().find(|(n, _)| n == name).map_or(0.0, |(_, a)| *a);
-            if options.explicit_damping {
-                let child = handles[model.dof_links[k]].expect("joint links are bodies");
-                let parent = handles[l.parent.expect("joints have parents")].expect("parents are bodies");
-                explicit_damping.push((child, parent, l.axis, k >= 7, l.damping));
-                mb.damping_mut()[dof] = 0.0;
-            } else {
-                mb.damping_mut()[dof] = l.damping;
-            }
+            mb.damping_mut()[dof] = l.damping;
             mb.armature_mut()[dof] = armature;
             q[dof] = state.q[k];
         }
@@ -470,38 +456,7 @@ impl Robot {
         let arm_limits = std::array::from_fn(|k| model.links[model.dof_links[k]].limits);
         Robot {
             weld_drag,
-            arm_limits, root_joint, dof_link_ids, gripper, fingers, link_bodies, weld, grip_site: model.grip_site, explicit_damping }
-    }
-
-    /// With [`RobotOptions::explicit_damping`], sets each joint's damping force for the coming step:
-    /// `-D qd` on the child link and its reaction on the parent.
-    pub fn apply_damping(&self, world: &mut PhysicsWorld) {
-        if self.explicit_damping.is_empty() {
-            return;
-        }
-        let qd = self.joint_state(world).qd;
-        for (k, &(child, parent, axis, slides, damping)) in self.explicit_damping.iter().enumerate() {
-            let world_axis = world.bodies[child].rotation() * axis;
-            let effort = world_axis * (-damping * qd[k]);
-            for (body, sign) in [(child, 1.0), (parent, -1.0)] {
-                let rb = &mut world.bodies[body];
-                if slides {
-                    rb.add_force(effort * sign, false);
-                } else {
-                    rb.add_torque(effort * sign, false);
-                }
-            }
-        }
-    }
-
-    /// Clears the forces [`Robot::apply_damping`] set.
-    pub fn clear_damping(&self, world: &mut PhysicsWorld) {
-        for &(child, parent, ..) in &self.explicit_damping {
-            for body in [child, parent] {
-                world.bodies[body].reset_forces(false);
-                world.bodies[body].reset_torques(false);
-            }
-        }
+            arm_limits, root_joint, dof_link_ids, gripper, fingers, link_bodies, weld, grip_site: model.grip_site }
     }
 
     fn multibody<'a>(&self, world: &'a PhysicsWorld) -> &'a Multibody {

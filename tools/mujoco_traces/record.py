@@ -56,6 +56,9 @@ FETCH_IDS = {
     "slide": "FetchSlide-v4",
 }
 CHEETAH_ID = "HalfCheetah-v5"
+# The arm joints whose angles end each Fetch trace row (q_0..q_6), shoulder to wrist.
+ARM_JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint", "elbow_flex_joint",
+              "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint"]
 FETCH_STEPS = 50
 FMT = "%.9g"
 
@@ -135,13 +138,14 @@ class FetchRunner:
         ag, dg = o["achieved_goal"], o["desired_goal"]
         r = float(self.u.compute_reward(ag, dg, {}))
         s = int(self.u._is_success(ag, dg))
-        return [t] + fl(o["observation"]) + fl(ag) + fl(dg) + [r, s]
+        q = [float(_mu.get_joint_qpos(self.m, self.d, f"robot0:{j}")[0]) for j in ARM_JOINTS]
+        return [t] + fl(o["observation"]) + fl(ag) + fl(dg) + [r, s] + q
 
     def header(self):
         n = self.u._get_obs()["observation"].shape[0]
         return (["t"] + [f"obs_{i}" for i in range(n)]
                 + [f"ag_{i}" for i in range(3)] + [f"dg_{i}" for i in range(3)]
-                + ["reward", "success"])
+                + ["reward", "success"] + [f"q_{i}" for i in range(len(ARM_JOINTS))])
 
     def step(self, a):
         o, _, _, _, _ = self.u.step(np.asarray(a, dtype=np.float64))
@@ -176,7 +180,7 @@ def run_fetch_trace(runner, seed, policy, steps=FETCH_STEPS, obj_xy=None,
         if check_free:
             new_contacts |= contact_pairs(runner.m, runner.d) - base
     return dict(rows=rows, acts=acts, obj=obj, goal=g,
-                success=bool(rows[-1][-1]), new_contacts=new_contacts)
+                success=bool(rows[-1][-1 - len(ARM_JOINTS)]), new_contacts=new_contacts)
 
 
 # ----------------------------------------------------------------------------
@@ -218,6 +222,24 @@ class ExpertPick:
         a = np.zeros(4)
         a[:3] = np.clip(self.GAIN * (target - grip), -1, 1)
         a[3] = g
+        return a
+
+
+class SweepAcross:
+    """Lower the (closed) fingers 8 cm beside the block, on its -y side, then sweep +y across it."""
+    GAIN = 10.0
+
+    def __call__(self, o, t):
+        obs = o["observation"]
+        grip, obj = obs[0:3], obs[3:6]
+        a = np.zeros(4)
+        if t < 20:
+            target = obj + np.array([0.0, -0.08, 0.0])
+            if t < 8:
+                target[2] = obj[2] + 0.08
+            a[:3] = np.clip(self.GAIN * (target - grip), -1, 1)
+        else:
+            a[1] = 0.5
         return a
 
 
@@ -579,6 +601,26 @@ def main():
                 desc = (f"toward the {htag} {xtag}{ytag} corner of the goal range until the reach stops "
                         f"the gripper (record.py edge_program), fingers still")
                 save_fetch(f"free_edge_{htag}_{xtag}{ytag}", r, res, "free-edge", desc, "pick-place")
+    # 1c. the arm's own limits: its body, the table, full stretch, a sweep across the block ----------
+    # Programs that take the arm where the single-body model has no arm to stop it (kind "arm").
+    r = FetchRunner("pick-place")
+    parked = [float(r.u.initial_gripper_xpos[0] + 0.13), float(r.u.initial_gripper_xpos[1] + 0.13)]
+    for name, action, desc in (
+            ("arm_fold_back", [-1, 0, 0, 0], "a=(-1,0,0,0): back toward the robot until the arm folds against it"),
+            ("arm_press_table", [0, 0, -1, -1], "a=(0,0,-1,-1): fingers closed, pressed down into the table"),
+            ("arm_stretch_low", [1, 0, -0.5, 0], "a=(1,0,-0.5,0): out and down to full stretch"),
+            ("arm_stretch_high", [1, 0, 0.5, 0], "a=(1,0,0.5,0): out and up to full stretch"),
+            ("arm_stretch_left", [0.3, 1, 0, 0], "a=(0.3,1,0,0): out to the left to full stretch"),
+            ("arm_stretch_right", [0.3, -1, 0, 0], "a=(0.3,-1,0,0): out to the right to full stretch")):
+        res = run_fetch_trace(r, 0, lambda o, t, a=action: np.array(a, dtype=np.float64), obj_xy=parked,
+                              check_free=True)
+        save_fetch(name, r, res, "arm", desc + ", 50 steps, block parked at " + str(parked), "pick-place")
+    r = FetchRunner("push")
+    for s in range(2):
+        res = run_fetch_trace(r, s, SweepAcross())
+        save_fetch(f"arm_sweep_{s}", r, res, "arm-sweep",
+                   f"SweepAcross: the closed fingers lowered beside the block and swept across it, seed {s}",
+                   "push")
     # 2. pushes -------------------------------------------------------------
     r = FetchRunner("push")
     for s in range(6):
