@@ -1,7 +1,7 @@
 //! Criterion benchmarks of one environment step with random actions (resets at episode ends), per task.
 //! `cargo bench --bench env_step`; `agent bench env` gives the same figure as one line.
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{Criterion, criterion_group, criterion_main};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use sim::{Env, FetchEnv, TaskKind};

@@ -3,7 +3,7 @@
 //! physics. The done-when of the issue is asserted where it is met; where it is not (the distance of
 //! `cheetah_gait_a`, which is chaotic in MuJoCo itself), the measured level is.
 
-use agent::crosscheck::{cheetah_report, compare_all_cheetah, CheetahComparison};
+use agent::crosscheck::{CheetahComparison, cheetah_report, compare_all_cheetah};
 use std::path::Path;
 
 fn comparisons() -> Vec<CheetahComparison> {
@@ -45,7 +45,12 @@ fn gait_b_runs_as_far_as_mujocos() {
     let all = comparisons();
     let b = case(&all, "cheetah_gait_b");
     // Done-when: same direction and within 50 % after 300 steps. Measured: 6.0 m vs 5.5 m (ratio 1.09).
-    assert!(b.x[1] > 0.0 && (0.5..=1.5).contains(&b.distance_ratio()), "gait_b x {:.2} m vs MuJoCo {:.2} m", b.x[0], b.x[1]);
+    assert!(
+        b.x[1] > 0.0 && (0.5..=1.5).contains(&b.distance_ratio()),
+        "gait_b x {:.2} m vs MuJoCo {:.2} m",
+        b.x[0],
+        b.x[1]
+    );
     assert!((0.8..=1.25).contains(&b.distance_ratio()), "gait_b distance ratio {:.2}", b.distance_ratio());
 }
 

@@ -2,7 +2,7 @@
 //! and no half-written output. Commands run in-process through `agent::cli::run`, which returns what
 //! `main` prints.
 
-use agent::cli::{run, RunError};
+use agent::cli::{RunError, run};
 use std::fs;
 use std::path::PathBuf;
 
@@ -34,8 +34,22 @@ fn rollout_writes_a_trace_with_one_row_per_step_plus_the_reset() {
     let actions = dir.join("A.csv");
     fs::write(&actions, "a0,a1,a2,a3\n1,0,0,1\n0,0,-1,-1\n").unwrap();
     let out = dir.join("T.csv");
-    run(["agent", "rollout", "--env", "pick-place", "--object", "1.25,0.7", "--goal", "1.3,0.8,0.5", "--seed", "3",
-        "--actions", actions.to_str().unwrap(), "--out", out.to_str().unwrap()])
+    run([
+        "agent",
+        "rollout",
+        "--env",
+        "pick-place",
+        "--object",
+        "1.25,0.7",
+        "--goal",
+        "1.3,0.8,0.5",
+        "--seed",
+        "3",
+        "--actions",
+        actions.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ])
     .unwrap();
     let text = fs::read_to_string(&out).unwrap();
     let lines: Vec<&str> = text.lines().collect();
@@ -62,7 +76,15 @@ fn rollout_rejects_bad_actions_without_writing_output() {
     for (text, expected) in cases {
         let actions = dir.join("A.csv");
         fs::write(&actions, text).unwrap();
-        let message = failure(&["rollout", "--env", "push", "--actions", actions.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        let message = failure(&[
+            "rollout",
+            "--env",
+            "push",
+            "--actions",
+            actions.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
         assert_eq!(message.replace(&format!("{}/", dir.display()), ""), expected);
         assert!(!out.exists(), "no output after a failure");
     }
@@ -82,9 +104,18 @@ fn rollout_rejects_an_object_off_the_table_and_bad_flags() {
     let off = failure(&["rollout", "--env", "push", "--object", "3,0.75", "--actions", a, "--out", o]);
     assert!(off.starts_with("object position (3, 0.75) is off the table"), "{off}");
     assert!(!out.exists());
-    assert!(usage_error(&["rollout", "--env", "walk", "--actions", a, "--out", o]).contains("invalid value 'walk' for '--env"));
-    assert!(usage_error(&["rollout", "--env", "push", "--object", "1,x", "--actions", a, "--out", o]).contains("--object: 'x' is not a number"));
-    assert!(usage_error(&["rollout", "--env", "push", "--goal", "1,2", "--actions", a, "--out", o]).contains("--goal takes 3 comma-separated numbers"));
+    assert!(
+        usage_error(&["rollout", "--env", "walk", "--actions", a, "--out", o])
+            .contains("invalid value 'walk' for '--env")
+    );
+    assert!(
+        usage_error(&["rollout", "--env", "push", "--object", "1,x", "--actions", a, "--out", o])
+            .contains("--object: 'x' is not a number")
+    );
+    assert!(
+        usage_error(&["rollout", "--env", "push", "--goal", "1,2", "--actions", a, "--out", o])
+            .contains("--goal takes 3 comma-separated numbers")
+    );
 }
 
 #[test]
@@ -98,13 +129,22 @@ fn training_flags_and_run_folders_are_checked() {
     assert_eq!(bad_tau, "--tau must be in (0, 1], got 1.5");
     assert!(!out.exists(), "no run folder for rejected flags");
     let o = out.to_str().unwrap();
-    assert_eq!(failure(&["pick-place", "--stop-at-success", "1.5", "--out", o]), "--stop-at-success must be in (0, 1], got 1.5");
+    assert_eq!(
+        failure(&["pick-place", "--stop-at-success", "1.5", "--out", o]),
+        "--stop-at-success must be in (0, 1], got 1.5"
+    );
     assert_eq!(
         failure(&["half-cheetah", "--stop-at-success", "0.5", "--out", o]),
         "--stop-at-success applies to the goal tasks (the half-cheetah has no success rate)"
     );
-    assert_eq!(failure(&["push", "--random-action-prob", "2", "--out", o]), "--random-action-prob must be in [0, 1], got 2");
-    assert_eq!(failure(&["pick-place", "--grasped-starts", "1.5", "--out", o]), "--grasped-starts must be in [0, 1], got 1.5");
+    assert_eq!(
+        failure(&["push", "--random-action-prob", "2", "--out", o]),
+        "--random-action-prob must be in [0, 1], got 2"
+    );
+    assert_eq!(
+        failure(&["pick-place", "--grasped-starts", "1.5", "--out", o]),
+        "--grasped-starts must be in [0, 1], got 1.5"
+    );
     assert_eq!(
         failure(&["push", "--grasped-starts", "0.5", "--out", o]),
         "--grasped-starts applies to pick-place only (the gripper is blocked or absent in push)"
@@ -123,12 +163,18 @@ fn eval_rejects_corrupt_run_folders() {
     assert!(message.starts_with(&format!("{}/config.json:1: bad config", dir.display())), "{message}");
     let config = agent::config::TrainConfig::for_task("reach");
     fs::write(dir.join("config.json"), serde_json::to_string(&config).unwrap()).unwrap();
-    assert_eq!(failure(&["eval", "--run", dir.to_str().unwrap()]), format!("{}: has no checkpoint yet (no epoch finished)", dir.display()));
+    assert_eq!(
+        failure(&["eval", "--run", dir.to_str().unwrap()]),
+        format!("{}: has no checkpoint yet (no epoch finished)", dir.display())
+    );
     let html = dir.join("replay.html");
     let replay = failure(&["replay", "--run", dir.to_str().unwrap(), "--html", html.to_str().unwrap()]);
     assert_eq!(replay, format!("{}: has no checkpoint yet (no epoch finished)", dir.display()));
     assert!(!html.exists(), "no page for a run without a checkpoint");
     fs::write(dir.join("checkpoint.safetensors"), b"\x08\x00\x00\x00\x00\x00\x00\x00{}garbage").unwrap();
     let message = failure(&["eval", "--run", dir.to_str().unwrap()]);
-    assert!(message.starts_with(&format!("{}/checkpoint.safetensors: not a valid safetensors file", dir.display())), "{message}");
+    assert!(
+        message.starts_with(&format!("{}/checkpoint.safetensors: not a valid safetensors file", dir.display())),
+        "{message}"
+    );
 }

@@ -9,10 +9,10 @@
 
 use agent::checkpoint::{self, AgentState};
 use agent::config::TrainConfig;
-use agent::csvio::{read_actions, Table};
+use agent::csvio::{Table, read_actions};
 use agent::normalizer::Normalizer;
-use agent::td3::{Td3, Td3Config};
 use agent::replay::{Episode, HerBuffer};
+use agent::td3::{Td3, Td3Config};
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use proptest::test_runner::TestRunner;
@@ -35,7 +35,8 @@ fn small_checkpoint() -> &'static [u8] {
         let td3 = Td3::new(3, 2, config, &mut rng);
         let norm = Normalizer::new(3, 1e-2, 5.0);
         let path = scratch().join("valid.safetensors");
-        checkpoint::save(&path, &AgentState { td3: &td3, normalizers: vec![("obs", &norm)] }, Default::default()).unwrap();
+        checkpoint::save(&path, &AgentState { td3: &td3, normalizers: vec![("obs", &norm)] }, Default::default())
+            .unwrap();
         std::fs::read(&path).unwrap()
     })
 }
@@ -91,7 +92,10 @@ fn fuzz_urdf(cut: usize, junk: &str) {
     let _ = sim::model::gripper_from_urdf("fetch.urdf", &mutated);
     let _ = sim::arm::FetchArm::from_urdf("fetch.urdf", &mutated);
     let _ = sim::fetch_robot::RobotModel::from_urdf("fetch.urdf", &mutated);
-    let _ = sim::model::rigid_from_urdf("block.urdf", &format!("{}{}", &robots::BLOCK_URDF[..cut.min(robots::BLOCK_URDF.len())], junk));
+    let _ = sim::model::rigid_from_urdf(
+        "block.urdf",
+        &format!("{}{}", &robots::BLOCK_URDF[..cut.min(robots::BLOCK_URDF.len())], junk),
+    );
 }
 
 fn fuzz_config(text: &str, field: usize, value: &str) {
@@ -112,7 +116,10 @@ fn fuzz_config(text: &str, field: usize, value: &str) {
 }
 
 fn fuzz_safetensors(cut: usize, flip: usize, byte: u8) {
-    for (valid, load) in [(small_checkpoint(), &(|b: &[u8]| load_checkpoint(b, "fuzzed.safetensors")) as &dyn Fn(&[u8]) -> bool), (small_buffer(), &load_buffer)] {
+    for (valid, load) in [
+        (small_checkpoint(), &(|b: &[u8]| load_checkpoint(b, "fuzzed.safetensors")) as &dyn Fn(&[u8]) -> bool),
+        (small_buffer(), &load_buffer),
+    ] {
         let truncated = &valid[..cut.min(valid.len())];
         assert!(cut >= valid.len() || !load(truncated), "a truncated file loaded");
         let mut flipped = valid.to_vec();
@@ -190,10 +197,16 @@ fn fuzz_session() {
     let wanted = std::env::var("FUZZ_TARGETS").unwrap_or_else(|_| "csv,urdf,config,safetensors".into());
     for target in wanted.split(',') {
         match target.trim() {
-            "csv" => session("csv", seconds, (csv_like(), proptest::collection::vec(any::<u8>(), 0..200)), |(t, r)| fuzz_tables(t, r)),
+            "csv" => session("csv", seconds, (csv_like(), proptest::collection::vec(any::<u8>(), 0..200)), |(t, r)| {
+                fuzz_tables(t, r)
+            }),
             "urdf" => session("urdf", seconds, (0usize..4000, urdf_junk()), |(c, j)| fuzz_urdf(*c, j)),
-            "config" => session("config", seconds, (config_text(), 0usize..20, number_text()), |(t, f, v)| fuzz_config(t, *f, v)),
-            "safetensors" => session("safetensors", seconds, (0usize..4000, 0usize..4000, any::<u8>()), |(c, f, b)| fuzz_safetensors(*c, *f, *b)),
+            "config" => session("config", seconds, (config_text(), 0usize..20, number_text()), |(t, f, v)| {
+                fuzz_config(t, *f, v)
+            }),
+            "safetensors" => session("safetensors", seconds, (0usize..4000, 0usize..4000, any::<u8>()), |(c, f, b)| {
+                fuzz_safetensors(*c, *f, *b)
+            }),
             other => panic!("unknown fuzz target '{other}' (csv, urdf, config, safetensors)"),
         };
     }

@@ -5,7 +5,7 @@
 use agent::config::TrainConfig;
 use agent::csvio::Table;
 use agent::her::HerTrainer;
-use agent::run::{Progress, RunDir, PROGRESS_FILE};
+use agent::run::{PROGRESS_FILE, Progress, RunDir};
 use std::path::PathBuf;
 
 /// A training run small enough for a test: `envs` episodes per cycle, one hidden width for both layers.

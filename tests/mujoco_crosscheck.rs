@@ -2,7 +2,7 @@
 //! from the same start with the same actions. The bounds are the measured levels (README table), so a
 //! physics change that makes the match worse fails here.
 
-use agent::crosscheck::{compare_all_fetch, FetchComparison};
+use agent::crosscheck::{FetchComparison, compare_all_fetch};
 use sim::PhysicsModel;
 use std::path::Path;
 
@@ -24,7 +24,12 @@ fn the_simulated_arm_stays_at_its_measured_distance_from_mujoco() {
     for env in ["reach", "pick-place"] {
         let cases: Vec<&FetchComparison> = free.iter().copied().filter(|c| c.case.env == env).collect();
         let (mean, max) = gripper_stats(cases.iter().copied());
-        assert!(mean <= 0.007 && max <= 0.022, "{env} arm free-space error mean {:.1} mm, max {:.1} mm", mean * 1000.0, max * 1000.0);
+        assert!(
+            mean <= 0.007 && max <= 0.022,
+            "{env} arm free-space error mean {:.1} mm, max {:.1} mm",
+            mean * 1000.0,
+            max * 1000.0
+        );
         let rms: Vec<f64> = cases.iter().map(|c| c.joint_rms.expect("traces and the arm have joint angles")).collect();
         let rms = (rms.iter().map(|r| r * r).sum::<f64>() / rms.len() as f64).sqrt();
         assert!(rms <= 0.03, "{env} arm joint angles {rms:.3} rad RMS from MuJoCo's");
@@ -52,13 +57,23 @@ fn free_space_gripper_follows_mujoco() {
         // Issue target: mean <= 5 mm, max <= 15 mm over 50 steps. Measured: 4.2 / 13.4 (reach) and
         // 4.3 / 12.4 (pick-and-place), README.
         let (mean, max) = gripper_stats(free.iter().copied().filter(|c| c.case.env == env));
-        assert!(mean <= 0.005 && max <= 0.015, "{env} free-space gripper error mean {:.1} mm, max {:.1} mm", mean * 1000.0, max * 1000.0);
+        assert!(
+            mean <= 0.005 && max <= 0.015,
+            "{env} free-space gripper error mean {:.1} mm, max {:.1} mm",
+            mean * 1000.0,
+            max * 1000.0
+        );
     }
     let fingers: Vec<f64> = free.iter().flat_map(|c| c.finger_errors.iter().copied()).collect();
     let finger_mean = fingers.iter().sum::<f64>() / fingers.len() as f64;
     let finger_max = fingers.iter().copied().fold(0.0, f64::max);
     // Measured: 0.2 mm mean, 10.7 mm at the worst step (a finger's overshoot one step early or late).
-    assert!(finger_mean <= 0.001 && finger_max <= 0.012, "finger error mean {:.1} mm, max {:.1} mm", finger_mean * 1000.0, finger_max * 1000.0);
+    assert!(
+        finger_mean <= 0.001 && finger_max <= 0.012,
+        "finger error mean {:.1} mm, max {:.1} mm",
+        finger_mean * 1000.0,
+        finger_max * 1000.0
+    );
 }
 
 #[test]
@@ -72,7 +87,11 @@ fn the_experts_paths_without_the_block_follow_mujoco() {
     assert!(mean <= 0.005, "task-path mean gripper error {:.1} mm", mean * 1000.0);
     let (_, max) = gripper_stats(paths.iter().copied().filter(|c| c.case.new_contacts.is_empty()));
     assert!(max <= 0.022, "task-path max gripper error {:.1} mm", max * 1000.0);
-    assert_eq!(paths.iter().filter(|c| !c.case.new_contacts.is_empty()).count(), 1, "one pick path brushes the arm against the head");
+    assert_eq!(
+        paths.iter().filter(|c| !c.case.new_contacts.is_empty()).count(),
+        1,
+        "one pick path brushes the arm against the head"
+    );
 }
 
 #[test]
@@ -111,7 +130,8 @@ fn a_block_at_rest_sits_where_mujocos_does() {
     // In the free-space pick-and-place traces the gripper never touches the block: its final position
     // is where it rests, and the table's sink compensation must put it at MuJoCo's height.
     let all = comparisons();
-    let resting: Vec<_> = all.iter().filter(|c| c.case.kind.starts_with("free") && c.final_object_error.is_some()).collect();
+    let resting: Vec<_> =
+        all.iter().filter(|c| c.case.kind.starts_with("free") && c.final_object_error.is_some()).collect();
     assert!(!resting.is_empty());
     for c in resting {
         let error = c.final_object_error.unwrap();

@@ -119,7 +119,9 @@ fn plot_draws_runs_mean_and_band() {
     plot_runs(&[a.clone(), b.clone()], &out).unwrap();
     let svg = std::fs::read_to_string(&out).unwrap();
     assert!(svg.starts_with("<svg") || svg.contains("<svg"), "not an SVG");
-    for text in ["reach seed 1", "reach seed 2", "reach mean of 2 seeds", "reach min-max (2 seeds)", "epoch", "success rate"] {
+    for text in
+        ["reach seed 1", "reach seed 2", "reach mean of 2 seeds", "reach min-max (2 seeds)", "epoch", "success rate"]
+    {
         assert!(svg.contains(text), "the SVG lacks '{text}'");
     }
     assert!(svg.contains("<polygon"), "no min-max band");

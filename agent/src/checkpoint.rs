@@ -32,7 +32,11 @@ pub struct RunCounters {
 }
 
 /// The metadata of a training run's checkpoint: its configuration, counters and generator state.
-pub fn run_metadata(config: &crate::config::TrainConfig, counters: RunCounters, rng: &rand::rngs::Xoshiro256PlusPlus) -> Metadata {
+pub fn run_metadata(
+    config: &crate::config::TrainConfig,
+    counters: RunCounters,
+    rng: &rand::rngs::Xoshiro256PlusPlus,
+) -> Metadata {
     let mut m = Metadata::new();
     m.insert("config".into(), serde_json::to_string(config).expect("config serialises"));
     m.insert("epoch".into(), counters.epoch.to_string());
@@ -79,21 +83,27 @@ pub fn save(path: &Path, state: &AgentState, metadata: Metadata) -> CliResult<()
     for (name, shape, values) in state.td3.named_parameters() {
         tensors.push((name, Dtype::F32, shape, f32_bytes(values)));
     }
-    for (name, opt) in [
-        ("actor", &state.td3.actor_opt),
-        ("critic1", &state.td3.critic1_opt),
-        ("critic2", &state.td3.critic2_opt),
-    ] {
-        tensors.push((format!("adam.{name}.m"), Dtype::F32, vec![opt.first_moment().len()], f32_bytes(opt.first_moment())));
-        tensors.push((format!("adam.{name}.v"), Dtype::F32, vec![opt.second_moment().len()], f32_bytes(opt.second_moment())));
+    for (name, opt) in
+        [("actor", &state.td3.actor_opt), ("critic1", &state.td3.critic1_opt), ("critic2", &state.td3.critic2_opt)]
+    {
+        tensors.push((
+            format!("adam.{name}.m"),
+            Dtype::F32,
+            vec![opt.first_moment().len()],
+            f32_bytes(opt.first_moment()),
+        ));
+        tensors.push((
+            format!("adam.{name}.v"),
+            Dtype::F32,
+            vec![opt.second_moment().len()],
+            f32_bytes(opt.second_moment()),
+        ));
     }
     let mut metadata = metadata;
     metadata.insert("total_it".into(), state.td3.total_it.to_string());
-    for (name, opt) in [
-        ("actor", &state.td3.actor_opt),
-        ("critic1", &state.td3.critic1_opt),
-        ("critic2", &state.td3.critic2_opt),
-    ] {
+    for (name, opt) in
+        [("actor", &state.td3.actor_opt), ("critic1", &state.td3.critic1_opt), ("critic2", &state.td3.critic2_opt)]
+    {
         metadata.insert(format!("adam.{name}.step"), opt.step_count().to_string());
     }
     for (name, norm) in &state.normalizers {
@@ -138,7 +148,8 @@ pub fn meta<T: std::str::FromStr>(path: &Path, metadata: &Metadata, key: &str) -
 
 /// The tensors and string metadata of a safetensors file's bytes.
 fn parse<'a>(path: &Path, bytes: &'a [u8]) -> CliResult<(SafeTensors<'a>, Metadata)> {
-    let invalid = |e: safetensors::SafeTensorError| CliError::file(path, None, format!("not a valid safetensors file: {e}"));
+    let invalid =
+        |e: safetensors::SafeTensorError| CliError::file(path, None, format!("not a valid safetensors file: {e}"));
     let tensors = SafeTensors::deserialize(bytes).map_err(invalid)?;
     let (_, header) = SafeTensors::read_metadata(bytes).map_err(invalid)?;
     Ok((tensors, header.metadata().clone().unwrap_or_default()))
@@ -191,7 +202,12 @@ pub fn load(path: &Path, td3: &mut Td3, normalizers: &mut [(&'static str, &mut N
 
 /// Writes a run's checkpoint into `dir`, and first, when `buffer` is given (`--save-buffer`), its
 /// replay buffer: written before the checkpoint, a checkpoint never refers to an older buffer.
-pub fn save_run(dir: &Path, state: &AgentState, metadata: Metadata, buffer: Option<&impl StoredBuffer>) -> CliResult<()> {
+pub fn save_run(
+    dir: &Path,
+    state: &AgentState,
+    metadata: Metadata,
+    buffer: Option<&impl StoredBuffer>,
+) -> CliResult<()> {
     if let Some(buffer) = buffer {
         save_buffer(&dir.join(BUFFER_FILE), buffer)?;
     }
@@ -217,13 +233,15 @@ pub fn save_buffer(path: &Path, buffer: &impl StoredBuffer) -> CliResult<()> {
 
 /// Reads a replay buffer written by [`save_buffer`] into `buffer` (built with the run's configuration).
 pub fn load_buffer<B: StoredBuffer>(path: &Path, buffer: &mut B) -> CliResult<()> {
-    let bytes = std::fs::read(path).map_err(|e| CliError::file(path, None, format!("cannot read replay buffer: {e}")))?;
+    let bytes =
+        std::fs::read(path).map_err(|e| CliError::file(path, None, format!("cannot read replay buffer: {e}")))?;
     let (tensors, metadata) = parse(path, &bytes)?;
     let len: usize = meta(path, &metadata, "len")?;
     let next: usize = meta(path, &metadata, "next")?;
     let mut arrays = Vec::new();
     for &name in B::ARRAYS {
-        let view = tensors.tensor(name).map_err(|_| CliError::file(path, None, format!("replay buffer lacks '{name}'")))?;
+        let view =
+            tensors.tensor(name).map_err(|_| CliError::file(path, None, format!("replay buffer lacks '{name}'")))?;
         arrays.push((name, read_f32(path, &view, name)?));
     }
     buffer.restore(arrays, len, next).map_err(|e| CliError::file(path, None, e))

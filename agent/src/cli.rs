@@ -1,11 +1,11 @@
 //! Argument parsing (clap) and the dispatch of every `agent` subcommand.
 
 use crate::config::TrainConfig;
-use crate::csvio::{read_actions, Table};
-use crate::run::{read_config, Progress, RunDir};
+use crate::csvio::{Table, read_actions};
 use crate::error::{CliError, CliResult};
-use crate::expert::{run_episode, PickPlaceExpert, PushExpert};
+use crate::expert::{PickPlaceExpert, PushExpert, run_episode};
 use crate::rollout::rollout_fetch;
+use crate::run::{Progress, RunDir, read_config};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
@@ -263,7 +263,13 @@ struct HiddenSizes(Vec<usize>);
 
 fn parse_hidden(text: &str) -> Result<HiddenSizes, String> {
     text.split(',')
-        .map(|w| w.trim().parse::<usize>().ok().filter(|w| *w > 0).ok_or_else(|| format!("--hidden: '{w}' is not a positive width")))
+        .map(|w| {
+            w.trim()
+                .parse::<usize>()
+                .ok()
+                .filter(|w| *w > 0)
+                .ok_or_else(|| format!("--hidden: '{w}' is not a positive width"))
+        })
         .collect::<Result<Vec<_>, _>>()
         .map(HiddenSizes)
 }
@@ -416,7 +422,12 @@ struct EvalArgs {
 /// Applies the given flags to `config`. With `strict`, a flag that differs from `config` is an error
 /// (resuming a run must not change it).
 fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> CliResult<()> {
-    fn set<T: PartialEq + std::fmt::Debug + Clone>(slot: &mut T, value: Option<T>, flag: &str, strict: bool) -> CliResult<()> {
+    fn set<T: PartialEq + std::fmt::Debug + Clone>(
+        slot: &mut T,
+        value: Option<T>,
+        flag: &str,
+        strict: bool,
+    ) -> CliResult<()> {
         if let Some(v) = value {
             if strict && *slot != v {
                 return Err(CliError(format!("{flag} {v:?} conflicts with the run's recorded value {:?}", slot)));
@@ -500,9 +511,10 @@ fn train(task: &str, args: TrainArgs) -> CliResult<()> {
             };
             let mut config = TrainConfig::preset(task, preset);
             apply_flags(&args, &mut config, false)?;
-            let out = args.out.clone().unwrap_or_else(|| {
-                PathBuf::from("runs").join(format!("{task}-{}-{}", config.seed, utc_stamp()))
-            });
+            let out = args
+                .out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("runs").join(format!("{task}-{}-{}", config.seed, utc_stamp())));
             (RunDir::create(&out, &config)?, config, false)
         }
     };
@@ -575,8 +587,9 @@ fn eval(args: EvalArgs) -> CliResult<()> {
     let mut agent = crate::her::GoalAgent::new(&config, probe.observation_dim(), probe.action_dim(), &mut rng);
     agent.load(&checkpoint)?;
     let threads = all_cores();
-    let evaluation =
-        crate::parallel::install(threads, || crate::her::evaluate(&agent, kind, args.episodes as usize, threads, args.seed));
+    let evaluation = crate::parallel::install(threads, || {
+        crate::her::evaluate(&agent, kind, args.episodes as usize, threads, args.seed)
+    });
     println!("episodes: {}", args.episodes);
     if probe.task().has_object && probe.task().target_in_the_air {
         // Half the goals are on the table and half up to 0.45 m above it; the bands say where it misses.
@@ -754,7 +767,9 @@ fn peak_memory_mib() -> Option<f64> {
 fn bench_env(args: BenchEnvArgs) -> CliResult<()> {
     let (run, name) = match args.env.task() {
         Some(kind) => (
-            random_steps(&mut FetchEnv::with_model(kind, args.physics), args.steps, args.seed, |o| o.observation.iter().all(|v| v.is_finite())),
+            random_steps(&mut FetchEnv::with_model(kind, args.physics), args.steps, args.seed, |o| {
+                o.observation.iter().all(|v| v.is_finite())
+            }),
             kind.gym_id(),
         ),
         None => (
@@ -779,7 +794,13 @@ fn bench_updates(args: BenchUpdatesArgs) -> CliResult<()> {
     }
     let threads = args.threads as usize;
     let rate = crate::parallel::install(threads, || {
-        crate::td3::bench_updates(args.batch as usize, args.obs_dim as usize, args.action_dim as usize, threads, args.seconds)
+        crate::td3::bench_updates(
+            args.batch as usize,
+            args.obs_dim as usize,
+            args.action_dim as usize,
+            threads,
+            args.seconds,
+        )
     });
     println!("batch: {}", args.batch);
     println!("threads: {}", args.threads);
@@ -832,7 +853,10 @@ fn replay(args: ReplayArgs) -> CliResult<()> {
             let mut data = replay_from_fetch_trace(&table, trace, kind)?;
             if let Some(overlay) = &args.overlay {
                 let other = replay_from_fetch_trace(&Table::read(overlay, false)?, overlay, kind)?;
-                data = data.with_overlay(other, &overlay.file_name().map_or("overlay".into(), |n| n.to_string_lossy().to_string()));
+                data = data.with_overlay(
+                    other,
+                    &overlay.file_name().map_or("overlay".into(), |n| n.to_string_lossy().to_string()),
+                );
             }
             data
         }

@@ -202,7 +202,10 @@ impl TrainConfig {
             return Err(format!("--grasped-starts must be in [0, 1], got {g}"));
         }
         if g > 0.0 && self.task != "pick-place" {
-            return Err(format!("--grasped-starts applies to pick-place only (the gripper is blocked or absent in {})", self.task));
+            return Err(format!(
+                "--grasped-starts applies to pick-place only (the gripper is blocked or absent in {})",
+                self.task
+            ));
         }
         if let Some(target) = self.stop_at_success {
             if self.task == "half-cheetah" {

@@ -2,7 +2,7 @@
 //! from the same start state with the same actions, and the trajectories compared. `agent crosscheck`
 //! prints the table the README shows; `tests/mujoco_crosscheck.rs` holds the thresholds.
 
-use crate::csvio::{read_actions, Table};
+use crate::csvio::{Table, read_actions};
 use crate::error::{CliError, CliResult};
 use crate::rollout::{rollout_cheetah, rollout_fetch};
 use serde::Deserialize;
@@ -86,7 +86,8 @@ pub fn compare_fetch(dir: &Path, case: &TraceCase, physics: PhysicsModel) -> Cli
     let fingers = vec![f0.to_string(), f1.to_string()];
     let achieved: Vec<String> = (0..3).map(|i| format!("ag_{i}")).collect();
     let steps = 1..reference.rows.len();
-    let gripper_errors = steps.clone().map(|t| distance(&columns(&ours, t, &grip), &columns(&reference, t, &grip))).collect();
+    let gripper_errors =
+        steps.clone().map(|t| distance(&columns(&ours, t, &grip), &columns(&reference, t, &grip))).collect();
     let finger_errors = steps
         .map(|t| {
             let (a, b) = (columns(&ours, t, &fingers), columns(&reference, t, &fingers));
@@ -101,7 +102,12 @@ pub fn compare_fetch(dir: &Path, case: &TraceCase, physics: PhysicsModel) -> Cli
     let joints: Vec<String> = (0..7).map(|i| format!("q_{i}")).collect();
     let joint_rms = joints.iter().all(|c| has(&ours, c) && has(&reference, c)).then(|| {
         let squares: Vec<f64> = (1..reference.rows.len())
-            .flat_map(|t| columns(&ours, t, &joints).into_iter().zip(columns(&reference, t, &joints)).map(|(a, b)| (a - b) * (a - b)))
+            .flat_map(|t| {
+                columns(&ours, t, &joints)
+                    .into_iter()
+                    .zip(columns(&reference, t, &joints))
+                    .map(|(a, b)| (a - b) * (a - b))
+            })
             .collect();
         mean(squares.into_iter()).sqrt()
     });
@@ -119,11 +125,7 @@ pub fn compare_fetch(dir: &Path, case: &TraceCase, physics: PhysicsModel) -> Cli
 
 /// Replays every Fetch trace of the manifest.
 pub fn compare_all_fetch(dir: &Path, physics: PhysicsModel) -> CliResult<Vec<FetchComparison>> {
-    load_manifest(dir)?
-        .iter()
-        .filter(|c| c.env != "half-cheetah")
-        .map(|c| compare_fetch(dir, c, physics))
-        .collect()
+    load_manifest(dir)?.iter().filter(|c| c.env != "half-cheetah").map(|c| compare_fetch(dir, c, physics)).collect()
 }
 
 fn mean(values: impl Iterator<Item = f64>) -> f64 {
@@ -145,7 +147,8 @@ pub fn fetch_report(comparisons: &[FetchComparison]) -> String {
         }
     }
     for (env, kind) in groups {
-        let group: Vec<&FetchComparison> = comparisons.iter().filter(|c| c.case.env == env && c.case.kind == kind).collect();
+        let group: Vec<&FetchComparison> =
+            comparisons.iter().filter(|c| c.case.env == env && c.case.kind == kind).collect();
         let grip_mean = mean(group.iter().flat_map(|c| c.gripper_errors.iter().copied())) * 1000.0;
         let grip_max = group.iter().flat_map(|c| c.gripper_errors.iter().copied()).fold(0.0, f64::max) * 1000.0;
         let finger_mean = mean(group.iter().flat_map(|c| c.finger_errors.iter().copied())) * 1000.0;
@@ -161,7 +164,11 @@ pub fn fetch_report(comparisons: &[FetchComparison]) -> String {
             )
         };
         let rms: Vec<f64> = group.iter().filter_map(|c| c.joint_rms).collect();
-        let joint_cell = if rms.is_empty() { "-".to_string() } else { format!("{:.3}", (rms.iter().map(|r| r * r).sum::<f64>() / rms.len() as f64).sqrt()) };
+        let joint_cell = if rms.is_empty() {
+            "-".to_string()
+        } else {
+            format!("{:.3}", (rms.iter().map(|r| r * r).sum::<f64>() / rms.len() as f64).sqrt())
+        };
         let here = group.iter().filter(|c| c.success_here).count();
         let mujoco = group.iter().filter(|c| c.success_mujoco).count();
         out.push_str(&format!(
@@ -272,11 +279,7 @@ pub fn compare_cheetah_with(dir: &Path, case: &TraceCase, config: CheetahConfig)
 
 /// Replays every half-cheetah trace of the manifest.
 pub fn compare_all_cheetah(dir: &Path) -> CliResult<Vec<CheetahComparison>> {
-    load_manifest(dir)?
-        .iter()
-        .filter(|c| c.env == "half-cheetah")
-        .map(|c| compare_cheetah(dir, c))
-        .collect()
+    load_manifest(dir)?.iter().filter(|c| c.env == "half-cheetah").map(|c| compare_cheetah(dir, c)).collect()
 }
 
 /// The cheetah cross-check as markdown: one row per trace, with the done-when of the trace's kind
@@ -311,10 +314,18 @@ pub fn cheetah_report(comparisons: &[CheetahComparison]) -> String {
         };
         out.push_str(&format!(
             "| {} | {} | {} | {:.4} / {:.4} | {:.3} / {:.3} | {:.3} / {:.3} | {:.2} / {:.2} | {verdict} |\n",
-            c.case.name, c.case.kind, c.steps, c.rootz[0], c.rootz[1], c.rooty[0], c.rooty[1], c.joint_rms_20,
-            c.joint_rms_all, c.x[0], c.x[1]
+            c.case.name,
+            c.case.kind,
+            c.steps,
+            c.rootz[0],
+            c.rootz[1],
+            c.rooty[0],
+            c.rooty[1],
+            c.joint_rms_20,
+            c.joint_rms_all,
+            c.x[0],
+            c.x[1]
         ));
     }
     out
 }
-

@@ -79,7 +79,11 @@ impl Table {
                     .parse()
                     .map_err(|_| CliError::file(path, line, format!("column '{name}': '{cell}' is not a number")))?;
                 if !value.is_finite() {
-                    return Err(CliError::file(path, line, format!("column '{name}': '{cell}' is not a finite number")));
+                    return Err(CliError::file(
+                        path,
+                        line,
+                        format!("column '{name}': '{cell}' is not a finite number"),
+                    ));
                 }
                 row.push(value);
             }
@@ -203,11 +207,11 @@ mod tests {
 
     #[test]
     fn bad_actions_name_file_and_line() {
-        assert_eq!(parse_actions("a0,a1,a2,a3\n1,0,0,0\n1,0,0\n").unwrap_err().0, "A.csv:3: expected 4 columns, found 3");
         assert_eq!(
-            parse_actions("a0,a1,a2,a3\n1,0,x,0\n").unwrap_err().0,
-            "A.csv:2: column 'a2': 'x' is not a number"
+            parse_actions("a0,a1,a2,a3\n1,0,0,0\n1,0,0\n").unwrap_err().0,
+            "A.csv:3: expected 4 columns, found 3"
         );
+        assert_eq!(parse_actions("a0,a1,a2,a3\n1,0,x,0\n").unwrap_err().0, "A.csv:2: column 'a2': 'x' is not a number");
         assert_eq!(
             parse_actions("a0,a1,a2,a3\nNaN,0,0,0\n").unwrap_err().0,
             "A.csv:2: column 'a0': 'NaN' is not a finite number"
@@ -217,7 +221,12 @@ mod tests {
             "A.csv:1: header must be 'a0,a1,a2,a3', found 'a0,a1,a2'"
         );
         assert_eq!(parse_actions("a0,a1,a2,a3\n").unwrap_err().0, "A.csv: no actions (the file has only a header)");
-        assert!(read_actions(Path::new("/nonexistent/A.csv"), 4).unwrap_err().0.starts_with("/nonexistent/A.csv: cannot read"));
+        assert!(
+            read_actions(Path::new("/nonexistent/A.csv"), 4)
+                .unwrap_err()
+                .0
+                .starts_with("/nonexistent/A.csv: cannot read")
+        );
     }
 
     #[test]

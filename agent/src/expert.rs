@@ -42,7 +42,6 @@ impl PickPlaceExpert {
         self.phase = next;
         self.steps_in_phase = 0;
     }
-
 }
 
 impl Expert for PickPlaceExpert {
@@ -145,7 +144,10 @@ impl Expert for PushExpert {
         let rel = [grip[0] - object[0], grip[1] - object[1]];
         let along = rel[0] * d[0] + rel[1] * d[1];
         let perp = [rel[0] - along * d[0], rel[1] - along * d[1]];
-        if phase == PushPhase::Push && distance > REAPPROACH_MIN && (norm2(perp[0], perp[1]) > OFF_LINE || along > -BEHIND) {
+        if phase == PushPhase::Push
+            && distance > REAPPROACH_MIN
+            && (norm2(perp[0], perp[1]) > OFF_LINE || along > -BEHIND)
+        {
             phase = PushPhase::Above;
             dir = d;
         }

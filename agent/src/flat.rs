@@ -7,7 +7,7 @@ use crate::checkpoint::{self, AgentState};
 use crate::config::TrainConfig;
 use crate::error::{CliError, CliResult};
 use crate::replay::TransitionBuffer;
-use crate::run::{weights_finite, Progress, RunDir, UpdateTotals};
+use crate::run::{Progress, RunDir, UpdateTotals, weights_finite};
 use crate::td3::{Batch, Td3};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
@@ -20,7 +20,12 @@ use std::time::Instant;
 const EVAL_SEED_BASE: u64 = 1 << 40;
 
 /// Mean return of the deterministic policy over `episodes` episodes.
-pub fn evaluate<E: Env<Observation = Vec<f32>>>(td3: &Td3, make_env: &impl Fn() -> E, episodes: usize, seed_base: u64) -> f64 {
+pub fn evaluate<E: Env<Observation = Vec<f32>>>(
+    td3: &Td3,
+    make_env: &impl Fn() -> E,
+    episodes: usize,
+    seed_base: u64,
+) -> f64 {
     let mut total = 0.0;
     for i in 0..episodes {
         let mut env = make_env();
@@ -95,7 +100,12 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
     fn metadata(&self, wall: f64) -> checkpoint::Metadata {
         let mut m = checkpoint::run_metadata(
             &self.config,
-            checkpoint::RunCounters { epoch: self.evaluations, env_steps: self.env_steps, episodes: self.episodes, updates: self.updates },
+            checkpoint::RunCounters {
+                epoch: self.evaluations,
+                env_steps: self.env_steps,
+                episodes: self.episodes,
+                updates: self.updates,
+            },
             &self.rng,
         );
         m.insert("episode_steps".into(), self.episode_steps.to_string());
@@ -113,7 +123,8 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
         let metadata = checkpoint::load(path, &mut self.td3, &mut [])?;
         let (counters, rng) = checkpoint::read_run_metadata(path, &metadata)?;
         let checkpoint::RunCounters { epoch, env_steps, episodes, updates } = counters;
-        (self.evaluations, self.env_steps, self.episodes, self.updates, self.rng) = (epoch, env_steps, episodes, updates, rng);
+        (self.evaluations, self.env_steps, self.episodes, self.updates, self.rng) =
+            (epoch, env_steps, episodes, updates, rng);
         self.wall_at_checkpoint = Some(checkpoint::meta(path, &metadata, "wall_s")?);
         self.episode_steps = 0;
         self.obs = self.env.reset(Some(self.config.seed.wrapping_add(self.episodes)));
@@ -165,7 +176,8 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
                 let mean_return = evaluate(&self.td3, &self.make_env, self.config.eval_episodes, EVAL_SEED_BASE);
                 self.evaluations += 1;
                 let wall = wall_before + started.elapsed().as_secs_f64();
-                let row = totals.progress_row(self.evaluations, self.env_steps, self.updates, f64::NAN, mean_return, wall);
+                let row =
+                    totals.progress_row(self.evaluations, self.env_steps, self.updates, f64::NAN, mean_return, wall);
                 if !(totals.finite() && weights_finite(&self.td3)) {
                     return Err(CliError(format!(
                         "training diverged before evaluation {} (non-finite loss or weights); the last checkpoint is kept",

@@ -12,8 +12,8 @@ use crate::error::{CliError, CliResult};
 use crate::expert::grasp_start;
 use crate::normalizer::Normalizer;
 use crate::parallel;
-use crate::replay::{Episode, GoalBatch, HerBuffer, GOAL_DIM};
-use crate::run::{weights_finite, Progress, RunDir, UpdateTotals};
+use crate::replay::{Episode, GOAL_DIM, GoalBatch, HerBuffer};
+use crate::run::{Progress, RunDir, UpdateTotals, weights_finite};
 use crate::td3::{Batch, Td3};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
@@ -297,7 +297,13 @@ impl HerTrainer {
             .map(|i| {
                 let mut env = FetchEnv::new(kind);
                 let obs = env.reset(Some(episode_seed(config.seed, i as u64)));
-                Worker { env, rng: Xoshiro256PlusPlus::seed_from_u64(0), obs, episode: Episode::default(), unstable: false }
+                Worker {
+                    env,
+                    rng: Xoshiro256PlusPlus::seed_from_u64(0),
+                    obs,
+                    episode: Episode::default(),
+                    unstable: false,
+                }
             })
             .collect();
         Ok(HerTrainer {
@@ -411,7 +417,13 @@ impl HerTrainer {
         let profile = &mut self.profile;
         for _ in 0..n {
             timed(&mut profile.sampling, || {
-                self.buffer.sample(self.config.batch_size, self.config.her_k, &self.workers[0].env, &mut self.rng, sample)
+                self.buffer.sample(
+                    self.config.batch_size,
+                    self.config.her_k,
+                    &self.workers[0].env,
+                    &mut self.rng,
+                    sample,
+                )
             });
             timed(&mut profile.normalisation, || {
                 batch.resize(self.config.batch_size, input_dim, 4);
@@ -533,7 +545,8 @@ impl HerTrainer {
         let metadata = self.agent.load(path)?;
         let (counters, rng) = checkpoint::read_run_metadata(path, &metadata)?;
         let checkpoint::RunCounters { epoch, env_steps, episodes, updates } = counters;
-        (self.epoch, self.env_steps, self.episodes, self.updates, self.rng) = (epoch, env_steps, episodes, updates, rng);
+        (self.epoch, self.env_steps, self.episodes, self.updates, self.rng) =
+            (epoch, env_steps, episodes, updates, rng);
         // Checkpoints of an epoch's end carry a zero position; those before this key existed too.
         if metadata.contains_key("epoch_collects") {
             self.epoch_collects = checkpoint::meta(path, &metadata, "epoch_collects")?;
@@ -564,7 +577,12 @@ impl HerTrainer {
     }
 
     fn counters(&self) -> checkpoint::RunCounters {
-        checkpoint::RunCounters { epoch: self.epoch, env_steps: self.env_steps, episodes: self.episodes, updates: self.updates }
+        checkpoint::RunCounters {
+            epoch: self.epoch,
+            env_steps: self.env_steps,
+            episodes: self.episodes,
+            updates: self.updates,
+        }
     }
 }
 

@@ -397,11 +397,7 @@ impl Mlp {
     pub fn named_parameters(&self) -> Vec<(String, Vec<usize>, &[f32])> {
         let mut out = Vec::with_capacity(2 * self.layers.len());
         for (i, l) in self.layers.iter().enumerate() {
-            out.push((
-                format!("l{}.weight", i + 1),
-                vec![l.fan_out, l.fan_in],
-                &self.params[l.w..l.b],
-            ));
+            out.push((format!("l{}.weight", i + 1), vec![l.fan_out, l.fan_in], &self.params[l.w..l.b]));
             out.push((format!("l{}.bias", i + 1), vec![l.fan_out], &self.params[l.b..l.b + l.fan_out]));
         }
         out
@@ -772,9 +768,8 @@ mod tests {
         let p = net.parameters();
         let (w1, b1, w2, b2) = (&p[0..12], &p[12..16], &p[16..24], &p[24..26]);
         for r in 0..2 {
-            let h: Vec<f32> = (0..4)
-                .map(|o| ((0..3).map(|i| w1[o * 3 + i] * x[r * 3 + i]).sum::<f32>() + b1[o]).max(0.0))
-                .collect();
+            let h: Vec<f32> =
+                (0..4).map(|o| ((0..3).map(|i| w1[o * 3 + i] * x[r * 3 + i]).sum::<f32>() + b1[o]).max(0.0)).collect();
             for o in 0..2 {
                 let y = ((0..4).map(|i| w2[o * 4 + i] * h[i]).sum::<f32>() + b2[o]).tanh();
                 assert!((y - out[r * 2 + o]).abs() < 1e-6);

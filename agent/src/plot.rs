@@ -37,8 +37,8 @@ enum Metric {
 fn read_label(run: &Path) -> CliResult<(String, u64)> {
     let file = run.join("config.json");
     let text = std::fs::read_to_string(&file).map_err(|e| CliError::file(&file, None, format!("cannot read: {e}")))?;
-    let value: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| CliError::file(&file, Some(e.line() as u64), format!("bad config: {e}")))?;
+    let value: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| CliError::file(&file, Some(e.line() as u64), format!("bad config: {e}")))?;
     let task = value
         .get("task")
         .and_then(|t| t.as_str())
@@ -113,8 +113,7 @@ pub fn band(curves: &[&RunCurve]) -> Vec<(f64, f64, f64, f64)> {
     let Some(first) = curves.first() else { return Vec::new() };
     let mut out = Vec::new();
     for &(x, _) in &first.points {
-        let ys: Vec<f64> =
-            curves.iter().filter_map(|c| c.points.iter().find(|p| p.0 == x).map(|p| p.1)).collect();
+        let ys: Vec<f64> = curves.iter().filter_map(|c| c.points.iter().find(|p| p.0 == x).map(|p| p.1)).collect();
         if ys.len() == curves.len() {
             let mean = ys.iter().sum::<f64>() / ys.len() as f64;
             let lo = ys.iter().cloned().fold(f64::INFINITY, f64::min);
@@ -154,7 +153,8 @@ fn render_svg(metric: Metric, curves: &[RunCurve], out: &Path) -> CliResult<Stri
         Metric::Success => ("epoch", "evaluation success rate", "success rate"),
         Metric::Return => ("environment steps", "mean evaluation return", "return"),
     };
-    let title = format!("{}: {what} ({} run{})", task_names.join(", "), curves.len(), if curves.len() == 1 { "" } else { "s" });
+    let title =
+        format!("{}: {what} ({} run{})", task_names.join(", "), curves.len(), if curves.len() == 1 { "" } else { "s" });
 
     let all = curves.iter().flat_map(|c| c.points.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
@@ -238,7 +238,11 @@ fn render_svg(metric: Metric, curves: &[RunCurve], out: &Path) -> CliResult<Stri
         }
         chart
             .configure_series_labels()
-            .position(if metric == Metric::Success { SeriesLabelPosition::LowerRight } else { SeriesLabelPosition::UpperLeft })
+            .position(if metric == Metric::Success {
+                SeriesLabelPosition::LowerRight
+            } else {
+                SeriesLabelPosition::UpperLeft
+            })
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(160, 160, 160))
             .label_font(("sans-serif", 14))

@@ -112,7 +112,8 @@ impl HerBuffer {
             self.actions.extend_from_slice(&episode.actions);
         } else {
             self.obs[slot * (t + 1) * o..(slot + 1) * (t + 1) * o].copy_from_slice(&episode.obs);
-            self.achieved[slot * (t + 1) * GOAL_DIM..(slot + 1) * (t + 1) * GOAL_DIM].copy_from_slice(&episode.achieved);
+            self.achieved[slot * (t + 1) * GOAL_DIM..(slot + 1) * (t + 1) * GOAL_DIM]
+                .copy_from_slice(&episode.achieved);
             self.goals[slot * t * GOAL_DIM..(slot + 1) * t * GOAL_DIM].copy_from_slice(&episode.goals);
             self.actions[slot * t * a..(slot + 1) * t * a].copy_from_slice(&episode.actions);
         }
@@ -155,7 +156,8 @@ impl HerBuffer {
             let act = (ep * t_max + t) * a;
             out.actions[i * a..(i + 1) * a].copy_from_slice(&self.actions[act..act + a]);
             let ag_next = (ep * (t_max + 1) + t + 1) * GOAL_DIM;
-            out.achieved_next[i * GOAL_DIM..(i + 1) * GOAL_DIM].copy_from_slice(&self.achieved[ag_next..ag_next + GOAL_DIM]);
+            out.achieved_next[i * GOAL_DIM..(i + 1) * GOAL_DIM]
+                .copy_from_slice(&self.achieved[ag_next..ag_next + GOAL_DIM]);
             let goal = if rng.random_bool(future_p) {
                 // A state achieved after this transition: achieved[t + 1 ..= T].
                 let future = rng.random_range(t + 1..=t_max);
@@ -213,7 +215,11 @@ impl StoredBuffer for HerBuffer {
                 _ => return Err(format!("unknown array '{name}'")),
             };
             if data.len() != len * per_episode {
-                return Err(format!("array '{name}' holds {} values, {len} episodes need {}", data.len(), len * per_episode));
+                return Err(format!(
+                    "array '{name}' holds {} values, {len} episodes need {}",
+                    data.len(),
+                    len * per_episode
+                ));
             }
             match name {
                 "obs" => self.obs = data,
@@ -332,7 +338,11 @@ impl StoredBuffer for TransitionBuffer {
                 _ => return Err(format!("unknown array '{name}'")),
             };
             if data.len() != len * width {
-                return Err(format!("array '{name}' holds {} values, {len} transitions need {}", data.len(), len * width));
+                return Err(format!(
+                    "array '{name}' holds {} values, {len} transitions need {}",
+                    data.len(),
+                    len * width
+                ));
             }
             match name {
                 "obs" => self.obs = data,

@@ -115,9 +115,11 @@ impl ReplayData {
             }
         }
         let finite = |v: &[f32]| v.iter().all(|x| x.is_finite());
-        let bad = self.bodies.iter().chain(self.overlay.iter().flatten()).find(|b| {
-            !b.poses.iter().all(|(p, q)| finite(p) && finite(q)) || !finite(&b.half_extents)
-        });
+        let bad = self
+            .bodies
+            .iter()
+            .chain(self.overlay.iter().flatten())
+            .find(|b| !b.poses.iter().all(|(p, q)| finite(p) && finite(q)) || !finite(&b.half_extents));
         if let Some(b) = bad {
             return Err(format!("body '{}' has a non-finite pose", b.name));
         }

@@ -38,7 +38,11 @@ fn fetch_row(env: &FetchEnv, t: usize, obs: &GoalObservation) -> Vec<f64> {
 
 /// Runs `policy` closed-loop for one episode per seed, all rows in one trace (`t` restarts at 0 with
 /// each episode): what `agent replay --run` shows.
-pub fn rollout_policy(env: &mut FetchEnv, seeds: &[u64], mut policy: impl FnMut(&GoalObservation) -> Vec<f32>) -> Table {
+pub fn rollout_policy(
+    env: &mut FetchEnv,
+    seeds: &[u64],
+    mut policy: impl FnMut(&GoalObservation) -> Vec<f32>,
+) -> Table {
     let mut table = Table::new(fetch_trace_columns(env));
     for &seed in seeds {
         let mut obs = env.reset(Some(seed));

@@ -2,7 +2,7 @@
 //! sees: a progress bar with ETA on a terminal, plain log lines otherwise, and one summary line per epoch.
 
 use crate::config::TrainConfig;
-use crate::csvio::{append_row, write_atomic, Table};
+use crate::csvio::{Table, append_row, write_atomic};
 use crate::error::{CliError, CliResult};
 use crate::td3::{Td3, UpdateStats};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -60,7 +60,15 @@ impl UpdateTotals {
     }
 
     /// The `progress.csv` row (see [`PROGRESS_COLUMNS`]); `success_rate` is NaN where it does not apply.
-    pub fn progress_row(&self, epoch: usize, env_steps: u64, updates: u64, success_rate: f64, mean_return: f64, wall_s: f64) -> [f64; 9] {
+    pub fn progress_row(
+        &self,
+        epoch: usize,
+        env_steps: u64,
+        updates: u64,
+        success_rate: f64,
+        mean_return: f64,
+        wall_s: f64,
+    ) -> [f64; 9] {
         [
             epoch as f64,
             env_steps as f64,
@@ -205,7 +213,16 @@ impl Progress {
 
     /// The one-line summary of an epoch.
     #[allow(clippy::too_many_arguments)]
-    pub fn epoch_done(&mut self, epoch: usize, epochs: usize, success: f64, mean_return: f64, env_steps: u64, wall: f64, unstable: usize) {
+    pub fn epoch_done(
+        &mut self,
+        epoch: usize,
+        epochs: usize,
+        success: f64,
+        mean_return: f64,
+        env_steps: u64,
+        wall: f64,
+        unstable: usize,
+    ) {
         let unstable = if unstable > 0 { format!(" unstable_episodes {unstable}") } else { String::new() };
         let line = format!(
             "epoch {epoch}/{epochs} success_rate {success:.3} mean_return {mean_return:.2} env_steps {env_steps} wall_s {wall:.1}{unstable}"

@@ -460,7 +460,11 @@ impl Td3 {
                     }
                 }
             };
-            parallel::join(parallel, || target_half(&mut h0[0], 0, cin0, y0), || target_half(&mut h1[0], half, cin1, y1));
+            parallel::join(
+                parallel,
+                || target_half(&mut h0[0], 0, cin0, y0),
+                || target_half(&mut h1[0], half, cin1, y1),
+            );
         }
 
         // Line 13: one Adam step per critic on MSE(Q_i(s, a), y); the two critics are independent.
@@ -526,9 +530,9 @@ impl Td3 {
                 critic1.backward(&mut h.ws_c1_actor, cin, &h.g_q, None, Some(&mut h.g_crit_in));
                 // Chain rule through a = max_action * u, plus the action penalty l2 * mean(u^2).
                 let u = h.ws_actor.activation(actor.sizes().len() - 2);
-                for ((gu, &u), gin) in h.g_u.iter_mut().zip(u).zip(
-                    h.g_crit_in.chunks_exact(cw).flat_map(|r| r[od..].iter()),
-                ) {
+                for ((gu, &u), gin) in
+                    h.g_u.iter_mut().zip(u).zip(h.g_crit_in.chunks_exact(cw).flat_map(|r| r[od..].iter()))
+                {
                     *gu = gin * max_a + l2_scale * u;
                 }
                 actor.backward(&mut h.ws_actor, obs, &h.g_u, Some(&mut h.g_actor), None);
@@ -614,24 +618,33 @@ mod tests {
                 net.load_parameter(n, s, v).unwrap();
             }
         };
-        set(&mut agent.actor_target, &[
-            ("l1.weight", &[2, 1], &[1.0, -1.0]),
-            ("l1.bias", &[2], &[0.0, 0.0]),
-            ("l2.weight", &[1, 2], &[0.5, 0.5]),
-            ("l2.bias", &[1], &[0.0]),
-        ]);
-        set(&mut agent.critic1_target, &[
-            ("l1.weight", &[2, 2], &[1.0, 0.0, 0.0, 1.0]),
-            ("l1.bias", &[2], &[0.0, 0.0]),
-            ("l2.weight", &[1, 2], &[1.0, 2.0]),
-            ("l2.bias", &[1], &[0.1]),
-        ]);
-        set(&mut agent.critic2_target, &[
-            ("l1.weight", &[2, 2], &[1.0, 0.0, 0.0, -1.0]),
-            ("l1.bias", &[2], &[0.0, 0.0]),
-            ("l2.weight", &[1, 2], &[1.0, 1.0]),
-            ("l2.bias", &[1], &[0.5]),
-        ]);
+        set(
+            &mut agent.actor_target,
+            &[
+                ("l1.weight", &[2, 1], &[1.0, -1.0]),
+                ("l1.bias", &[2], &[0.0, 0.0]),
+                ("l2.weight", &[1, 2], &[0.5, 0.5]),
+                ("l2.bias", &[1], &[0.0]),
+            ],
+        );
+        set(
+            &mut agent.critic1_target,
+            &[
+                ("l1.weight", &[2, 2], &[1.0, 0.0, 0.0, 1.0]),
+                ("l1.bias", &[2], &[0.0, 0.0]),
+                ("l2.weight", &[1, 2], &[1.0, 2.0]),
+                ("l2.bias", &[1], &[0.1]),
+            ],
+        );
+        set(
+            &mut agent.critic2_target,
+            &[
+                ("l1.weight", &[2, 2], &[1.0, 0.0, 0.0, -1.0]),
+                ("l1.bias", &[2], &[0.0, 0.0]),
+                ("l2.weight", &[1, 2], &[1.0, 1.0]),
+                ("l2.bias", &[1], &[0.5]),
+            ],
+        );
         agent
     }
 
@@ -679,7 +692,8 @@ mod tests {
     fn clipped_targets_stay_in_the_return_range_of_minus_one_zero_rewards() {
         // discount 0.5: y is clipped to [-2, 0]. Unclipped, the rows are 1.75, -0.75, 0.55, -5 (a
         // terminal row with reward -5) and 0.25; clipped: 0, -0.75, 0, -2, 0.
-        let cfg = Td3Config { policy_noise: 0.0, max_action: 2.0, discount: 0.5, clip_target: true, ..Default::default() };
+        let cfg =
+            Td3Config { policy_noise: 0.0, max_action: 2.0, discount: 0.5, clip_target: true, ..Default::default() };
         let mut agent = tiny(cfg);
         let mut b = tiny_batch();
         b.rewards[3] = -5.0;
@@ -760,8 +774,12 @@ mod tests {
         let mut agent = Td3::new(3, 2, small_config(), &mut rng);
         let b = random_batch(&mut rng, 9, 3, 2);
         for it in 1..=4u64 {
-            let (actor0, at0, c1t0, c2t0) =
-                (agent.actor.clone(), agent.actor_target.clone(), agent.critic1_target.clone(), agent.critic2_target.clone());
+            let (actor0, at0, c1t0, c2t0) = (
+                agent.actor.clone(),
+                agent.actor_target.clone(),
+                agent.critic1_target.clone(),
+                agent.critic2_target.clone(),
+            );
             let (c1_0, c2_0) = (agent.critic1.clone(), agent.critic2.clone());
             let stats = agent.update(&b, &mut rng);
             assert_eq!(agent.total_it, it);

@@ -67,7 +67,8 @@ fn weights(dir: &Path) -> Vec<(String, Vec<u8>)> {
 }
 
 fn resume(task: &str, dir: &Path) {
-    let status = Command::new(AGENT).args([task, "--resume"]).arg(dir).stdout(std::process::Stdio::null()).status().unwrap();
+    let status =
+        Command::new(AGENT).args([task, "--resume"]).arg(dir).stdout(std::process::Stdio::null()).status().unwrap();
     assert!(status.success());
 }
 
@@ -99,20 +100,22 @@ fn stopped_and_resumed_equals_uninterrupted(
 
 #[test]
 fn ctrl_c_mid_epoch_checkpoints_where_it_stands_and_resume_continues_exactly() {
-    let dir = stopped_and_resumed_equals_uninterrupted("ctrlc", "reach", small_reach, libc::SIGINT, |stopped, status| {
-        assert!(status.success(), "Ctrl-C is a clean exit: {status}");
-        // The checkpoint sits inside the unfinished epoch, after at least one cycle of it.
-        let bytes = std::fs::read(stopped.join("checkpoint.safetensors")).unwrap();
-        let (_, header) = safetensors::SafeTensors::read_metadata(&bytes).unwrap();
-        let position: usize = header.metadata().as_ref().unwrap()["epoch_collects"].parse().unwrap();
-        assert!(position >= 1, "Ctrl-C checkpoint at cycle {position}");
-    });
+    let dir =
+        stopped_and_resumed_equals_uninterrupted("ctrlc", "reach", small_reach, libc::SIGINT, |stopped, status| {
+            assert!(status.success(), "Ctrl-C is a clean exit: {status}");
+            // The checkpoint sits inside the unfinished epoch, after at least one cycle of it.
+            let bytes = std::fs::read(stopped.join("checkpoint.safetensors")).unwrap();
+            let (_, header) = safetensors::SafeTensors::read_metadata(&bytes).unwrap();
+            let position: usize = header.metadata().as_ref().unwrap()["epoch_collects"].parse().unwrap();
+            assert!(position >= 1, "Ctrl-C checkpoint at cycle {position}");
+        });
     std::fs::remove_dir_all(dir.parent().unwrap()).unwrap();
 }
 
 #[test]
 fn half_cheetah_resumes_exactly_with_a_saved_buffer() {
-    let dir = stopped_and_resumed_equals_uninterrupted("cheetah", "half-cheetah", small_cheetah, libc::SIGKILL, |_, _| {});
+    let dir =
+        stopped_and_resumed_equals_uninterrupted("cheetah", "half-cheetah", small_cheetah, libc::SIGKILL, |_, _| {});
     let rows = progress_rows(&dir);
     let epochs: Vec<&str> = rows.iter().map(|r| r.split(',').next().unwrap()).collect();
     assert_eq!(epochs, ["1", "2", "3"], "each evaluation exactly once: {rows:?}");
@@ -151,7 +154,11 @@ fn sigkill_mid_run_then_resume_completes_the_run() {
     assert!(eval.status.success());
     let stdout = String::from_utf8_lossy(&eval.stdout);
     assert!(stdout.lines().last().unwrap().starts_with("success_rate: "), "{stdout}");
-    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).filter(|n| n.to_string_lossy().ends_with(".tmp")).collect();
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .filter(|n| n.to_string_lossy().ends_with(".tmp"))
+        .collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -18,7 +18,7 @@ use pyo3::prelude::*;
 use rand::SeedableRng;
 use rayon::prelude::*;
 use sim::{Env, FetchEnv, GoalEnv, GoalObservation, HalfCheetahEnv, TaskKind};
-use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::PathBuf;
 use std::sync::Mutex;
 
@@ -67,7 +67,9 @@ impl From<Failure> for PyErr {
 fn no_panic<T>(what: &str, f: impl FnOnce() -> Result<T, String>) -> Result<T, Failure> {
     match catch_unwind(AssertUnwindSafe(f)) {
         Ok(result) => result.map_err(Failure::Input),
-        Err(payload) => Err(Failure::Internal(format!("internal error in {what}: {}", panic_message(payload.as_ref())))),
+        Err(payload) => {
+            Err(Failure::Internal(format!("internal error in {what}: {}", panic_message(payload.as_ref()))))
+        }
     }
 }
 
@@ -195,7 +197,9 @@ impl Slot {
     /// One step of `action` (already checked: right length, no NaN). `max_steps` truncates.
     fn step(&mut self, action: &[f32], max_steps: usize) -> Result<(), Failure> {
         if self.broken {
-            return Err(Failure::Internal("this environment failed earlier and must be reset before it steps again".into()));
+            return Err(Failure::Internal(
+                "this environment failed earlier and must be reset before it steps again".into(),
+            ));
         }
         let result = no_panic("step", || {
             let mut out = Outcome::default();
@@ -253,12 +257,16 @@ struct Dims {
 
 fn dims_of(sim: &Sim) -> Dims {
     match sim {
-        Sim::Fetch(env) => {
-            Dims { obs_dim: env.observation_dim(), action_dim: env.action_dim(), max_episode_steps: env.max_episode_steps() }
-        }
-        Sim::Cheetah(env) => {
-            Dims { obs_dim: env.observation_dim(), action_dim: env.action_dim(), max_episode_steps: env.max_episode_steps() }
-        }
+        Sim::Fetch(env) => Dims {
+            obs_dim: env.observation_dim(),
+            action_dim: env.action_dim(),
+            max_episode_steps: env.max_episode_steps(),
+        },
+        Sim::Cheetah(env) => Dims {
+            obs_dim: env.observation_dim(),
+            action_dim: env.action_dim(),
+            max_episode_steps: env.max_episode_steps(),
+        },
     }
 }
 
@@ -282,7 +290,12 @@ fn parse_options(object_xy: Option<Vec<f32>>, goal: Option<Vec<f32>>, task: Task
 }
 
 /// Checks a `[rows, width]` float32 array and returns it as one contiguous slice.
-fn rows<'a>(array: &'a PyReadonlyArray2<'_, f32>, what: &str, rows: Option<usize>, width: usize) -> PyResult<&'a [f32]> {
+fn rows<'a>(
+    array: &'a PyReadonlyArray2<'_, f32>,
+    what: &str,
+    rows: Option<usize>,
+    width: usize,
+) -> PyResult<&'a [f32]> {
     let shape = array.shape();
     if shape[1] != width || rows.is_some_and(|n| n != shape[0]) {
         let want = rows.map_or("n".to_string(), |n| n.to_string());
@@ -297,7 +310,11 @@ fn rows<'a>(array: &'a PyReadonlyArray2<'_, f32>, what: &str, rows: Option<usize
 
 /// Sparse goal rewards (0 within the task's distance threshold, -1 outside) of rows of goals, computed by
 /// the simulator's own `GoalEnv::compute_rewards`, so they equal the rewards `step` returns.
-fn goal_rewards(env: &FetchEnv, achieved: &PyReadonlyArray2<'_, f32>, desired: &PyReadonlyArray2<'_, f32>) -> PyResult<Vec<f32>> {
+fn goal_rewards(
+    env: &FetchEnv,
+    achieved: &PyReadonlyArray2<'_, f32>,
+    desired: &PyReadonlyArray2<'_, f32>,
+) -> PyResult<Vec<f32>> {
     let a = rows(achieved, "achieved_goal", None, 3)?;
     let d = rows(desired, "desired_goal", Some(a.len() / 3), 3)?;
     let mut out = vec![0.0f32; a.len() / 3];
@@ -338,7 +355,11 @@ impl SingleEnv {
     fn observed<'py>(&self, py: Python<'py>, out: &Outcome) -> Observed<'py> {
         let obs = to_f64(&out.observation).into_pyarray(py);
         match self.task {
-            Task::Fetch(_) => (obs, Some(to_f64(&out.achieved_goal).into_pyarray(py)), Some(to_f64(&out.desired_goal).into_pyarray(py))),
+            Task::Fetch(_) => (
+                obs,
+                Some(to_f64(&out.achieved_goal).into_pyarray(py)),
+                Some(to_f64(&out.desired_goal).into_pyarray(py)),
+            ),
             Task::Cheetah => (obs, None, None),
         }
     }
@@ -397,7 +418,13 @@ impl SingleEnv {
     /// `goal` prescribe the Fetch block's start and the goal. Returns `(observation, achieved_goal,
     /// desired_goal)` (goals `None` for the half-cheetah).
     #[pyo3(signature = (seed=None, object_xy=None, goal=None))]
-    fn reset<'py>(&self, py: Python<'py>, seed: Option<u64>, object_xy: Option<Vec<f32>>, goal: Option<Vec<f32>>) -> PyResult<Observed<'py>> {
+    fn reset<'py>(
+        &self,
+        py: Python<'py>,
+        seed: Option<u64>,
+        object_xy: Option<Vec<f32>>,
+        goal: Option<Vec<f32>>,
+    ) -> PyResult<Observed<'py>> {
         let options = parse_options(object_xy, goal, self.task)?;
         let mut slot = self.lock();
         slot.reset(seed, options)?;
@@ -412,10 +439,23 @@ impl SingleEnv {
         &self,
         py: Python<'py>,
         action: PyReadonlyArray1<'py, f32>,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Option<Bound<'py, PyArray1<f64>>>, Option<Bound<'py, PyArray1<f64>>>, f64, bool, bool, bool, Option<[f64; 4]>)> {
+    ) -> PyResult<(
+        Bound<'py, PyArray1<f64>>,
+        Option<Bound<'py, PyArray1<f64>>>,
+        Option<Bound<'py, PyArray1<f64>>>,
+        f64,
+        bool,
+        bool,
+        bool,
+        Option<[f64; 4]>,
+    )> {
         let a = action.as_slice().map_err(|_| PyValueError::new_err("action must be C-contiguous"))?;
         if a.len() != self.dims.action_dim {
-            return Err(PyValueError::new_err(format!("action must have shape ({},), got ({},)", self.dims.action_dim, a.len())));
+            return Err(PyValueError::new_err(format!(
+                "action must have shape ({},), got ({},)",
+                self.dims.action_dim,
+                a.len()
+            )));
         }
         if a.iter().any(|v| v.is_nan()) {
             return Err(PyValueError::new_err("action contains NaN"));
@@ -435,7 +475,12 @@ impl SingleEnv {
 
     /// Fetch tasks: the sparse reward of each row of `achieved` against the same row of `desired`
     /// (`[n, 3]` float32 each), as `step` computes it.
-    fn compute_reward<'py>(&self, py: Python<'py>, achieved: PyReadonlyArray2<'py, f32>, desired: PyReadonlyArray2<'py, f32>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn compute_reward<'py>(
+        &self,
+        py: Python<'py>,
+        achieved: PyReadonlyArray2<'py, f32>,
+        desired: PyReadonlyArray2<'py, f32>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         match &self.lock().sim {
             Sim::Fetch(env) => Ok(to_f64(&goal_rewards(env, &achieved, &desired)?).into_pyarray(py)),
             Sim::Cheetah(_) => Err(PyValueError::new_err("HalfCheetah has no goals to compute a reward for")),
@@ -473,7 +518,8 @@ type VectorStep<'py> = (
     Bound<'py, PyArray2<f64>>,
 );
 
-type VectorObserved<'py> = (Bound<'py, PyArray2<f64>>, Option<Bound<'py, PyArray2<f64>>>, Option<Bound<'py, PyArray2<f64>>>);
+type VectorObserved<'py> =
+    (Bound<'py, PyArray2<f64>>, Option<Bound<'py, PyArray2<f64>>>, Option<Bound<'py, PyArray2<f64>>>);
 
 fn matrix<'py>(py: Python<'py>, n: usize, width: usize, values: Vec<f64>) -> Bound<'py, PyArray2<f64>> {
     Array2::from_shape_vec((n, width), values).expect("rows * width values").into_pyarray(py)
@@ -499,7 +545,11 @@ impl VectorEnv {
     }
 
     /// Runs `f` on every slot, on the pool when there is one; the first error wins.
-    fn for_each(pool: &Option<rayon::ThreadPool>, slots: &mut [Slot], f: impl Fn(usize, &mut Slot) -> Result<(), Failure> + Sync) -> Result<(), Failure> {
+    fn for_each(
+        pool: &Option<rayon::ThreadPool>,
+        slots: &mut [Slot],
+        f: impl Fn(usize, &mut Slot) -> Result<(), Failure> + Sync,
+    ) -> Result<(), Failure> {
         let results: Vec<Result<(), Failure>> = match pool {
             Some(pool) => pool.install(|| slots.par_iter_mut().enumerate().map(|(i, s)| f(i, s)).collect()),
             None => slots.iter_mut().enumerate().map(|(i, s)| f(i, s)).collect(),
@@ -540,7 +590,13 @@ impl VectorEnv {
         };
         let slots: Vec<Slot> = (0..num_envs).map(|_| Slot::new(parsed)).collect();
         let dims = dims_of(&slots[0].sim);
-        Ok(VectorEnv { task: parsed, dims, max_episode_steps: max_episode_steps.unwrap_or(dims.max_episode_steps), pool, slots: Mutex::new(slots) })
+        Ok(VectorEnv {
+            task: parsed,
+            dims,
+            max_episode_steps: max_episode_steps.unwrap_or(dims.max_episode_steps),
+            pool,
+            slots: Mutex::new(slots),
+        })
     }
 
     /// Number of environments.
@@ -595,7 +651,9 @@ impl VectorEnv {
         }
         let pool = &self.pool;
         let slots_ref: &mut [Slot] = &mut slots;
-        py.detach(|| Self::for_each(pool, slots_ref, |i, s| if mask[i] { s.reset(seeds[i], options) } else { Ok(()) }))?;
+        py.detach(|| {
+            Self::for_each(pool, slots_ref, |i, s| if mask[i] { s.reset(seeds[i], options) } else { Ok(()) })
+        })?;
         Ok(self.observed(py, &slots))
     }
 
@@ -615,7 +673,11 @@ impl VectorEnv {
         let autoreset: Vec<bool> = slots_ref.iter().map(|s| s.needs_reset).collect();
         py.detach(|| {
             Self::for_each(pool, slots_ref, |i, s| {
-                if autoreset[i] { s.reset(None, ResetOptions::default()) } else { s.step(&a[i * width..(i + 1) * width], limit) }
+                if autoreset[i] {
+                    s.reset(None, ResetOptions::default())
+                } else {
+                    s.step(&a[i * width..(i + 1) * width], limit)
+                }
             })
         })?;
         let (obs, ag, dg) = self.observed(py, &slots);
@@ -639,7 +701,12 @@ impl VectorEnv {
     }
 
     /// Fetch tasks: the sparse reward of each row of `achieved` against the same row of `desired`.
-    fn compute_reward<'py>(&self, py: Python<'py>, achieved: PyReadonlyArray2<'py, f32>, desired: PyReadonlyArray2<'py, f32>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn compute_reward<'py>(
+        &self,
+        py: Python<'py>,
+        achieved: PyReadonlyArray2<'py, f32>,
+        desired: PyReadonlyArray2<'py, f32>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         match &self.lock()[0].sim {
             Sim::Fetch(env) => Ok(to_f64(&goal_rewards(env, &achieved, &desired)?).into_pyarray(py)),
             Sim::Cheetah(_) => Err(PyValueError::new_err("HalfCheetah has no goals to compute a reward for")),
@@ -676,7 +743,10 @@ impl Policy {
         }
         let config_file = run_dir.join("config.json");
         if !config_file.is_file() {
-            return Err(PyFileNotFoundError::new_err(format!("{}: not a run folder (no config.json)", run_dir.display())));
+            return Err(PyFileNotFoundError::new_err(format!(
+                "{}: not a run folder (no config.json)",
+                run_dir.display()
+            )));
         }
         let checkpoint = run_dir.join(agent::checkpoint::CHECKPOINT_FILE);
         if !checkpoint.is_file() {
@@ -741,7 +811,12 @@ impl Policy {
     /// Deterministic actions `[n, action_dim]` for `n` observation rows and, for the Fetch tasks, `n`
     /// desired-goal rows (float32 each).
     #[pyo3(signature = (observation, desired_goal=None))]
-    fn act<'py>(&self, py: Python<'py>, observation: PyReadonlyArray2<'py, f32>, desired_goal: Option<PyReadonlyArray2<'py, f32>>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+    fn act<'py>(
+        &self,
+        py: Python<'py>,
+        observation: PyReadonlyArray2<'py, f32>,
+        desired_goal: Option<PyReadonlyArray2<'py, f32>>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
         let obs = rows(&observation, "observation", None, self.obs_dim)?;
         let n = obs.len() / self.obs_dim;
         let actor = self.actor.lock().unwrap_or_else(|p| p.into_inner());
@@ -757,7 +832,9 @@ impl Policy {
                     .collect();
                 no_panic("policy", || Ok(goal_agent.act(&observations)))
             }
-            (Actor::Goal(_), None) => return Err(PyValueError::new_err(format!("a {} policy needs the desired_goal", self.task))),
+            (Actor::Goal(_), None) => {
+                return Err(PyValueError::new_err(format!("a {} policy needs the desired_goal", self.task)));
+            }
             (Actor::Flat(td3), None) => no_panic("policy", || Ok(td3.act(obs))),
             (Actor::Flat(_), Some(_)) => return Err(PyValueError::new_err("a half-cheetah policy takes no goal")),
         }?;

@@ -31,7 +31,8 @@ pub const ARM_JOINTS: [&str; 7] = [
 pub const RESET_ARM_ANGLES: [f32; 7] = [0.00995, -0.82564, -0.00362, 1.44389, 0.00306, 0.95322, 0.00552];
 
 /// Joints that do not move in the tasks, at MuJoCo's values after reset.
-const FIXED_JOINT_VALUES: [(&str, f32); 3] = [("torso_lift_joint", 0.00126), ("head_pan_joint", 0.0), ("head_tilt_joint", 0.06003)];
+const FIXED_JOINT_VALUES: [(&str, f32); 3] =
+    [("torso_lift_joint", 0.00126), ("head_pan_joint", 0.0), ("head_tilt_joint", 0.06003)];
 
 /// Where gymnasium-robotics places the robot's base link (its `base_link` body position plus the
 /// reset values of the base slide joints).
@@ -143,7 +144,8 @@ impl FetchArm {
                 return Err(error(format!("no joint named '{joint}'")));
             }
         }
-        let end = names.iter().position(|n| n == END_LINK).ok_or_else(|| error(format!("no link named '{END_LINK}'")))?;
+        let end =
+            names.iter().position(|n| n == END_LINK).ok_or_else(|| error(format!("no link named '{END_LINK}'")))?;
         let mut limits = [[-std::f32::consts::PI * 4.0, std::f32::consts::PI * 4.0]; 7];
         for (k, name) in ARM_JOINTS.iter().enumerate() {
             let joint = robot.joints.iter().find(|j| j.name == *name).expect("checked above");
@@ -156,7 +158,11 @@ impl FetchArm {
             let Some(frame) = names.iter().position(|n| *n == link.name) else { continue };
             for visual in &link.visual {
                 if let Geometry::Box { size } = &visual.geometry {
-                    let rgba = visual.material.as_ref().and_then(|m| m.color.as_ref()).map_or([0.8, 0.8, 0.8, 1.0], |c| c.rgba.0);
+                    let rgba = visual
+                        .material
+                        .as_ref()
+                        .and_then(|m| m.color.as_ref())
+                        .map_or([0.8, 0.8, 0.8, 1.0], |c| c.rgba.0);
                     boxes.push(LinkBox {
                         link: link.name.clone(),
                         half_extents: size.0.map(|s| s as f32 / 2.0),
@@ -248,7 +254,9 @@ impl FetchArm {
     /// The links' visual boxes (everything but the gripper palm and fingers, which the tasks
     /// observe directly).
     pub fn arm_boxes(&self) -> impl Iterator<Item = &LinkBox> {
-        self.boxes.iter().filter(|b| !matches!(b.link.as_str(), "gripper_link" | "r_gripper_finger_link" | "l_gripper_finger_link"))
+        self.boxes
+            .iter()
+            .filter(|b| !matches!(b.link.as_str(), "gripper_link" | "r_gripper_finger_link" | "l_gripper_finger_link"))
     }
 
     /// World poses of [`FetchArm::arm_boxes`], in the same order, for arm angles `q`.
@@ -293,7 +301,10 @@ mod tests {
             let q = [pan, 0.3, 0.0, 0.5, 0.0, 0.2, 0.0];
             let axis = arm.link_position("shoulder_pan_link", &q).unwrap();
             let lift = arm.link_position("shoulder_lift_link", &q).unwrap();
-            assert!((axis[0] - crate::fetch::SHOULDER_PAN_XY[0]).abs() < 1e-4 && (axis[1] - crate::fetch::SHOULDER_PAN_XY[1]).abs() < 1e-4);
+            assert!(
+                (axis[0] - crate::fetch::SHOULDER_PAN_XY[0]).abs() < 1e-4
+                    && (axis[1] - crate::fetch::SHOULDER_PAN_XY[1]).abs() < 1e-4
+            );
             let radius = ((lift[0] - axis[0]).powi(2) + (lift[1] - axis[1]).powi(2)).sqrt();
             assert!((radius - crate::fetch::SHOULDER_LIFT_RADIUS).abs() < 1e-4, "radius {radius}");
             assert!((lift[2] - crate::fetch::SHOULDER_LIFT_Z).abs() < 1e-4, "height {}", lift[2]);

@@ -35,9 +35,9 @@
 //! ([`Info::unstable`]). The control cost uses the clipped action (Gymnasium's uses the action as given;
 //! both clip the torque).
 
+use crate::SimError;
 use crate::env::{Env, Info, Step};
 use crate::model;
-use crate::SimError;
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
@@ -256,7 +256,9 @@ pub fn cheetah_from_urdf(text: &str) -> Result<CheetahModel, SimError> {
         let inertial = &l.inertial;
         let i = &inertial.inertia;
         if i.ixy != 0.0 || i.ixz != 0.0 || i.iyz != 0.0 {
-            return Err(model_error(format!("link '{name}': inertia must be principal (rotate it with the origin's rpy)")));
+            return Err(model_error(format!(
+                "link '{name}': inertia must be principal (rotate it with the origin's rpy)"
+            )));
         }
         let mass = inertial.mass.value as f32;
         if !(mass.is_finite() && mass > 0.0) {
@@ -265,12 +267,14 @@ pub fn cheetah_from_urdf(text: &str) -> Result<CheetahModel, SimError> {
         let mut capsules = Vec::new();
         for c in &l.collision {
             match c.geometry {
-                urdf_rs::Geometry::Capsule { radius, length } if radius > 0.0 && length >= 0.0 => capsules.push(Capsule {
-                    offset: v3(&c.origin.xyz),
-                    rotation: rpy_to_quat(v3(&c.origin.rpy)),
-                    radius: radius as f32,
-                    half_length: length as f32 / 2.0,
-                }),
+                urdf_rs::Geometry::Capsule { radius, length } if radius > 0.0 && length >= 0.0 => {
+                    capsules.push(Capsule {
+                        offset: v3(&c.origin.xyz),
+                        rotation: rpy_to_quat(v3(&c.origin.rpy)),
+                        radius: radius as f32,
+                        half_length: length as f32 / 2.0,
+                    })
+                }
                 ref other => {
                     return Err(model_error(format!("link '{name}': collisions must be capsules, found {other:?}")));
                 }
@@ -307,7 +311,9 @@ pub fn cheetah_from_urdf(text: &str) -> Result<CheetahModel, SimError> {
             return Err(model_error(format!("joint '{name}' must be revolute")));
         }
         if v3(&j.axis.xyz) != [0.0, 1.0, 0.0] || v3(&j.origin.rpy) != [0.0; 3] {
-            return Err(model_error(format!("joint '{name}' must turn about y with an unrotated origin (planar model)")));
+            return Err(model_error(format!(
+                "joint '{name}' must turn about y with an unrotated origin (planar model)"
+            )));
         }
         let parent = bodies
             .iter()
@@ -443,22 +449,21 @@ fn build_scene(config: &CheetahConfig, model: &CheetahModel, qpos: &[f32; NQ], q
         let origin = Vector::from_array(b.origin);
         match b.parent {
             None => {
-                let joint = GenericJointBuilder::new(JointAxesMask::LIN_Y | JointAxesMask::ANG_X | JointAxesMask::ANG_Z)
-                    .local_anchor1(origin)
-                    .local_anchor2(Vector::ZERO);
+                let joint =
+                    GenericJointBuilder::new(JointAxesMask::LIN_Y | JointAxesMask::ANG_X | JointAxesMask::ANG_Z)
+                        .local_anchor1(origin)
+                        .local_anchor2(Vector::ZERO);
                 root_joint = world.multibody_joints.insert(anchor, handle, joint, true);
             }
             Some(parent) => {
                 let range = b.range.expect("leg joints have ranges");
-                let joint = GenericJointBuilder::new(JointAxesMask::LIN_AXES | JointAxesMask::ANG_X | JointAxesMask::ANG_Z)
-                    .local_anchor1(origin)
-                    .local_anchor2(Vector::ZERO)
-                    .limits(JointAxis::AngY, range)
-                    .softness(limit_softness);
-                world
-                    .multibody_joints
-                    .insert(bodies[parent], handle, joint, true)
-                    .expect("the cheetah is a tree");
+                let joint =
+                    GenericJointBuilder::new(JointAxesMask::LIN_AXES | JointAxesMask::ANG_X | JointAxesMask::ANG_Z)
+                        .local_anchor1(origin)
+                        .local_anchor2(Vector::ZERO)
+                        .limits(JointAxis::AngY, range)
+                        .softness(limit_softness);
+                world.multibody_joints.insert(bodies[parent], handle, joint, true).expect("the cheetah is a tree");
             }
         }
         bodies.push(handle);
@@ -505,7 +510,10 @@ impl HalfCheetahEnv {
 
     /// The task with explicit settings.
     pub fn with_config(config: CheetahConfig) -> Self {
-        assert!(config.frame_skip > 0 && config.physics_steps > 0 && config.solver_iterations > 0, "step counts must be positive");
+        assert!(
+            config.frame_skip > 0 && config.physics_steps > 0 && config.solver_iterations > 0,
+            "step counts must be positive"
+        );
         assert!(config.timestep > 0.0 && config.timestep.is_finite(), "the timestep must be positive");
         let scene = build_scene(&config, cheetah_model(), &[0.0; NQ], &[0.0; NV]);
         let mut env = HalfCheetahEnv { config, scene, rng: Xoshiro256PlusPlus::seed_from_u64(0), elapsed_steps: 0 };

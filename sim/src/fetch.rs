@@ -21,11 +21,11 @@
 //! `action[3]`, clipped to `[0, 0.2]`), with MuJoCo's joint damping, and with the joint armature folded
 //! into each finger's mass.
 
+use crate::SimError;
 use crate::env::{Env, GoalEnv, GoalObservation, Info, Step};
 use crate::fetch_robot::{JointState, Robot, RobotModel, RobotOptions, SoftConstraint};
 use crate::model::{self, FINGER_ARMATURE, GripperModel, PlacedShape, RigidModel, Shape};
 use crate::rotations::{mat2euler, quat_to_mat};
-use crate::SimError;
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rapier3d::prelude::*;
@@ -162,7 +162,17 @@ impl FetchTask {
             object_friction: 1.0,
             base_position: [0.6919, 0.7441, 0.0],
             initial_joints: JointState {
-                q: [0.00995056, -0.825639, -0.00362417, 1.44389, 0.00306072, 0.953218, 0.00551815, 3.83588e-06, 6.44539e-08],
+                q: [
+                    0.00995056,
+                    -0.825639,
+                    -0.00362417,
+                    1.44389,
+                    0.00306072,
+                    0.953218,
+                    0.00551815,
+                    3.83588e-06,
+                    6.44539e-08,
+                ],
                 qd: [0.0007464, 0.006471, -0.001392, -0.0022, 0.001103, -0.00116, -0.0009284, -2.47e-05, 1.913e-06],
             },
         };
@@ -174,7 +184,17 @@ impl FetchTask {
                 initial_gripper_pos: [1.341_835, 0.749_101, 0.534_724],
                 base_position: [0.6918, 0.7441, 0.0],
                 initial_joints: JointState {
-                    q: [0.00995173, -0.825639, -0.00362485, 1.44389, 0.00305931, 0.953219, 0.00551964, 0.000390056, 1.17026e-05],
+                    q: [
+                        0.00995173,
+                        -0.825639,
+                        -0.00362485,
+                        1.44389,
+                        0.00305931,
+                        0.953219,
+                        0.00551964,
+                        0.000390056,
+                        1.17026e-05,
+                    ],
                     qd: [0.0007445, 0.006471, -0.00139, -0.0022, 0.001103, -0.00116, -0.0009285, 0.0001664, -7.355e-05],
                 },
                 ..base
@@ -183,7 +203,17 @@ impl FetchTask {
                 block_gripper: true,
                 initial_gripper_pos: [1.345_541, 0.749_024, 0.413_617],
                 initial_joints: JointState {
-                    q: [0.0123825, -0.589417, -0.00543522, 1.45314, 0.00213883, 0.699145, 0.00758073, -2.45575e-06, 0.00121363],
+                    q: [
+                        0.0123825,
+                        -0.589417,
+                        -0.00543522,
+                        1.45314,
+                        0.00213883,
+                        0.699145,
+                        0.00758073,
+                        -2.45575e-06,
+                        0.00121363,
+                    ],
                     qd: [0.005322, 0.002758, -0.003969, 0.007774, 0.0002822, 0.02166, 0.003076, 6.279e-06, 0.001871],
                 },
                 ..base
@@ -202,7 +232,17 @@ impl FetchTask {
                 object_friction: 0.1,
                 base_position: [0.3369, 0.7441, 0.0],
                 initial_joints: JointState {
-                    q: [0.0139815, -0.586467, -0.00672922, 1.45074, 0.00103377, 0.693259, 0.00915512, -4.16428e-06, 0.00155594],
+                    q: [
+                        0.0139815,
+                        -0.586467,
+                        -0.00672922,
+                        1.45074,
+                        0.00103377,
+                        0.693259,
+                        0.00915512,
+                        -4.16428e-06,
+                        0.00155594,
+                    ],
                     qd: [0.009601, 0.0007918, -0.006938, 0.01193, -0.002065, 0.03572, 0.007464, 5.677e-06, 0.002959],
                 },
                 ..base
@@ -353,7 +393,11 @@ impl FetchPhysics {
                 [-0.005411, -0.005119, -0.000961, 0.019933, 0.007531],
                 [-0.012811, -0.001503, 0.018031, -0.283586, -0.189505],
             ],
-            recoil_gain: [[1.264599, -0.022086, 0.277994], [-0.188985, 1.845814, -0.99773], [-0.229087, 0.008971, 0.513685]],
+            recoil_gain: [
+                [1.264599, -0.022086, 0.277994],
+                [-0.188985, 1.845814, -0.99773],
+                [-0.229087, 0.008971, 0.513685],
+            ],
             recoil_log_time: [-2.623986, -6.224131, -3.259479],
             recoil_log_time_per_dx: [8.821381, 11.224245, -14.226546],
             reach: 0.4493,
@@ -438,8 +482,9 @@ fn collider_for(shape: &PlacedShape) -> ColliderBuilder {
     match shape.shape {
         Shape::Cuboid { half_extents: h } => ColliderBuilder::cuboid(h[0], h[1], h[2]),
         // rapier's cylinders stand along y; URDF's along z.
-        Shape::Cylinder { radius, half_height } => ColliderBuilder::cylinder(half_height, radius)
-            .rotation(Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0)),
+        Shape::Cylinder { radius, half_height } => {
+            ColliderBuilder::cylinder(half_height, radius).rotation(Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0))
+        }
     }
     .translation(Vector::new(shape.offset[0], shape.offset[1], shape.offset[2]))
 }
@@ -463,7 +508,8 @@ impl FetchEnv {
     pub fn with_physics(task: FetchTask, physics: FetchPhysics) -> Self {
         let object_model = model::rigid_from_urdf("object", task.object_urdf).expect("embedded object model is valid");
         let table_model = model::rigid_from_urdf("table", task.table_urdf).expect("embedded table model is valid");
-        let height_offset = task.table_center[2] + cuboid_half_extents(&table_model.collider)[2]
+        let height_offset = task.table_center[2]
+            + cuboid_half_extents(&table_model.collider)[2]
             + cuboid_half_extents(&object_model.collider)[2];
         let mut env = FetchEnv {
             scene: build_scene(&task, &physics, &object_model, &table_model, None),
@@ -630,7 +676,8 @@ impl FetchEnv {
                     let finger = self.body(self.scene.fingers[i]).translation();
                     (finger - gripper.translation() - finger_origins[i]).dot(finger_axes[i])
                 });
-                let qd = [0, 1].map(|i| (self.body(self.scene.fingers[i]).linvel() - gripper.linvel()).dot(finger_axes[i]));
+                let qd =
+                    [0, 1].map(|i| (self.body(self.scene.fingers[i]).linvel() - gripper.linvel()).dot(finger_axes[i]));
                 (q, qd)
             }
         }
@@ -811,16 +858,24 @@ fn build_scene(
         PhysicsModel::Arm => {
             let b = task.base_position;
             let options = RobotOptions { block_gripper: task.block_gripper, friction: 1.0 };
-            let robot = Robot::insert(&mut world, &models().robot, Vector::new(b[0], b[1], b[2]), &task.initial_joints, options);
+            let robot = Robot::insert(
+                &mut world,
+                &models().robot,
+                Vector::new(b[0], b[1], b[2]),
+                &task.initial_joints,
+                options,
+            );
             (robot.gripper, robot.fingers, Drive::Arm(robot))
         }
         PhysicsModel::Gripper => insert_gripper(&mut world, task, physics),
     };
 
     let table_half = cuboid_half_extents(&table_model.collider);
-    let table = world.bodies.insert(
-        RigidBodyBuilder::fixed().translation(Vector::new(task.table_center[0], task.table_center[1], task.table_center[2] + physics.table_sink)),
-    );
+    let table = world.bodies.insert(RigidBodyBuilder::fixed().translation(Vector::new(
+        task.table_center[0],
+        task.table_center[1],
+        task.table_center[2] + physics.table_sink,
+    )));
     world.colliders.insert_with_parent(
         ColliderBuilder::cuboid(table_half[0], table_half[1], table_half[2])
             .friction(task.table_friction)
@@ -865,7 +920,11 @@ fn build_scene(
 }
 
 /// The single-body approximation's gripper and fingers ([`PhysicsModel::Gripper`]).
-fn insert_gripper(world: &mut PhysicsWorld, task: &FetchTask, physics: &FetchPhysics) -> (RigidBodyHandle, [RigidBodyHandle; 2], Drive) {
+fn insert_gripper(
+    world: &mut PhysicsWorld,
+    task: &FetchTask,
+    physics: &FetchPhysics,
+) -> (RigidBodyHandle, [RigidBodyHandle; 2], Drive) {
     let gripper_model = &models().gripper;
     let robot_groups = InteractionGroups::new(ROBOT_GROUP, SCENE_GROUP, InteractionTestMode::And);
     let site = gripper_to_world(gripper_model.grip_site);
@@ -1015,7 +1074,8 @@ impl Env for FetchEnv {
         let observation = self.observe();
         let unstable = self.is_unstable();
         let reward = self.compute_reward(&observation.achieved_goal, &observation.desired_goal);
-        let is_success = Self::distance(&observation.achieved_goal, &observation.desired_goal) < self.task.distance_threshold;
+        let is_success =
+            Self::distance(&observation.achieved_goal, &observation.desired_goal) < self.task.distance_threshold;
         Step {
             observation,
             reward,
@@ -1164,7 +1224,10 @@ mod tests {
                 env.step(&[0.0, 0.0, 1.0, 1.0]);
             }
             let moved = env.arm_joint_angles().unwrap();
-            assert!(moved.iter().zip(&q).any(|(a, b)| (a - b).abs() > 0.01), "lifting the gripper turns the arm's joints");
+            assert!(
+                moved.iter().zip(&q).any(|(a, b)| (a - b).abs() > 0.01),
+                "lifting the gripper turns the arm's joints"
+            );
         }
         let mut env = FetchEnv::with_model(TaskKind::PickAndPlace, PhysicsModel::Arm);
         env.reset(Some(0));

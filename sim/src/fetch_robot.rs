@@ -54,7 +54,8 @@ pub const JOINT_ARMATURE: [(&str, f32); 9] = [
 
 /// Joints MuJoCo's heavy damping (or the absence of load) holds still, at their values after MuJoCo's
 /// reset (`tests/data/mujoco/facts.json`); every other non-arm joint is fixed in the URDF.
-pub const HELD_JOINTS: [(&str, f32); 3] = [("torso_lift_joint", 0.00126), ("head_pan_joint", 0.0), ("head_tilt_joint", 0.06003)];
+pub const HELD_JOINTS: [(&str, f32); 3] =
+    [("torso_lift_joint", 0.00126), ("head_pan_joint", 0.0), ("head_tilt_joint", 0.06003)];
 
 /// Joint angles (rad) and finger positions (m), with their rates, in [`ARM_JOINTS`] then
 /// [`FINGER_JOINTS`] order: MuJoCo's `qpos`/`qvel` of those joints.
@@ -79,7 +80,8 @@ pub struct SoftConstraint {
 impl SoftConstraint {
     /// MuJoCo's default, which the Fetch weld (`fetch/shared.xml`: `solref="0.02 1"`,
     /// `solimp="0.9 0.95 0.001"`) and the arm's joint limits (no `solreflimit` set) both use.
-    pub const MUJOCO_DEFAULT: SoftConstraint = SoftConstraint { solref: [0.02, 1.0], solimp: [0.9, 0.95, 0.001, 0.5, 2.0] };
+    pub const MUJOCO_DEFAULT: SoftConstraint =
+        SoftConstraint { solref: [0.02, 1.0], solimp: [0.9, 0.95, 0.001, 0.5, 2.0] };
 
     /// MuJoCo's impedance `d` at error `r` (`mju_impedance` in `engine_core_constraint.c`).
     pub fn impedance(&self, r: f32) -> f32 {
@@ -159,7 +161,8 @@ impl RobotModel {
             let data = link_data(&name).ok_or_else(|| error(format!("no link named '{name}'")))?;
             let inertial = &data.inertial;
             let mass = inertial.mass.value as f32;
-            let principal = Vector::new(inertial.inertia.ixx as f32, inertial.inertia.iyy as f32, inertial.inertia.izz as f32);
+            let principal =
+                Vector::new(inertial.inertia.ixx as f32, inertial.inertia.iyy as f32, inertial.inertia.izz as f32);
             if !(mass.is_finite() && mass >= 0.0 && principal.is_finite() && principal.min_element() >= 0.0) {
                 return Err(error(format!("link '{name}': mass and inertia must be finite and non-negative")));
             }
@@ -227,8 +230,14 @@ impl RobotModel {
         for (joint, _) in HELD_JOINTS {
             find_joint(joint)?;
         }
-        let gripper = links.iter().position(|l| l.name == "gripper_link").ok_or_else(|| error("no link named 'gripper_link'".into()))?;
-        let grip = links.iter().find(|l| l.joint_name == "grip_site").ok_or_else(|| error("no joint named 'grip_site'".into()))?;
+        let gripper = links
+            .iter()
+            .position(|l| l.name == "gripper_link")
+            .ok_or_else(|| error("no link named 'gripper_link'".into()))?;
+        let grip = links
+            .iter()
+            .find(|l| l.joint_name == "grip_site")
+            .ok_or_else(|| error("no joint named 'grip_site'".into()))?;
         if grip.parent != Some(gripper) {
             return Err(error("joint 'grip_site' must hang from gripper_link".into()));
         }
@@ -265,7 +274,9 @@ impl RobotModel {
             };
             let motion = match l.joint_type {
                 JointType::Prismatic => Pose::from_translation(l.axis * value),
-                JointType::Revolute | JointType::Continuous => Pose::from_rotation(Rotation::from_axis_angle(l.axis, value)),
+                JointType::Revolute | JointType::Continuous => {
+                    Pose::from_rotation(Rotation::from_axis_angle(l.axis, value))
+                }
                 _ => Pose::IDENTITY,
             };
             let parent = l.parent.map_or(Pose::from_translation(base), |p| poses[p]);
@@ -283,7 +294,8 @@ fn read_obj_vertices(text: &str) -> Result<Vec<Vector>, String> {
         if fields.next() != Some("v") {
             continue;
         }
-        let xyz: Vec<f32> = fields.take(3).map(str::parse).collect::<Result<_, _>>().map_err(|e| format!("line {}: {e}", i + 1))?;
+        let xyz: Vec<f32> =
+            fields.take(3).map(str::parse).collect::<Result<_, _>>().map_err(|e| format!("line {}: {e}", i + 1))?;
         if xyz.len() != 3 || !xyz.iter().all(|v| v.is_finite()) {
             return Err(format!("line {}: a vertex needs three finite coordinates", i + 1));
         }
@@ -339,7 +351,13 @@ pub struct RobotOptions {
 impl Robot {
     /// Builds the robot in `world` with `base_link` at `base` and the joints at `state`, the weld's
     /// target on the gripper.
-    pub fn insert(world: &mut PhysicsWorld, model: &RobotModel, base: Vector, state: &JointState, options: RobotOptions) -> Robot {
+    pub fn insert(
+        world: &mut PhysicsWorld,
+        model: &RobotModel,
+        base: Vector,
+        state: &JointState,
+        options: RobotOptions,
+    ) -> Robot {
         use groups::*;
         let poses = model.link_poses(base, &state.q);
         let arm_groups = InteractionGroups::new(ARM, ARM | FINGERS | SCENE | BODY, InteractionTestMode::And);
@@ -448,7 +466,9 @@ impl Robot {
         let mut weld = GenericJoint::default();
         weld.set_contacts_enabled(false);
         weld.set_local_frame1(*world.bodies[gripper].position());
-        for axis in [JointAxis::LinX, JointAxis::LinY, JointAxis::LinZ, JointAxis::AngX, JointAxis::AngY, JointAxis::AngZ] {
+        for axis in
+            [JointAxis::LinX, JointAxis::LinY, JointAxis::LinZ, JointAxis::AngX, JointAxis::AngY, JointAxis::AngZ]
+        {
             weld.set_motor_model(axis, MotorModel::AccelerationBased);
         }
         let weld_drag = world.impulse_joints.insert(anchor, gripper, weld.clone(), true);
@@ -456,7 +476,15 @@ impl Robot {
         let arm_limits = std::array::from_fn(|k| model.links[model.dof_links[k]].limits);
         Robot {
             weld_drag,
-            arm_limits, root_joint, dof_link_ids, gripper, fingers, link_bodies, weld, grip_site: model.grip_site }
+            arm_limits,
+            root_joint,
+            dof_link_ids,
+            gripper,
+            fingers,
+            link_bodies,
+            weld,
+            grip_site: model.grip_site,
+        }
     }
 
     fn multibody<'a>(&self, world: &'a PhysicsWorld) -> &'a Multibody {
@@ -518,11 +546,22 @@ impl Robot {
         let ang = Vector::new(rel.x, rel.y, rel.z) * (2.0 * rel.w.signum());
         let (v, w) = (inv * linvel, inv * angvel);
         let rows = [(lin.x, v.x), (lin.y, v.y), (lin.z, v.z), (ang.x, w.x), (ang.y, w.y), (ang.z, w.z)];
-        let axes = [JointAxis::LinX, JointAxis::LinY, JointAxis::LinZ, JointAxis::AngX, JointAxis::AngY, JointAxis::AngZ];
+        let axes =
+            [JointAxis::LinX, JointAxis::LinY, JointAxis::LinZ, JointAxis::AngX, JointAxis::AngY, JointAxis::AngZ];
         for (axis, (r, velocity)) in axes.into_iter().zip(rows) {
             let (stiffness, damping, drag) = weld.motors(r, h);
-            world.impulse_joints.get_mut(self.weld, false).expect("weld exists").data.set_motor(axis, 0.0, 0.0, stiffness, damping);
-            world.impulse_joints.get_mut(self.weld_drag, false).expect("weld exists").data.set_motor(axis, 0.0, velocity, 0.0, drag);
+            world
+                .impulse_joints
+                .get_mut(self.weld, false)
+                .expect("weld exists")
+                .data
+                .set_motor(axis, 0.0, 0.0, stiffness, damping);
+            world
+                .impulse_joints
+                .get_mut(self.weld_drag, false)
+                .expect("weld exists")
+                .data
+                .set_motor(axis, 0.0, velocity, 0.0, drag);
         }
     }
 
@@ -536,7 +575,13 @@ impl Robot {
             let Some([lo, hi]) = *range else { continue };
             let (q, qd) = (state.q[k], state.qd[k]);
             let joint = &mut mb.link_mut(self.dof_link_ids[k]).expect("arm link exists").joint.data;
-            let bound = if q > hi { Some(hi) } else if q < lo { Some(lo) } else { None };
+            let bound = if q > hi {
+                Some(hi)
+            } else if q < lo {
+                Some(lo)
+            } else {
+                None
+            };
             match bound {
                 Some(bound) => {
                     let (stiffness, damping, drag) = limits.motors(q - bound, h);

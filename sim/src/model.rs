@@ -95,10 +95,8 @@ fn find_link<'a>(model: &str, robot: &'a Robot, link: &str) -> Result<&'a urdf_r
 
 fn first_collision(model: &str, robot: &Robot, link: &str) -> Result<PlacedShape, SimError> {
     let link_data = find_link(model, robot, link)?;
-    let collision = link_data
-        .collision
-        .first()
-        .ok_or_else(|| model_error(model, format!("link '{link}' has no <collision>")))?;
+    let collision =
+        link_data.collision.first().ok_or_else(|| model_error(model, format!("link '{link}' has no <collision>")))?;
     placed_shape(model, link, &collision.geometry, &collision.origin)
 }
 
@@ -106,7 +104,8 @@ fn first_collision(model: &str, robot: &Robot, link: &str) -> Result<PlacedShape
 /// single-body model replaces by its bounding box.
 fn first_visual(model: &str, robot: &Robot, link: &str) -> Result<PlacedShape, SimError> {
     let link_data = find_link(model, robot, link)?;
-    let visual = link_data.visual.first().ok_or_else(|| model_error(model, format!("link '{link}' has no <visual>")))?;
+    let visual =
+        link_data.visual.first().ok_or_else(|| model_error(model, format!("link '{link}' has no <visual>")))?;
     placed_shape(model, link, &visual.geometry, &visual.origin)
 }
 
@@ -125,7 +124,9 @@ fn placed_shape(model: &str, link: &str, geometry: &Geometry, origin: &urdf_rs::
     };
     let dims_ok = match shape {
         Shape::Cuboid { half_extents } => half_extents.iter().all(|h| h.is_finite() && *h > 0.0),
-        Shape::Cylinder { radius, half_height } => radius > 0.0 && half_height > 0.0 && radius.is_finite() && half_height.is_finite(),
+        Shape::Cylinder { radius, half_height } => {
+            radius > 0.0 && half_height > 0.0 && radius.is_finite() && half_height.is_finite()
+        }
     };
     if !dims_ok {
         return Err(model_error(model, format!("link '{link}': collision shape sizes must be positive")));

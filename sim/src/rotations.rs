@@ -6,11 +6,7 @@ pub fn mat2euler(m: [[f32; 3]; 3]) -> [f32; 3] {
     const EPS4: f32 = f32::EPSILON * 4.0;
     let cy = (m[2][2] * m[2][2] + m[1][2] * m[1][2]).sqrt();
     if cy > EPS4 {
-        [
-            -m[1][2].atan2(m[2][2]),
-            -(-m[0][2]).atan2(cy),
-            -m[0][1].atan2(m[0][0]),
-        ]
+        [-m[1][2].atan2(m[2][2]), -(-m[0][2]).atan2(cy), -m[0][1].atan2(m[0][0])]
     } else {
         [0.0, -(-m[0][2]).atan2(cy), -(-m[1][0]).atan2(m[1][1])]
     }
