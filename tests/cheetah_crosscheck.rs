@@ -3,7 +3,7 @@
 //! physics. The done-when of the issue is asserted where it is met; where it is not (the distance of
 //! `cheetah_gait_a`, which is chaotic in MuJoCo itself), the measured level is.
 
-use agent::crosscheck::{CheetahComparison, cheetah_report, compare_all_cheetah};
+use agent::check::crosscheck::{CheetahComparison, cheetah_report, compare_all_cheetah};
 use std::path::Path;
 
 fn comparisons() -> Vec<CheetahComparison> {

@@ -1,7 +1,7 @@
 //! The physics' sanity check for grasping and pushing: the scripted experts, which succeed in 200 of 200
 //! episodes in MuJoCo, must succeed here too.
 
-use agent::expert::{PickPlaceExpert, PushExpert, grasp_start, run_episode};
+use agent::check::expert::{PickPlaceExpert, PushExpert, grasp_start, run_episode};
 use sim::fetch::{OBS_GRIPPER_POS, OBS_OBJECT_POS};
 use sim::{Env, FetchEnv, TaskKind};
 

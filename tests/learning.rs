@@ -3,9 +3,9 @@
 //! count.
 
 use agent::config::TrainConfig;
-use agent::csvio::Table;
-use agent::her::HerTrainer;
-use agent::run::{PROGRESS_FILE, Progress, RunDir};
+use agent::io::csv::Table;
+use agent::train::goal::HerTrainer;
+use agent::io::run_dir::{PROGRESS_FILE, Progress, RunDir};
 use std::path::PathBuf;
 
 /// A training run small enough for a test: `envs` episodes per cycle, one hidden width for both layers.
@@ -61,7 +61,7 @@ fn train(name: &str, config: TrainConfig) -> Table {
     let run = RunDir::create(&dir, &config).unwrap();
     let mut trainer = HerTrainer::new(config.clone()).unwrap();
     let mut progress = Progress::new(config.epochs, config.cycles_per_epoch, 0);
-    trainer.train(&run, &mut progress).unwrap();
+    trainer.train(&run, &mut progress, &agent::train::StopSignal::new()).unwrap();
     let table = Table::read(&dir.join(PROGRESS_FILE), true).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
     table

@@ -2,7 +2,7 @@
 //! from the same start with the same actions. The bounds are the measured levels (README table), so a
 //! physics change that makes the match worse fails here.
 
-use agent::crosscheck::{FetchComparison, compare_all_fetch};
+use agent::check::crosscheck::{FetchComparison, compare_all_fetch};
 use sim::PhysicsModel;
 use std::path::Path;
 

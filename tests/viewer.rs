@@ -1,9 +1,9 @@
 //! The viewers: `agent plot` (learning curves as SVG) and `agent replay --html` (a 3D replay page).
 //! The headless-browser check is `#[ignore]`d: it needs chromium (see tools/browser_check/check.sh).
 
-use agent::csvio::Table;
-use agent::plot::plot_runs;
-use agent::replay_html::{replay_from_fetch_trace, replay_html, write_replay_html};
+use agent::io::csv::Table;
+use agent::view::plot::plot_runs;
+use agent::view::html::{replay_from_fetch_trace, replay_html, write_replay_html};
 use sim::TaskKind;
 use std::path::{Path, PathBuf};
 

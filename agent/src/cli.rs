@@ -1,11 +1,11 @@
 //! Argument parsing (clap) and the dispatch of every `agent` subcommand.
 
 use crate::config::TrainConfig;
-use crate::csvio::{Table, read_actions};
-use crate::error::{CliError, CliResult};
-use crate::expert::{PickPlaceExpert, PushExpert, run_episode};
-use crate::rollout::rollout_fetch;
-use crate::run::{Progress, RunDir, read_config};
+use crate::io::csv::{Table, read_actions};
+use crate::error::{Error, Result};
+use crate::check::expert::{PickPlaceExpert, PushExpert, run_episode};
+use crate::check::rollout::rollout_fetch;
+use crate::io::run_dir::{Progress, RunDir, read_config};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
@@ -421,16 +421,16 @@ struct EvalArgs {
 
 /// Applies the given flags to `config`. With `strict`, a flag that differs from `config` is an error
 /// (resuming a run must not change it).
-fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> CliResult<()> {
+fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> Result<()> {
     fn set<T: PartialEq + std::fmt::Debug + Clone>(
         slot: &mut T,
         value: Option<T>,
         flag: &str,
         strict: bool,
-    ) -> CliResult<()> {
+    ) -> Result<()> {
         if let Some(v) = value {
             if strict && *slot != v {
-                return Err(CliError(format!("{flag} {v:?} conflicts with the run's recorded value {:?}", slot)));
+                return Err(Error(format!("{flag} {v:?} conflicts with the run's recorded value {:?}", slot)));
             }
             *slot = v;
         }
@@ -452,8 +452,8 @@ fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> CliR
     set(&mut config.envs, us(args.envs), "--envs", strict)?;
     set(&mut config.threads, us(args.threads), "--threads", strict)?;
     let algo = args.algo.map(|a| match a {
-        AlgoName::Td3 => crate::td3::Algo::Td3,
-        AlgoName::Ddpg => crate::td3::Algo::Ddpg,
+        AlgoName::Td3 => crate::learn::td3::Algo::Td3,
+        AlgoName::Ddpg => crate::learn::td3::Algo::Ddpg,
     });
     let td3 = &mut config.td3;
     set(&mut td3.algo, algo, "--algo", strict)?;
@@ -474,7 +474,7 @@ fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> CliR
     set(&mut config.grasped_starts, args.grasped_starts, "--grasped-starts", strict)?;
     set(&mut config.save_buffer, args.save_buffer.then_some(true), "--save-buffer", strict)?;
     set(&mut config.stop_at_success, args.stop_at_success.map(Some), "--stop-at-success", strict)?;
-    config.validate().map_err(CliError)
+    config.validate().map_err(Error)
 }
 
 /// `YYYYMMDD-HHMMSS` in UTC, for default run folder names.
@@ -494,12 +494,12 @@ fn utc_stamp() -> String {
     format!("{year:04}{month:02}{day:02}-{:02}{:02}{:02}", rem / 3600, rem % 3600 / 60, rem % 60)
 }
 
-fn train(task: &str, args: TrainArgs) -> CliResult<()> {
+fn train(task: &str, args: TrainArgs) -> Result<()> {
     let (mut run, config, resuming) = match &args.resume {
         Some(dir) => {
             let (run, mut config) = RunDir::open(dir)?;
             if config.task != task {
-                return Err(CliError::file(dir, None, format!("is a {} run, not {task}", config.task)));
+                return Err(Error::file(dir, None, format!("is a {} run, not {task}", config.task)));
             }
             apply_flags(&args, &mut config, true)?;
             (run, config, true)
@@ -518,10 +518,12 @@ fn train(task: &str, args: TrainArgs) -> CliResult<()> {
             (RunDir::create(&out, &config)?, config, false)
         }
     };
-    let _ = ctrlc::set_handler(|| crate::her::INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst));
-    let checkpoint = run.path().join(crate::checkpoint::CHECKPOINT_FILE);
+    let stop = crate::train::StopSignal::new();
+    let on_ctrl_c = stop.clone();
+    let _ = ctrlc::set_handler(move || on_ctrl_c.stop());
+    let checkpoint = run.path().join(crate::io::checkpoint::CHECKPOINT_FILE);
     if task == "half-cheetah" {
-        let mut trainer = crate::flat::FlatTrainer::new(config.clone(), HalfCheetahEnv::new);
+        let mut trainer = crate::train::flat::FlatTrainer::new(config.clone(), HalfCheetahEnv::new);
         if resuming {
             if checkpoint.exists() {
                 trainer.restore(&checkpoint)?;
@@ -531,11 +533,11 @@ fn train(task: &str, args: TrainArgs) -> CliResult<()> {
         println!("run: {}", run.path().display());
         let evaluations = config.steps / config.eval_every;
         let mut progress = Progress::new(evaluations, 1, trainer.evaluations());
-        let result = crate::parallel::install(config.threads, || trainer.train(&run, &mut progress));
+        let result = crate::train::parallel::install(config.threads, || trainer.train(&run, &mut progress, &stop));
         progress.finish();
         return result.and_then(|()| write_curve(&run));
     }
-    let mut trainer = crate::her::HerTrainer::new(config.clone())?;
+    let mut trainer = crate::train::goal::HerTrainer::new(config.clone())?;
     if resuming {
         if checkpoint.exists() {
             trainer.restore(&checkpoint)?;
@@ -544,17 +546,17 @@ fn train(task: &str, args: TrainArgs) -> CliResult<()> {
     }
     println!("run: {}", run.path().display());
     let mut progress = Progress::new(config.epochs, config.cycles_per_epoch, trainer.epoch());
-    let result = crate::parallel::install(config.threads, || trainer.train(&run, &mut progress));
+    let result = crate::train::parallel::install(config.threads, || trainer.train(&run, &mut progress, &stop));
     progress.finish();
     println!("{}", trainer.profile().summary());
     result.and_then(|()| write_curve(&run))
 }
 
 /// Draws the run's learning curve into `curve.svg` beside its `progress.csv`.
-fn write_curve(run: &RunDir) -> CliResult<()> {
-    if run.path().join(crate::run::PROGRESS_FILE).exists() {
+fn write_curve(run: &RunDir) -> Result<()> {
+    if run.path().join(crate::io::run_dir::PROGRESS_FILE).exists() {
         let out = run.path().join("curve.svg");
-        crate::plot::plot_runs(&[run.path().to_path_buf()], &out)?;
+        crate::view::plot::plot_runs(&[run.path().to_path_buf()], &out)?;
         println!("curve: {}", out.display());
     }
     Ok(())
@@ -565,30 +567,30 @@ fn write_curve(run: &RunDir) -> CliResult<()> {
 /// 0.45 because a goal drawn just under 0.45 m can round to 0.45 once the table height is subtracted in f32.
 const GOAL_HEIGHT_BANDS: [f32; 5] = [0.0, 0.001, 0.15, 0.30, 0.4501];
 
-fn eval(args: EvalArgs) -> CliResult<()> {
+fn eval(args: EvalArgs) -> Result<()> {
     let config = read_config(&args.run)?;
-    let checkpoint = args.run.join(crate::checkpoint::CHECKPOINT_FILE);
+    let checkpoint = args.run.join(crate::io::checkpoint::CHECKPOINT_FILE);
     if !checkpoint.exists() {
-        return Err(CliError::file(&args.run, None, "has no checkpoint yet (no epoch finished)"));
+        return Err(Error::file(&args.run, None, "has no checkpoint yet (no epoch finished)"));
     }
     if config.task == "half-cheetah" {
         let env = HalfCheetahEnv::new();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
-        let mut td3 = crate::td3::Td3::new(env.observation_dim(), env.action_dim(), config.td3.clone(), &mut rng);
-        crate::checkpoint::load(&checkpoint, &mut td3, &mut [])?;
-        let mean_return = crate::flat::evaluate(&td3, &HalfCheetahEnv::new, args.episodes as usize, args.seed);
+        let mut td3 = crate::learn::td3::Td3::new(env.observation_dim(), env.action_dim(), config.td3.clone(), &mut rng);
+        crate::io::checkpoint::load(&checkpoint, &mut td3, &mut [])?;
+        let mean_return = crate::train::flat::evaluate(&td3, &HalfCheetahEnv::new, args.episodes as usize, args.seed);
         println!("episodes: {}", args.episodes);
         println!("mean_return: {mean_return:.3}");
         return Ok(());
     }
-    let kind: TaskKind = config.task.parse().map_err(|e: String| CliError::file(&args.run, None, e))?;
+    let kind: TaskKind = config.task.parse().map_err(|e: String| Error::file(&args.run, None, e))?;
     let probe = FetchEnv::new(kind);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
-    let mut agent = crate::her::GoalAgent::new(&config, probe.observation_dim(), probe.action_dim(), &mut rng);
+    let mut agent = crate::train::goal::GoalAgent::new(&config, probe.observation_dim(), probe.action_dim(), &mut rng);
     agent.load(&checkpoint)?;
     let threads = all_cores();
-    let evaluation = crate::parallel::install(threads, || {
-        crate::her::evaluate(&agent, kind, args.episodes as usize, threads, args.seed)
+    let evaluation = crate::train::parallel::install(threads, || {
+        crate::train::goal::evaluate(&agent, kind, args.episodes as usize, threads, args.seed)
     });
     println!("episodes: {}", args.episodes);
     if probe.task().has_object && probe.task().target_in_the_air {
@@ -624,11 +626,11 @@ pub enum RunError {
     /// Bad usage (unknown subcommand or flag, a value out of range); clap prints it and exits with 2.
     Usage(clap::Error),
     /// The command failed; `main` prints the one-line message and exits with 1.
-    Failed(CliError),
+    Failed(Error),
 }
 
-impl From<CliError> for RunError {
-    fn from(e: CliError) -> Self {
+impl From<Error> for RunError {
+    fn from(e: Error) -> Self {
         RunError::Failed(e)
     }
 }
@@ -651,7 +653,7 @@ where
     dispatch(cli).map_err(RunError::Failed)
 }
 
-fn dispatch(cli: Cli) -> CliResult<()> {
+fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Reach(args) => train("reach", args),
         Command::Push(args) => train("push", args),
@@ -662,7 +664,7 @@ fn dispatch(cli: Cli) -> CliResult<()> {
         Command::Rollout(args) => rollout(args),
         Command::Expert(args) => expert(args),
         Command::Plot(args) => {
-            crate::plot::plot_runs(&args.runs, &args.out)?;
+            crate::view::plot::plot_runs(&args.runs, &args.out)?;
             println!("wrote {}", args.out.display());
             Ok(())
         }
@@ -673,11 +675,11 @@ fn dispatch(cli: Cli) -> CliResult<()> {
     }
 }
 
-fn rollout(args: RolloutArgs) -> CliResult<()> {
+fn rollout(args: RolloutArgs) -> Result<()> {
     let trace: Table = match args.env.task() {
         Some(kind) => {
             if args.no_reset_noise {
-                return Err(CliError("--no-reset-noise applies to --env half-cheetah only".into()));
+                return Err(Error("--no-reset-noise applies to --env half-cheetah only".into()));
             }
             let mut env = FetchEnv::with_model(kind, args.physics);
             let actions = read_actions(&args.actions, env.action_dim())?;
@@ -685,11 +687,11 @@ fn rollout(args: RolloutArgs) -> CliResult<()> {
         }
         None => {
             if args.object.is_some() || args.goal.is_some() {
-                return Err(CliError("--object and --goal apply to the Fetch tasks only".into()));
+                return Err(Error("--object and --goal apply to the Fetch tasks only".into()));
             }
             let mut env = HalfCheetahEnv::new();
             let actions = read_actions(&args.actions, env.action_dim())?;
-            crate::rollout::rollout_cheetah(&mut env, args.seed, !args.no_reset_noise, &actions)?
+            crate::check::rollout::rollout_cheetah(&mut env, args.seed, !args.no_reset_noise, &actions)?
         }
     };
     trace.write(&args.out)?;
@@ -697,8 +699,8 @@ fn rollout(args: RolloutArgs) -> CliResult<()> {
     Ok(())
 }
 
-fn expert(args: ExpertArgs) -> CliResult<()> {
-    let kind = args.env.task().ok_or_else(|| CliError("--env half-cheetah has no scripted expert".into()))?;
+fn expert(args: ExpertArgs) -> Result<()> {
+    let kind = args.env.task().ok_or_else(|| Error("--env half-cheetah has no scripted expert".into()))?;
     let mut env = FetchEnv::with_model(kind, args.physics);
     let mut successes = 0u64;
     for i in 0..args.episodes {
@@ -707,7 +709,7 @@ fn expert(args: ExpertArgs) -> CliResult<()> {
             EnvName::PickPlace => run_episode::<PickPlaceExpert>(&mut env, seed),
             EnvName::Push => run_episode::<PushExpert>(&mut env, seed),
             other => {
-                return Err(CliError(format!(
+                return Err(Error(format!(
                     "--env {}: the scripted expert exists for pick-place and push only",
                     other.to_possible_value().map_or("?".into(), |v| v.get_name().to_string())
                 )));
@@ -764,7 +766,7 @@ fn peak_memory_mib() -> Option<f64> {
     Some(kib / 1024.0)
 }
 
-fn bench_env(args: BenchEnvArgs) -> CliResult<()> {
+fn bench_env(args: BenchEnvArgs) -> Result<()> {
     let (run, name) = match args.env.task() {
         Some(kind) => (
             random_steps(&mut FetchEnv::with_model(kind, args.physics), args.steps, args.seed, |o| {
@@ -788,13 +790,13 @@ fn bench_env(args: BenchEnvArgs) -> CliResult<()> {
     Ok(())
 }
 
-fn bench_updates(args: BenchUpdatesArgs) -> CliResult<()> {
+fn bench_updates(args: BenchUpdatesArgs) -> Result<()> {
     if !(args.seconds.is_finite() && args.seconds > 0.0) {
-        return Err(CliError(format!("--seconds must be positive, got {}", args.seconds)));
+        return Err(Error(format!("--seconds must be positive, got {}", args.seconds)));
     }
     let threads = args.threads as usize;
-    let rate = crate::parallel::install(threads, || {
-        crate::td3::bench_updates(
+    let rate = crate::train::parallel::install(threads, || {
+        crate::learn::td3::bench_updates(
             args.batch as usize,
             args.obs_dim as usize,
             args.action_dim as usize,
@@ -808,43 +810,43 @@ fn bench_updates(args: BenchUpdatesArgs) -> CliResult<()> {
     Ok(())
 }
 
-fn crosscheck(args: CrosscheckArgs) -> CliResult<()> {
-    let comparisons = crate::crosscheck::compare_all_fetch(&args.data, args.physics)?;
+fn crosscheck(args: CrosscheckArgs) -> Result<()> {
+    let comparisons = crate::check::crosscheck::compare_all_fetch(&args.data, args.physics)?;
     if args.details {
-        print!("{}", crate::crosscheck::fetch_details(&comparisons));
+        print!("{}", crate::check::crosscheck::fetch_details(&comparisons));
     }
-    print!("{}", crate::crosscheck::fetch_report(&comparisons));
+    print!("{}", crate::check::crosscheck::fetch_report(&comparisons));
     println!();
-    let cheetah = crate::crosscheck::compare_all_cheetah(&args.data)?;
-    print!("{}", crate::crosscheck::cheetah_report(&cheetah));
+    let cheetah = crate::check::crosscheck::compare_all_cheetah(&args.data)?;
+    print!("{}", crate::check::crosscheck::cheetah_report(&cheetah));
     Ok(())
 }
 
-fn fetch_task_of(env: EnvName) -> CliResult<TaskKind> {
-    env.task().ok_or_else(|| CliError("the HTML replay shows the Fetch tasks only".into()))
+fn fetch_task_of(env: EnvName) -> Result<TaskKind> {
+    env.task().ok_or_else(|| Error("the HTML replay shows the Fetch tasks only".into()))
 }
 
-fn replay(args: ReplayArgs) -> CliResult<()> {
-    use crate::replay_html::{replay_from_fetch_trace, write_replay_html};
+fn replay(args: ReplayArgs) -> Result<()> {
+    use crate::view::html::{replay_from_fetch_trace, write_replay_html};
     let data = match (&args.run, &args.trace) {
         (Some(run), _) => {
             let config = read_config(run)?;
-            let kind: TaskKind = config.task.parse().map_err(|e: String| CliError::file(run, None, e))?;
+            let kind: TaskKind = config.task.parse().map_err(|e: String| Error::file(run, None, e))?;
             if let Some(env) = args.env {
                 if env.task() != Some(kind) {
-                    return Err(CliError::file(run, None, format!("is a {} run, not --env {env:?}", config.task)));
+                    return Err(Error::file(run, None, format!("is a {} run, not --env {env:?}", config.task)));
                 }
             }
-            let checkpoint = run.join(crate::checkpoint::CHECKPOINT_FILE);
+            let checkpoint = run.join(crate::io::checkpoint::CHECKPOINT_FILE);
             if !checkpoint.exists() {
-                return Err(CliError::file(run, None, "has no checkpoint yet (no epoch finished)"));
+                return Err(Error::file(run, None, "has no checkpoint yet (no epoch finished)"));
             }
             let mut env = FetchEnv::new(kind);
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
-            let mut agent = crate::her::GoalAgent::new(&config, env.observation_dim(), env.action_dim(), &mut rng);
+            let mut agent = crate::train::goal::GoalAgent::new(&config, env.observation_dim(), env.action_dim(), &mut rng);
             agent.load(&checkpoint)?;
             let seeds: Vec<u64> = (0..args.episodes).map(|i| args.seed + i).collect();
-            let table = crate::rollout::rollout_policy(&mut env, &seeds, |obs| agent.act(std::slice::from_ref(obs)));
+            let table = crate::check::rollout::rollout_policy(&mut env, &seeds, |obs| agent.act(std::slice::from_ref(obs)));
             replay_from_fetch_trace(&table, run, kind)?
         }
         (None, Some(trace)) => {

@@ -1,7 +1,7 @@
 //! Every hyper-parameter of a training run, in one struct with a default and a doc comment each (as
 //! CleanRL does). It is written to the run's `config.json` and is what `--resume` and `agent eval` read.
 
-use crate::td3::Td3Config;
+use crate::learn::td3::Td3Config;
 use serde::{Deserialize, Serialize};
 
 /// The settings of one training run.

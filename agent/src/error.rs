@@ -1,34 +1,35 @@
-//! The error every `agent` command reports: one line, naming the file or flag and what is wrong.
+//! The library's error: one line, naming the file or flag and what is wrong, which the `agent` command
+//! prints as its `error: ...` line.
 
 use std::fmt;
 
-/// A user-facing failure. `main` prints it as one `error: ...` line and exits non-zero.
+/// A failure a user can act on: bad input, a missing or damaged file, a diverged run.
 #[derive(Debug, Clone, PartialEq)]
-pub struct CliError(pub String);
+pub struct Error(pub String);
 
-impl CliError {
+impl Error {
     /// An error about a file, with an optional 1-based line number.
     pub fn file(path: &std::path::Path, line: Option<u64>, what: impl fmt::Display) -> Self {
         match line {
-            Some(line) => CliError(format!("{}:{line}: {what}", path.display())),
-            None => CliError(format!("{}: {what}", path.display())),
+            Some(line) => Error(format!("{}:{line}: {what}", path.display())),
+            None => Error(format!("{}: {what}", path.display())),
         }
     }
 }
 
-impl fmt::Display for CliError {
+impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(&self.0)
     }
 }
 
-impl std::error::Error for CliError {}
+impl std::error::Error for Error {}
 
-impl From<sim::SimError> for CliError {
+impl From<sim::SimError> for Error {
     fn from(e: sim::SimError) -> Self {
-        CliError(e.to_string())
+        Error(e.to_string())
     }
 }
 
-/// Shorthand for results of the CLI layer.
-pub type CliResult<T> = Result<T, CliError>;
+/// Results of this crate (`E` defaults to [`Error`]).
+pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -5,9 +5,9 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     // TD3 runs its two halves of each update on two threads of its own; matrixmultiply's threads on top
-    // of them would only queue (see agent::nn). Set before any other thread exists.
+    // of them would only queue (see agent::learn::nn). Set before any other thread exists.
     // SAFETY: first statement of main, single-threaded.
-    unsafe { agent::nn::set_gemm_threads(1) };
+    unsafe { agent::learn::nn::set_gemm_threads(1) };
     // Rust ignores SIGPIPE, which turns `agent crosscheck | head` into a panic on the next print;
     // a command-line tool should end quietly instead, as `cat` does.
     // SAFETY: restoring a signal's default disposition before any thread exists.

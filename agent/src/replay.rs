@@ -297,7 +297,7 @@ impl TransitionBuffer {
     }
 
     /// Draws `batch.len` transitions uniformly into `batch`.
-    pub fn sample(&self, batch: &mut crate::td3::Batch, rng: &mut impl Rng) {
+    pub fn sample(&self, batch: &mut crate::learn::td3::Batch, rng: &mut impl Rng) {
         let (o, a) = (self.obs_dim, self.action_dim);
         for i in 0..batch.len {
             let j = rng.random_range(0..self.len);
@@ -424,7 +424,7 @@ mod tests {
             buffer.push(&[x, x], &[x], x, &[x + 1.0, x + 1.0], i != 4);
         }
         assert_eq!(buffer.len(), 3);
-        let mut batch = crate::td3::Batch::new(64, 2, 1);
+        let mut batch = crate::learn::td3::Batch::new(64, 2, 1);
         let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(0);
         buffer.sample(&mut batch, &mut rng);
         for i in 0..64 {

@@ -717,9 +717,9 @@ impl VectorEnv {
 /// The networks of a loaded run.
 enum Actor {
     /// Fetch tasks: TD3's actor behind the observation and goal normalisers.
-    Goal(Box<agent::her::GoalAgent>),
+    Goal(Box<agent::train::goal::GoalAgent>),
     /// The half-cheetah: TD3's actor on raw observations.
-    Flat(Box<agent::td3::Td3>),
+    Flat(Box<agent::learn::td3::Td3>),
 }
 
 /// A run folder's trained policy (`config.json` + `checkpoint.safetensors`), evaluated by the `agent`
@@ -748,29 +748,29 @@ impl Policy {
                 run_dir.display()
             )));
         }
-        let checkpoint = run_dir.join(agent::checkpoint::CHECKPOINT_FILE);
+        let checkpoint = run_dir.join(agent::io::checkpoint::CHECKPOINT_FILE);
         if !checkpoint.is_file() {
             return Err(PyFileNotFoundError::new_err(format!(
                 "{}: the run has no {} yet (no epoch finished)",
                 run_dir.display(),
-                agent::checkpoint::CHECKPOINT_FILE
+                agent::io::checkpoint::CHECKPOINT_FILE
             )));
         }
         let loaded = no_panic("load_policy", || {
-            let config = agent::run::read_config(&run_dir).map_err(|e| e.to_string())?;
+            let config = agent::io::run_dir::read_config(&run_dir).map_err(|e| e.to_string())?;
             let config_json = serde_json::to_string(&config).map_err(|e| e.to_string())?;
             let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(0);
             if config.task == CHEETAH {
                 let env = HalfCheetahEnv::new();
                 let (obs_dim, action_dim) = (env.observation_dim(), env.action_dim());
-                let mut td3 = agent::td3::Td3::new(obs_dim, action_dim, config.td3.clone(), &mut rng);
-                agent::checkpoint::load(&checkpoint, &mut td3, &mut []).map_err(|e| e.to_string())?;
+                let mut td3 = agent::learn::td3::Td3::new(obs_dim, action_dim, config.td3.clone(), &mut rng);
+                agent::io::checkpoint::load(&checkpoint, &mut td3, &mut []).map_err(|e| e.to_string())?;
                 return Ok((config.task, obs_dim, action_dim, config_json, Actor::Flat(Box::new(td3))));
             }
             let kind: TaskKind = config.task.parse()?;
             let probe = FetchEnv::new(kind);
             let (obs_dim, action_dim) = (probe.observation_dim(), probe.action_dim());
-            let mut goal_agent = agent::her::GoalAgent::new(&config, obs_dim, action_dim, &mut rng);
+            let mut goal_agent = agent::train::goal::GoalAgent::new(&config, obs_dim, action_dim, &mut rng);
             goal_agent.load(&checkpoint).map_err(|e| e.to_string())?;
             Ok((config.task, obs_dim, action_dim, config_json, Actor::Goal(Box::new(goal_agent))))
         });

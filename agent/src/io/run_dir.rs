@@ -2,9 +2,9 @@
 //! sees: a progress bar with ETA on a terminal, plain log lines otherwise, and one summary line per epoch.
 
 use crate::config::TrainConfig;
-use crate::csvio::{Table, append_row, write_atomic};
-use crate::error::{CliError, CliResult};
-use crate::td3::{Td3, UpdateStats};
+use crate::io::csv::{Table, append_row, write_atomic};
+use crate::error::{Error, Result};
+use crate::learn::td3::{Td3, UpdateStats};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -96,11 +96,11 @@ pub struct RunDir {
 
 impl RunDir {
     /// Creates a new run folder and writes its `config.json`. Fails if the folder already holds a run.
-    pub fn create(path: &Path, config: &TrainConfig) -> CliResult<Self> {
+    pub fn create(path: &Path, config: &TrainConfig) -> Result<Self> {
         if path.join(CONFIG_FILE).exists() {
-            return Err(CliError::file(path, None, "already holds a run (use --resume to continue it)"));
+            return Err(Error::file(path, None, "already holds a run (use --resume to continue it)"));
         }
-        std::fs::create_dir_all(path).map_err(|e| CliError::file(path, None, format!("cannot create: {e}")))?;
+        std::fs::create_dir_all(path).map_err(|e| Error::file(path, None, format!("cannot create: {e}")))?;
         let json = serde_json::to_string_pretty(config).expect("config serialises");
         write_atomic(&path.join(CONFIG_FILE), json.as_bytes())?;
         Ok(RunDir { path: path.to_path_buf(), elapsed_before: 0.0 })
@@ -108,7 +108,7 @@ impl RunDir {
 
     /// Opens an existing run: its configuration, and the folder positioned to continue after `epochs`
     /// completed rows (rows of later epochs, written after the checkpoint, are dropped).
-    pub fn open(path: &Path) -> CliResult<(Self, TrainConfig)> {
+    pub fn open(path: &Path) -> Result<(Self, TrainConfig)> {
         let config = read_config(path)?;
         // A process killed mid-write leaves its temporary file; the real file is intact.
         if let Ok(entries) = std::fs::read_dir(path) {
@@ -123,17 +123,17 @@ impl RunDir {
 
     /// Keeps the first `rows` rows of `progress.csv` (those the checkpoint covers) and remembers their
     /// wall time, so a resumed run neither duplicates nor loses rows.
-    pub fn truncate_progress(&mut self, rows: usize) -> CliResult<()> {
+    pub fn truncate_progress(&mut self, rows: usize) -> Result<()> {
         let file = self.path.join(PROGRESS_FILE);
         if !file.exists() {
             if rows == 0 {
                 return Ok(());
             }
-            return Err(CliError::file(&file, None, format!("missing, but the checkpoint is at epoch {rows}")));
+            return Err(Error::file(&file, None, format!("missing, but the checkpoint is at epoch {rows}")));
         }
         let mut table = Table::read(&file, true)?;
         if table.rows.len() < rows {
-            return Err(CliError::file(
+            return Err(Error::file(
                 &file,
                 None,
                 format!("has {} rows, but the checkpoint is at epoch {rows}", table.rows.len()),
@@ -156,21 +156,21 @@ impl RunDir {
     }
 
     /// Appends one complete row to `progress.csv`.
-    pub fn append_progress(&self, row: &[f64]) -> CliResult<()> {
+    pub fn append_progress(&self, row: &[f64]) -> Result<()> {
         append_row(&self.path.join(PROGRESS_FILE), &PROGRESS_COLUMNS, row)
     }
 }
 
 /// Reads a run's `config.json`, naming the file in errors.
-pub fn read_config(run: &Path) -> CliResult<TrainConfig> {
+pub fn read_config(run: &Path) -> Result<TrainConfig> {
     if !run.is_dir() {
-        return Err(CliError::file(run, None, "no such run folder"));
+        return Err(Error::file(run, None, "no such run folder"));
     }
     let file = run.join(CONFIG_FILE);
-    let text = std::fs::read_to_string(&file).map_err(|e| CliError::file(&file, None, format!("cannot read: {e}")))?;
+    let text = std::fs::read_to_string(&file).map_err(|e| Error::file(&file, None, format!("cannot read: {e}")))?;
     let config: TrainConfig = serde_json::from_str(&text)
-        .map_err(|e| CliError::file(&file, Some(e.line() as u64), format!("bad config: {e}")))?;
-    config.validate().map_err(|e| CliError::file(&file, None, e))?;
+        .map_err(|e| Error::file(&file, Some(e.line() as u64), format!("bad config: {e}")))?;
+    config.validate().map_err(|e| Error::file(&file, None, e))?;
     Ok(config)
 }
 

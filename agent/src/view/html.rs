@@ -6,14 +6,14 @@
 //! keys and space, an orbiting camera (drag, wheel) and per-step readouts. A second trace (MuJoCo's, say)
 //! can be overlaid translucent for side-by-side watching.
 
-use crate::csvio::{Table, write_atomic};
-use crate::error::{CliError, CliResult};
+use crate::io::csv::{Table, write_atomic};
+use crate::error::{Error, Result};
 use serde::Serialize;
 use sim::TaskKind;
 use std::path::Path;
 
 /// The page, with `/*REPLAY_DATA*/null` where the data goes.
-const TEMPLATE: &str = include_str!("../assets/replay.html");
+const TEMPLATE: &str = include_str!("../../assets/replay.html");
 const PLACEHOLDER: &str = "/*REPLAY_DATA*/null";
 
 /// One rigid box moving through the episode.
@@ -137,8 +137,8 @@ pub fn replay_html(data: &ReplayData) -> Result<String, String> {
 }
 
 /// Writes the replay page for `data` to `out` (atomically).
-pub fn write_replay_html(data: &ReplayData, out: &Path) -> CliResult<()> {
-    let html = replay_html(data).map_err(|e| CliError::file(out, None, e))?;
+pub fn write_replay_html(data: &ReplayData, out: &Path) -> Result<()> {
+    let html = replay_html(data).map_err(|e| Error::file(out, None, e))?;
     write_atomic(out, html.as_bytes())
 }
 
@@ -196,9 +196,9 @@ fn quat_mul(a: [f32; 4], b: [f32; 4]) -> [f32; 4] {
 
 /// Builds the replay of a Fetch trace (`t,obs_0..,ag_0..2,dg_0..2,reward,success`, as `agent rollout`
 /// and the MuJoCo recorder write). `source` names the trace in errors and in the default title.
-pub fn replay_from_fetch_trace(trace: &Table, source: &Path, task: TaskKind) -> CliResult<ReplayData> {
-    let err = |what: String| CliError::file(source, None, what);
-    let column = |name: &str| -> CliResult<Vec<f64>> {
+pub fn replay_from_fetch_trace(trace: &Table, source: &Path, task: TaskKind) -> Result<ReplayData> {
+    let err = |what: String| Error::file(source, None, what);
+    let column = |name: &str| -> Result<Vec<f64>> {
         trace.column(name).ok_or_else(|| err(format!("not a Fetch trace: no column '{name}'")))
     };
     let object = task != TaskKind::Reach;
@@ -214,9 +214,9 @@ pub fn replay_from_fetch_trace(trace: &Table, source: &Path, task: TaskKind) -> 
     if trace.rows.is_empty() {
         return Err(err("the trace has no rows".into()));
     }
-    let obs: Vec<Vec<f64>> = (0..obs_dim).map(|i| column(&format!("obs_{i}"))).collect::<CliResult<_>>()?;
-    let triple = |prefix: &str| -> CliResult<Vec<[f32; 3]>> {
-        let c: Vec<Vec<f64>> = (0..3).map(|i| column(&format!("{prefix}_{i}"))).collect::<CliResult<_>>()?;
+    let obs: Vec<Vec<f64>> = (0..obs_dim).map(|i| column(&format!("obs_{i}"))).collect::<Result<_>>()?;
+    let triple = |prefix: &str| -> Result<Vec<[f32; 3]>> {
+        let c: Vec<Vec<f64>> = (0..3).map(|i| column(&format!("{prefix}_{i}"))).collect::<Result<_>>()?;
         Ok((0..trace.rows.len()).map(|r| [c[0][r] as f32, c[1][r] as f32, c[2][r] as f32]).collect())
     };
     let achieved = triple("ag")?;
@@ -281,8 +281,8 @@ fn palm_link_positions(palm: &BodyTrack) -> Vec<[f32; 3]> {
 /// The arm's links (and the robot's base, torso and head) per frame: the tasks simulate only the
 /// gripper, so the arm pose is solved for each frame from the gripper's position
 /// ([`sim::arm::FetchArm::solve`], warm-started from the previous frame).
-fn arm_tracks(gripper_link: &[[f32; 3]]) -> CliResult<Vec<BodyTrack>> {
-    let arm = sim::arm::FetchArm::new().map_err(|e| CliError(e.to_string()))?;
+fn arm_tracks(gripper_link: &[[f32; 3]]) -> Result<Vec<BodyTrack>> {
+    let arm = sim::arm::FetchArm::new().map_err(|e| Error(e.to_string()))?;
     let mut tracks: Vec<BodyTrack> = arm
         .arm_boxes()
         .map(|b| BodyTrack {

@@ -1,5 +1,5 @@
 //! Scripted experts for the grasping tasks: the physics' sanity check. In MuJoCo the pick-and-place
-//! expert succeeds in 200 of 200 episodes (`../shared/reference/anchors.md`); the same logic drives the
+//! expert succeeds in 200 of 200 episodes (tools/mujoco_traces/record.py, `facts.json`); the same logic drives the
 //! MuJoCo recorder in `tools/mujoco_traces/record.py`, so both simulators see the same policy.
 
 use sim::{Env, FetchEnv, GoalObservation};

@@ -2,9 +2,9 @@
 //! from the same start state with the same actions, and the trajectories compared. `agent crosscheck`
 //! prints the table the README shows; `tests/mujoco_crosscheck.rs` holds the thresholds.
 
-use crate::csvio::{Table, read_actions};
-use crate::error::{CliError, CliResult};
-use crate::rollout::{rollout_cheetah, rollout_fetch};
+use crate::io::csv::{Table, read_actions};
+use crate::error::{Error, Result};
+use crate::check::rollout::{rollout_cheetah, rollout_fetch};
 use serde::Deserialize;
 use sim::{CheetahConfig, Env, FetchEnv, HalfCheetahEnv, PhysicsModel, TaskKind};
 use std::path::Path;
@@ -34,10 +34,10 @@ pub struct TraceCase {
 }
 
 /// Reads `manifest.json` in `dir`.
-pub fn load_manifest(dir: &Path) -> CliResult<Vec<TraceCase>> {
+pub fn load_manifest(dir: &Path) -> Result<Vec<TraceCase>> {
     let path = dir.join("manifest.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| CliError::file(&path, None, format!("cannot read: {e}")))?;
-    serde_json::from_str(&text).map_err(|e| CliError::file(&path, Some(e.line() as u64), format!("bad manifest: {e}")))
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::file(&path, None, format!("cannot read: {e}")))?;
+    serde_json::from_str(&text).map_err(|e| Error::file(&path, Some(e.line() as u64), format!("bad manifest: {e}")))
 }
 
 /// How one Fetch trace replayed here compares with MuJoCo's.
@@ -68,8 +68,8 @@ fn columns(table: &Table, row: usize, names: &[String]) -> Vec<f64> {
 }
 
 /// Replays one Fetch trace and compares it.
-pub fn compare_fetch(dir: &Path, case: &TraceCase, physics: PhysicsModel) -> CliResult<FetchComparison> {
-    let kind: TaskKind = case.env.parse().map_err(CliError)?;
+pub fn compare_fetch(dir: &Path, case: &TraceCase, physics: PhysicsModel) -> Result<FetchComparison> {
+    let kind: TaskKind = case.env.parse().map_err(Error)?;
     let mut env = FetchEnv::with_model(kind, physics);
     let actions = read_actions(&dir.join(format!("{}.actions.csv", case.name)), env.action_dim())?;
     let reference_path = dir.join(format!("{}.trace.csv", case.name));
@@ -79,7 +79,7 @@ pub fn compare_fetch(dir: &Path, case: &TraceCase, physics: PhysicsModel) -> Cli
     let has = |table: &Table, name: &String| table.column_index(name).is_some();
     let shared: Vec<&String> = ours.columns.iter().filter(|c| !c.starts_with("q_")).collect();
     if !shared.iter().all(|c| has(&reference, c)) || reference.rows.len() != ours.rows.len() {
-        return Err(CliError::file(&reference_path, None, "trace does not have this task's columns and rows"));
+        return Err(Error::file(&reference_path, None, "trace does not have this task's columns and rows"));
     }
     let grip: Vec<String> = (0..3).map(|i| format!("obs_{i}")).collect();
     let (f0, f1) = if env.observation_dim() == 25 { ("obs_9", "obs_10") } else { ("obs_3", "obs_4") };
@@ -124,7 +124,7 @@ pub fn compare_fetch(dir: &Path, case: &TraceCase, physics: PhysicsModel) -> Cli
 }
 
 /// Replays every Fetch trace of the manifest.
-pub fn compare_all_fetch(dir: &Path, physics: PhysicsModel) -> CliResult<Vec<FetchComparison>> {
+pub fn compare_all_fetch(dir: &Path, physics: PhysicsModel) -> Result<Vec<FetchComparison>> {
     load_manifest(dir)?.iter().filter(|c| c.env != "half-cheetah").map(|c| compare_fetch(dir, c, physics)).collect()
 }
 
@@ -233,14 +233,14 @@ impl CheetahComparison {
 }
 
 /// Replays one half-cheetah trace with the default physics and compares it.
-pub fn compare_cheetah(dir: &Path, case: &TraceCase) -> CliResult<CheetahComparison> {
+pub fn compare_cheetah(dir: &Path, case: &TraceCase) -> Result<CheetahComparison> {
     compare_cheetah_with(dir, case, CheetahConfig::default())
 }
 
 /// [`compare_cheetah`] with explicit settings (for tuning the physics).
-pub fn compare_cheetah_with(dir: &Path, case: &TraceCase, config: CheetahConfig) -> CliResult<CheetahComparison> {
+pub fn compare_cheetah_with(dir: &Path, case: &TraceCase, config: CheetahConfig) -> Result<CheetahComparison> {
     if case.env != "half-cheetah" {
-        return Err(CliError(format!("trace '{}' is a {} trace, not half-cheetah", case.name, case.env)));
+        return Err(Error(format!("trace '{}' is a {} trace, not half-cheetah", case.name, case.env)));
     }
     let mut env = HalfCheetahEnv::with_config(config);
     let actions = read_actions(&dir.join(format!("{}.actions.csv", case.name)), env.action_dim())?;
@@ -248,7 +248,7 @@ pub fn compare_cheetah_with(dir: &Path, case: &TraceCase, config: CheetahConfig)
     let reference = Table::read(&reference_path, false)?;
     let ours = rollout_cheetah(&mut env, 0, false, &actions)?;
     if reference.columns != ours.columns || reference.rows.len() != ours.rows.len() {
-        return Err(CliError::file(&reference_path, None, "trace does not have the half-cheetah's columns and rows"));
+        return Err(Error::file(&reference_path, None, "trace does not have the half-cheetah's columns and rows"));
     }
     let last = reference.rows.len() - 1;
     let pair = |name: &str| {
@@ -278,7 +278,7 @@ pub fn compare_cheetah_with(dir: &Path, case: &TraceCase, config: CheetahConfig)
 }
 
 /// Replays every half-cheetah trace of the manifest.
-pub fn compare_all_cheetah(dir: &Path) -> CliResult<Vec<CheetahComparison>> {
+pub fn compare_all_cheetah(dir: &Path) -> Result<Vec<CheetahComparison>> {
     load_manifest(dir)?.iter().filter(|c| c.env == "half-cheetah").map(|c| compare_cheetah(dir, c)).collect()
 }
 

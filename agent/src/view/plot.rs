@@ -6,8 +6,8 @@
 //! band. Text is left to the SVG viewer's fonts (plotters' SVG backend without a font library), so no
 //! system font or C library is needed.
 
-use crate::csvio::{Table, write_atomic};
-use crate::error::{CliError, CliResult};
+use crate::io::csv::{Table, write_atomic};
+use crate::error::{Error, Result};
 use plotters::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -34,53 +34,53 @@ enum Metric {
 
 /// Reads `task` and `seed` from a run's `config.json` (only those two fields, so that a config written
 /// by another version of the program still plots).
-fn read_label(run: &Path) -> CliResult<(String, u64)> {
+fn read_label(run: &Path) -> Result<(String, u64)> {
     let file = run.join("config.json");
-    let text = std::fs::read_to_string(&file).map_err(|e| CliError::file(&file, None, format!("cannot read: {e}")))?;
+    let text = std::fs::read_to_string(&file).map_err(|e| Error::file(&file, None, format!("cannot read: {e}")))?;
     let value: serde_json::Value = serde_json::from_str(&text)
-        .map_err(|e| CliError::file(&file, Some(e.line() as u64), format!("bad config: {e}")))?;
+        .map_err(|e| Error::file(&file, Some(e.line() as u64), format!("bad config: {e}")))?;
     let task = value
         .get("task")
         .and_then(|t| t.as_str())
-        .ok_or_else(|| CliError::file(&file, None, "no \"task\" field"))?
+        .ok_or_else(|| Error::file(&file, None, "no \"task\" field"))?
         .to_string();
     let seed = value.get("seed").and_then(|s| s.as_u64()).unwrap_or(0);
     Ok((task, seed))
 }
 
 /// The finite `(x, y)` points of two columns.
-fn points(table: &Table, file: &Path, x: &str, y: &str) -> CliResult<Vec<(f64, f64)>> {
-    let xs = table.column(x).ok_or_else(|| CliError::file(file, Some(1), format!("no column '{x}'")))?;
-    let ys = table.column(y).ok_or_else(|| CliError::file(file, Some(1), format!("no column '{y}'")))?;
+fn points(table: &Table, file: &Path, x: &str, y: &str) -> Result<Vec<(f64, f64)>> {
+    let xs = table.column(x).ok_or_else(|| Error::file(file, Some(1), format!("no column '{x}'")))?;
+    let ys = table.column(y).ok_or_else(|| Error::file(file, Some(1), format!("no column '{y}'")))?;
     Ok(xs.into_iter().zip(ys).filter(|(x, y)| x.is_finite() && y.is_finite()).collect())
 }
 
 /// Reads one run folder: its label and both candidate curves (success per epoch, return per step).
-fn read_run(run: &Path) -> CliResult<(String, u64, Vec<(f64, f64)>, Vec<(f64, f64)>)> {
+fn read_run(run: &Path) -> Result<(String, u64, Vec<(f64, f64)>, Vec<(f64, f64)>)> {
     if !run.is_dir() {
-        return Err(CliError::file(run, None, "no such run folder"));
+        return Err(Error::file(run, None, "no such run folder"));
     }
     let (task, seed) = read_label(run)?;
     let file = run.join("progress.csv");
     if !file.is_file() {
-        return Err(CliError::file(&file, None, "missing: the run has not finished an epoch yet"));
+        return Err(Error::file(&file, None, "missing: the run has not finished an epoch yet"));
     }
     let table = Table::read(&file, true)?;
     if table.rows.is_empty() {
-        return Err(CliError::file(&file, None, "empty: the run has not finished an epoch yet"));
+        return Err(Error::file(&file, None, "empty: the run has not finished an epoch yet"));
     }
     let success = points(&table, &file, "epoch", "success_rate")?;
     let returns = points(&table, &file, "env_steps", "mean_return")?;
     if success.is_empty() && returns.is_empty() {
-        return Err(CliError::file(&file, None, "no success_rate or mean_return values"));
+        return Err(Error::file(&file, None, "no success_rate or mean_return values"));
     }
     Ok((task, seed, success, returns))
 }
 
 /// Reads every run and picks the metric: success rate when every run has one, return when none has.
-fn read_curves(runs: &[PathBuf]) -> CliResult<(Metric, Vec<RunCurve>)> {
+fn read_curves(runs: &[PathBuf]) -> Result<(Metric, Vec<RunCurve>)> {
     if runs.is_empty() {
-        return Err(CliError("plot: give at least one run folder".into()));
+        return Err(Error("plot: give at least one run folder".into()));
     }
     let mut read = Vec::new();
     for run in runs {
@@ -92,7 +92,7 @@ fn read_curves(runs: &[PathBuf]) -> CliResult<(Metric, Vec<RunCurve>)> {
     } else if with_success == 0 {
         Metric::Return
     } else {
-        return Err(CliError(
+        return Err(Error(
             "plot: some runs have a success rate (goal tasks) and some only a return (half-cheetah): plot them separately"
                 .into(),
         ));
@@ -138,12 +138,12 @@ const PALETTE: [(u8, u8, u8); 10] = [
     (23, 190, 207),
 ];
 
-fn plot_error(out: &Path, e: impl std::fmt::Display) -> CliError {
-    CliError::file(out, None, format!("cannot draw the plot: {e}"))
+fn plot_error(out: &Path, e: impl std::fmt::Display) -> Error {
+    Error::file(out, None, format!("cannot draw the plot: {e}"))
 }
 
 /// Renders the curves as SVG text.
-fn render_svg(metric: Metric, curves: &[RunCurve], out: &Path) -> CliResult<String> {
+fn render_svg(metric: Metric, curves: &[RunCurve], out: &Path) -> Result<String> {
     let mut tasks: BTreeMap<&str, Vec<&RunCurve>> = BTreeMap::new();
     for c in curves {
         tasks.entry(c.task.as_str()).or_default().push(c);
@@ -263,18 +263,18 @@ fn group_colour(tasks: &[&str], task: &str) -> RGBColor {
 
 /// Draws the learning curves of `runs` (run folders with `config.json` and `progress.csv`) to `out`,
 /// which must end in `.svg`. The file is written atomically.
-pub fn plot_runs(runs: &[PathBuf], out: &Path) -> CliResult<()> {
+pub fn plot_runs(runs: &[PathBuf], out: &Path) -> Result<()> {
     let ext = out.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
     match ext.as_deref() {
         Some("svg") => {}
         Some("png") => {
-            return Err(CliError::file(
+            return Err(Error::file(
                 out,
                 None,
                 "PNG output is not supported (it would need a font library): use --out FILE.svg, which any browser opens",
             ));
         }
-        _ => return Err(CliError::file(out, None, "the plot is written as SVG: the file name must end in .svg")),
+        _ => return Err(Error::file(out, None, "the plot is written as SVG: the file name must end in .svg")),
     }
     let (metric, curves) = read_curves(runs)?;
     let svg = render_svg(metric, &curves, out)?;

@@ -2,7 +2,7 @@
 //!
 //! Why hand-written: TD3 needs nothing but small dense ReLU networks (2 x 256 hidden), and no
 //! pure-Rust crate trains those fast on a CPU. candle 0.11 measured about 3x slower than PyTorch on
-//! one TD3 update (45 vs 148 updates/s, `shared/reference/anchors.md`) and its tree pulls in C++
+//! one TD3 update (45 vs 148 updates/s, measured on a 2-core Xeon in 2026) and its tree pulls in C++
 //! (tokenizers -> esaxx-rs), which breaks the "no C dependencies" rule. A dense layer's forward and
 //! backward are three matrix products, so this module is a thin layer over
 //! [`matrixmultiply::sgemm`] plus a few element-wise loops.
@@ -22,7 +22,7 @@
 //! many threads (clamped to 1..=4; unset means the number of physical cores). Products smaller than
 //! about `m*k + k*n < 32768` stay single-threaded whatever the setting. To choose the count, set the
 //! variable before the process starts (`MATMUL_NUM_THREADS=1 agent ...`) or call
-//! [`set_gemm_threads`] first thing in `main`, before any other thread exists. [`crate::td3::Td3`]
+//! [`set_gemm_threads`] first thing in `main`, before any other thread exists. [`crate::learn::td3::Td3`]
 //! has its own, coarser parallelism (the twin critics and the two halves of a batch run on two
 //! scoped threads); it turns that on only under `MATMUL_NUM_THREADS=1`, because two threads that
 //! both call a threaded sgemm queue on matrixmultiply's single helper thread.

@@ -3,11 +3,11 @@
 //! and the run's configuration as string metadata. Written atomically (temporary file, flush, rename), so
 //! the last good checkpoint survives a crash mid-write.
 
-use crate::csvio::write_atomic;
-use crate::error::{CliError, CliResult};
-use crate::normalizer::Normalizer;
+use crate::io::csv::write_atomic;
+use crate::error::{Error, Result};
+use crate::learn::normalizer::Normalizer;
 use crate::replay::StoredBuffer;
-use crate::td3::Td3;
+use crate::learn::td3::Td3;
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use std::collections::HashMap;
 use std::path::Path;
@@ -48,15 +48,15 @@ pub fn run_metadata(
 }
 
 /// Reads back what [`run_metadata`] wrote: the counters and the generator state.
-pub fn read_run_metadata(path: &Path, metadata: &Metadata) -> CliResult<(RunCounters, rand::rngs::Xoshiro256PlusPlus)> {
+pub fn read_run_metadata(path: &Path, metadata: &Metadata) -> Result<(RunCounters, rand::rngs::Xoshiro256PlusPlus)> {
     let counters = RunCounters {
         epoch: meta(path, metadata, "epoch")?,
         env_steps: meta(path, metadata, "env_steps")?,
         episodes: meta(path, metadata, "episodes")?,
         updates: meta(path, metadata, "updates")?,
     };
-    let rng = metadata.get("rng").ok_or_else(|| CliError::file(path, None, "checkpoint lacks 'rng'"))?;
-    let rng = serde_json::from_str(rng).map_err(|_| CliError::file(path, None, "checkpoint has a malformed 'rng'"))?;
+    let rng = metadata.get("rng").ok_or_else(|| Error::file(path, None, "checkpoint lacks 'rng'"))?;
+    let rng = serde_json::from_str(rng).map_err(|_| Error::file(path, None, "checkpoint has a malformed 'rng'"))?;
     Ok((counters, rng))
 }
 
@@ -78,7 +78,7 @@ pub struct AgentState<'a> {
 }
 
 /// Writes a checkpoint to `path` atomically.
-pub fn save(path: &Path, state: &AgentState, metadata: Metadata) -> CliResult<()> {
+pub fn save(path: &Path, state: &AgentState, metadata: Metadata) -> Result<()> {
     let mut tensors: Vec<(String, Dtype, Vec<usize>, Vec<u8>)> = Vec::new();
     for (name, shape, values) in state.td3.named_parameters() {
         tensors.push((name, Dtype::F32, shape, f32_bytes(values)));
@@ -119,37 +119,37 @@ pub fn save(path: &Path, state: &AgentState, metadata: Metadata) -> CliResult<()
         })
         .collect();
     let bytes = safetensors::serialize(views, Some(metadata))
-        .map_err(|e| CliError::file(path, None, format!("cannot serialise checkpoint: {e}")))?;
+        .map_err(|e| Error::file(path, None, format!("cannot serialise checkpoint: {e}")))?;
     write_atomic(path, &bytes)
 }
 
-fn read_f32(path: &Path, view: &TensorView, name: &str) -> CliResult<Vec<f32>> {
+fn read_f32(path: &Path, view: &TensorView, name: &str) -> Result<Vec<f32>> {
     if view.dtype() != Dtype::F32 {
-        return Err(CliError::file(path, None, format!("tensor '{name}' must be F32, found {:?}", view.dtype())));
+        return Err(Error::file(path, None, format!("tensor '{name}' must be F32, found {:?}", view.dtype())));
     }
     Ok(view.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
 }
 
-fn read_f64(path: &Path, view: &TensorView, name: &str) -> CliResult<Vec<f64>> {
+fn read_f64(path: &Path, view: &TensorView, name: &str) -> Result<Vec<f64>> {
     if view.dtype() != Dtype::F64 {
-        return Err(CliError::file(path, None, format!("tensor '{name}' must be F64, found {:?}", view.dtype())));
+        return Err(Error::file(path, None, format!("tensor '{name}' must be F64, found {:?}", view.dtype())));
     }
     Ok(view.data().chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect())
 }
 
 /// A metadata value parsed as `T`, naming the checkpoint and key when missing or malformed.
-pub fn meta<T: std::str::FromStr>(path: &Path, metadata: &Metadata, key: &str) -> CliResult<T> {
+pub fn meta<T: std::str::FromStr>(path: &Path, metadata: &Metadata, key: &str) -> Result<T> {
     metadata
         .get(key)
-        .ok_or_else(|| CliError::file(path, None, format!("checkpoint lacks '{key}'")))?
+        .ok_or_else(|| Error::file(path, None, format!("checkpoint lacks '{key}'")))?
         .parse()
-        .map_err(|_| CliError::file(path, None, format!("checkpoint has a malformed '{key}'")))
+        .map_err(|_| Error::file(path, None, format!("checkpoint has a malformed '{key}'")))
 }
 
 /// The tensors and string metadata of a safetensors file's bytes.
-fn parse<'a>(path: &Path, bytes: &'a [u8]) -> CliResult<(SafeTensors<'a>, Metadata)> {
+fn parse<'a>(path: &Path, bytes: &'a [u8]) -> Result<(SafeTensors<'a>, Metadata)> {
     let invalid =
-        |e: safetensors::SafeTensorError| CliError::file(path, None, format!("not a valid safetensors file: {e}"));
+        |e: safetensors::SafeTensorError| Error::file(path, None, format!("not a valid safetensors file: {e}"));
     let tensors = SafeTensors::deserialize(bytes).map_err(invalid)?;
     let (_, header) = SafeTensors::read_metadata(bytes).map_err(invalid)?;
     Ok((tensors, header.metadata().clone().unwrap_or_default()))
@@ -157,25 +157,25 @@ fn parse<'a>(path: &Path, bytes: &'a [u8]) -> CliResult<(SafeTensors<'a>, Metada
 
 /// Reads a checkpoint into `td3` and the named normalisers (built with the run's configuration, so
 /// shapes are checked); returns the metadata.
-pub fn load(path: &Path, td3: &mut Td3, normalizers: &mut [(&'static str, &mut Normalizer)]) -> CliResult<Metadata> {
-    let bytes = std::fs::read(path).map_err(|e| CliError::file(path, None, format!("cannot read checkpoint: {e}")))?;
+pub fn load(path: &Path, td3: &mut Td3, normalizers: &mut [(&'static str, &mut Normalizer)]) -> Result<Metadata> {
+    let bytes = std::fs::read(path).map_err(|e| Error::file(path, None, format!("cannot read checkpoint: {e}")))?;
     let (tensors, metadata) = parse(path, &bytes)?;
     let tensor = |name: &str| {
-        tensors.tensor(name).map_err(|_| CliError::file(path, None, format!("checkpoint lacks tensor '{name}'")))
+        tensors.tensor(name).map_err(|_| Error::file(path, None, format!("checkpoint lacks tensor '{name}'")))
     };
     let names: Vec<(String, Vec<usize>)> =
         td3.named_parameters().into_iter().map(|(name, shape, _)| (name, shape)).collect();
     for (name, shape) in names {
         let view = tensor(&name)?;
         if view.shape() != shape.as_slice() {
-            return Err(CliError::file(
+            return Err(Error::file(
                 path,
                 None,
                 format!("tensor '{name}' has shape {:?}, this run needs {:?}", view.shape(), shape),
             ));
         }
         let values = read_f32(path, &view, &name)?;
-        td3.load_parameter(&name, &shape, &values).map_err(|e| CliError::file(path, None, e.0))?;
+        td3.load_parameter(&name, &shape, &values).map_err(|e| Error::file(path, None, e.0))?;
     }
     td3.total_it = meta(path, &metadata, "total_it")?;
     for name in ["actor", "critic1", "critic2"] {
@@ -187,14 +187,14 @@ pub fn load(path: &Path, td3: &mut Td3, normalizers: &mut [(&'static str, &mut N
             "critic1" => &mut td3.critic1_opt,
             _ => &mut td3.critic2_opt,
         };
-        opt.set_state(&m, &v, step).map_err(|e| CliError::file(path, None, format!("adam.{name}: {}", e.0)))?;
+        opt.set_state(&m, &v, step).map_err(|e| Error::file(path, None, format!("adam.{name}: {}", e.0)))?;
     }
     for (name, norm) in normalizers.iter_mut() {
         let sum = read_f64(path, &tensor(&format!("norm.{name}.sum"))?, name)?;
         let sum_sq = read_f64(path, &tensor(&format!("norm.{name}.sum_sq"))?, name)?;
         let count: f64 = meta(path, &metadata, &format!("norm.{name}.count"))?;
         if !norm.set_sums(&sum, &sum_sq, count) {
-            return Err(CliError::file(path, None, format!("normaliser '{name}' does not fit this task")));
+            return Err(Error::file(path, None, format!("normaliser '{name}' does not fit this task")));
         }
     }
     Ok(metadata)
@@ -207,7 +207,7 @@ pub fn save_run(
     state: &AgentState,
     metadata: Metadata,
     buffer: Option<&impl StoredBuffer>,
-) -> CliResult<()> {
+) -> Result<()> {
     if let Some(buffer) = buffer {
         save_buffer(&dir.join(BUFFER_FILE), buffer)?;
     }
@@ -218,7 +218,7 @@ pub fn save_run(
 pub const BUFFER_FILE: &str = "replay_buffer.safetensors";
 
 /// Writes a replay buffer atomically.
-pub fn save_buffer(path: &Path, buffer: &impl StoredBuffer) -> CliResult<()> {
+pub fn save_buffer(path: &Path, buffer: &impl StoredBuffer) -> Result<()> {
     let (arrays, len, next) = buffer.arrays();
     let bytes: Vec<(String, Vec<u8>)> = arrays.iter().map(|(n, v)| (n.to_string(), f32_bytes(v))).collect();
     let views: Vec<(String, TensorView)> = bytes
@@ -227,24 +227,24 @@ pub fn save_buffer(path: &Path, buffer: &impl StoredBuffer) -> CliResult<()> {
         .collect();
     let metadata = HashMap::from([("len".to_string(), len.to_string()), ("next".to_string(), next.to_string())]);
     let out = safetensors::serialize(views, Some(metadata))
-        .map_err(|e| CliError::file(path, None, format!("cannot serialise replay buffer: {e}")))?;
+        .map_err(|e| Error::file(path, None, format!("cannot serialise replay buffer: {e}")))?;
     write_atomic(path, &out)
 }
 
 /// Reads a replay buffer written by [`save_buffer`] into `buffer` (built with the run's configuration).
-pub fn load_buffer<B: StoredBuffer>(path: &Path, buffer: &mut B) -> CliResult<()> {
+pub fn load_buffer<B: StoredBuffer>(path: &Path, buffer: &mut B) -> Result<()> {
     let bytes =
-        std::fs::read(path).map_err(|e| CliError::file(path, None, format!("cannot read replay buffer: {e}")))?;
+        std::fs::read(path).map_err(|e| Error::file(path, None, format!("cannot read replay buffer: {e}")))?;
     let (tensors, metadata) = parse(path, &bytes)?;
     let len: usize = meta(path, &metadata, "len")?;
     let next: usize = meta(path, &metadata, "next")?;
     let mut arrays = Vec::new();
     for &name in B::ARRAYS {
         let view =
-            tensors.tensor(name).map_err(|_| CliError::file(path, None, format!("replay buffer lacks '{name}'")))?;
+            tensors.tensor(name).map_err(|_| Error::file(path, None, format!("replay buffer lacks '{name}'")))?;
         arrays.push((name, read_f32(path, &view, name)?));
     }
-    buffer.restore(arrays, len, next).map_err(|e| CliError::file(path, None, e))
+    buffer.restore(arrays, len, next).map_err(|e| Error::file(path, None, e))
 }
 
 #[cfg(test)]

@@ -11,17 +11,17 @@
 //! # Parallelism
 //! The batch is always processed as two row halves (targets and the actor step) and the two
 //! critics as two independent jobs; [`Td3::set_threads`] only decides whether the two halves/jobs
-//! run in parallel on the current rayon pool ([`crate::parallel`]) or one after the other. The arithmetic is the same either way, so
+//! run in parallel on the current rayon pool ([`crate::train::parallel`]) or one after the other. The arithmetic is the same either way, so
 //! results are bitwise identical for any thread count.
 //!
 //! Two levels of threading exist and should not be stacked: this coarse split, and
-//! matrixmultiply's own split of each large product (`MATMUL_NUM_THREADS`, see [`crate::nn`]).
+//! matrixmultiply's own split of each large product (`MATMUL_NUM_THREADS`, see [`crate::learn::nn`]).
 //! Two threads that both call a threaded sgemm queue on its one helper thread (measured: slower
 //! than either alone). So [`Td3::new`] picks 2 threads only when `MATMUL_NUM_THREADS=1`, else 1
 //! (and sgemm splits the products itself when the variable is unset or > 1).
 
-use crate::nn::{Activation, Adam, Mlp, NnError, Workspace};
-use crate::parallel;
+use crate::learn::nn::{Activation, Adam, Mlp, NnError, Workspace};
+use crate::train::parallel;
 use rand::{Rng, RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};

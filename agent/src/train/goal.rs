@@ -6,20 +6,20 @@
 //! Episodes are collected `envs` at a time in lockstep, so one forward pass computes every
 //! environment's action and the physics of the environments runs on all threads.
 
-use crate::checkpoint::{self, AgentState};
+use crate::io::checkpoint::{self, AgentState};
 use crate::config::TrainConfig;
-use crate::error::{CliError, CliResult};
-use crate::expert::grasp_start;
-use crate::normalizer::Normalizer;
-use crate::parallel;
+use crate::error::{Error, Result};
+use crate::check::expert::grasp_start;
+use crate::learn::normalizer::Normalizer;
+use crate::train::parallel;
 use crate::replay::{Episode, GOAL_DIM, GoalBatch, HerBuffer};
-use crate::run::{Progress, RunDir, UpdateTotals, weights_finite};
-use crate::td3::{Batch, Td3};
+use crate::io::run_dir::{Progress, RunDir, UpdateTotals, weights_finite};
+use crate::learn::td3::{Batch, Td3};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use sim::{Env, FetchEnv, GoalObservation, TaskKind};
-use std::sync::atomic::{AtomicBool, Ordering};
+use crate::train::StopSignal;
 use std::time::Instant;
 
 /// The trained policy: TD3's actor behind the observation and goal normalisers.
@@ -85,13 +85,10 @@ impl GoalAgent {
     }
 
     /// Loads a checkpoint written by [`GoalAgent::state`].
-    pub fn load(&mut self, path: &std::path::Path) -> CliResult<checkpoint::Metadata> {
+    pub fn load(&mut self, path: &std::path::Path) -> Result<checkpoint::Metadata> {
         checkpoint::load(path, &mut self.td3, &mut [("obs", &mut self.obs_norm), ("goal", &mut self.goal_norm)])
     }
 }
-
-/// Set by Ctrl-C: training stops at the next episode boundary, saves and exits cleanly.
-pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
 /// Evaluation seeds are disjoint from training seeds and the same every epoch, so epochs compare.
 const EVAL_SEED_BASE: u64 = 1 << 40;
@@ -287,8 +284,8 @@ fn episode_seed(seed: u64, index: u64) -> u64 {
 
 impl HerTrainer {
     /// A fresh run.
-    pub fn new(config: TrainConfig) -> CliResult<Self> {
-        let kind: TaskKind = config.task.parse().map_err(CliError)?;
+    pub fn new(config: TrainConfig) -> Result<Self> {
+        let kind: TaskKind = config.task.parse().map_err(Error)?;
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(config.seed);
         let probe = FetchEnv::new(kind);
         let (obs_dim, action_dim, horizon) = (probe.observation_dim(), probe.action_dim(), probe.max_episode_steps());
@@ -453,7 +450,7 @@ impl HerTrainer {
     }
 
     /// Writes the replay buffer (with `save_buffer`) and then the checkpoint.
-    fn save(&mut self, run: &RunDir, wall: f64) -> CliResult<()> {
+    fn save(&mut self, run: &RunDir, wall: f64) -> Result<()> {
         let checkpoint_start = Instant::now();
         let buffer = self.config.save_buffer.then_some(&self.buffer);
         checkpoint::save_run(run.path(), &self.agent.state(), self.metadata(wall), buffer)?;
@@ -463,7 +460,7 @@ impl HerTrainer {
 
     /// Ctrl-C: checkpoints the unfinished epoch where it stands, so `--resume` continues from this
     /// cycle, unless the weights went non-finite (then the last good checkpoint stays).
-    fn save_interrupted(&mut self, run: &RunDir, progress: &Progress, wall: f64) -> CliResult<()> {
+    fn save_interrupted(&mut self, run: &RunDir, progress: &Progress, wall: f64) -> Result<()> {
         if !(self.epoch_totals.finite() && weights_finite(&self.agent.td3)) {
             progress.message("interrupted with non-finite weights: the last good checkpoint is kept");
             return Ok(());
@@ -485,7 +482,7 @@ impl HerTrainer {
     }
 
     /// Trains from the current position to `config.epochs`, logging to `run` after each epoch.
-    pub fn train(&mut self, run: &RunDir, progress: &mut Progress) -> CliResult<()> {
+    pub fn train(&mut self, run: &RunDir, progress: &mut Progress, stop: &StopSignal) -> Result<()> {
         let mut sample = GoalBatch::default();
         let mut batch = Batch::new(self.config.batch_size, self.agent.obs_dim + GOAL_DIM, 4);
         let mut inputs = Vec::new();
@@ -504,7 +501,7 @@ impl HerTrainer {
                 if self.epoch_collects.is_multiple_of(collects_per_cycle) {
                     progress.tick(self.epoch, self.epoch_collects / collects_per_cycle);
                 }
-                if INTERRUPTED.load(Ordering::SeqCst) {
+                if stop.is_stopped() {
                     return self.save_interrupted(run, progress, wall_now());
                 }
             }
@@ -519,7 +516,7 @@ impl HerTrainer {
             self.epoch_collects = 0;
             let row = totals.progress_row(self.epoch, self.env_steps, self.updates, success, mean_return, wall);
             if !(totals.finite() && weights_finite(&self.agent.td3)) {
-                return Err(CliError(format!(
+                return Err(Error(format!(
                     "training diverged in epoch {} (non-finite loss or weights); the checkpoint of epoch {} is kept",
                     self.epoch,
                     self.epoch - 1
@@ -541,7 +538,7 @@ impl HerTrainer {
 
     /// Restores a run from its checkpoint (weights, optimisers, normalisers, counters, generator) and,
     /// with `save_buffer`, its replay buffer; otherwise the buffer starts empty.
-    pub fn restore(&mut self, path: &std::path::Path) -> CliResult<()> {
+    pub fn restore(&mut self, path: &std::path::Path) -> Result<()> {
         let metadata = self.agent.load(path)?;
         let (counters, rng) = checkpoint::read_run_metadata(path, &metadata)?;
         let checkpoint::RunCounters { epoch, env_steps, episodes, updates } = counters;
@@ -553,10 +550,10 @@ impl HerTrainer {
             self.epoch_unstable = checkpoint::meta(path, &metadata, "epoch_unstable")?;
             let totals = metadata.get("epoch_totals").map(String::as_str).unwrap_or("");
             self.epoch_totals = serde_json::from_str(totals)
-                .map_err(|_| CliError::file(path, None, "checkpoint has a malformed 'epoch_totals'"))?;
+                .map_err(|_| Error::file(path, None, "checkpoint has a malformed 'epoch_totals'"))?;
             self.wall_at_checkpoint = Some(checkpoint::meta(path, &metadata, "wall_s")?);
             if self.epoch_collects > self.config.cycles_per_epoch * self.collects_per_cycle() {
-                return Err(CliError::file(path, None, "checkpoint's position lies past the end of its epoch"));
+                return Err(Error::file(path, None, "checkpoint's position lies past the end of its epoch"));
             }
         }
         let buffer = path.with_file_name(checkpoint::BUFFER_FILE);

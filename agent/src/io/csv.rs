@@ -4,7 +4,7 @@
 //! Writes are atomic: rows go to a temporary file beside the target, which is flushed and renamed, so a
 //! failed or interrupted command never leaves a half-written file.
 
-use crate::error::{CliError, CliResult};
+use crate::error::{Error, Result};
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -37,32 +37,32 @@ impl Table {
 
     /// Reads a CSV file of numbers. Every row must have the header's length and hold finite numbers
     /// (empty cells read as NaN only where `allow_empty`).
-    pub fn read(path: &Path, allow_empty: bool) -> CliResult<Table> {
-        let text = fs::read_to_string(path).map_err(|e| CliError::file(path, None, format!("cannot read: {e}")))?;
+    pub fn read(path: &Path, allow_empty: bool) -> Result<Table> {
+        let text = fs::read_to_string(path).map_err(|e| Error::file(path, None, format!("cannot read: {e}")))?;
         Self::parse(path, &text, allow_empty)
     }
 
     /// [`Table::read`] on text already in memory; `path` names it in errors.
-    pub fn parse(path: &Path, text: &str, allow_empty: bool) -> CliResult<Table> {
+    pub fn parse(path: &Path, text: &str, allow_empty: bool) -> Result<Table> {
         let mut reader = csv::ReaderBuilder::new().has_headers(true).flexible(true).from_reader(text.as_bytes());
         let columns: Vec<String> = reader
             .headers()
-            .map_err(|e| CliError::file(path, Some(1), format!("bad header: {e}")))?
+            .map_err(|e| Error::file(path, Some(1), format!("bad header: {e}")))?
             .iter()
             .map(|c| c.trim().to_string())
             .collect();
         if columns.is_empty() || columns.iter().all(|c| c.is_empty()) {
-            return Err(CliError::file(path, Some(1), "missing header"));
+            return Err(Error::file(path, Some(1), "missing header"));
         }
         let mut rows = Vec::new();
         for record in reader.records() {
             let record = record.map_err(|e| {
                 let line = e.position().map(|p| p.line());
-                CliError::file(path, line, format!("unreadable row: {e}"))
+                Error::file(path, line, format!("unreadable row: {e}"))
             })?;
             let line = record.position().map(|p| p.line());
             if record.len() != columns.len() {
-                return Err(CliError::file(
+                return Err(Error::file(
                     path,
                     line,
                     format!("expected {} columns, found {}", columns.len(), record.len()),
@@ -77,9 +77,9 @@ impl Table {
                 }
                 let value: f64 = cell
                     .parse()
-                    .map_err(|_| CliError::file(path, line, format!("column '{name}': '{cell}' is not a number")))?;
+                    .map_err(|_| Error::file(path, line, format!("column '{name}': '{cell}' is not a number")))?;
                 if !value.is_finite() {
-                    return Err(CliError::file(
+                    return Err(Error::file(
                         path,
                         line,
                         format!("column '{name}': '{cell}' is not a finite number"),
@@ -103,7 +103,7 @@ impl Table {
     }
 
     /// Writes the table atomically (see the module docs).
-    pub fn write(&self, path: &Path) -> CliResult<()> {
+    pub fn write(&self, path: &Path) -> Result<()> {
         write_atomic(path, self.to_csv().as_bytes())
     }
 }
@@ -137,7 +137,7 @@ fn temporary_for(path: &Path) -> PathBuf {
 }
 
 /// Writes `bytes` to `path` through a flushed temporary file and a rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> CliResult<()> {
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = temporary_for(path);
     let result = (|| {
         let mut file = fs::File::create(&tmp)?;
@@ -147,13 +147,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> CliResult<()> {
     })();
     result.map_err(|e| {
         let _ = fs::remove_file(&tmp);
-        CliError::file(path, None, format!("cannot write: {e}"))
+        Error::file(path, None, format!("cannot write: {e}"))
     })
 }
 
 /// Appends one complete row to a CSV file (creating it with `header` if absent), in a single write that
 /// is flushed before returning, so a crash leaves either the whole row or none of it.
-pub fn append_row(path: &Path, header: &[&str], row: &[f64]) -> CliResult<()> {
+pub fn append_row(path: &Path, header: &[&str], row: &[f64]) -> Result<()> {
     let exists = path.exists();
     let mut text = String::new();
     if !exists {
@@ -166,22 +166,22 @@ pub fn append_row(path: &Path, header: &[&str], row: &[f64]) -> CliResult<()> {
         file.write_all(text.as_bytes())?;
         file.sync_data()
     })();
-    result.map_err(|e| CliError::file(path, None, format!("cannot append: {e}")))
+    result.map_err(|e| Error::file(path, None, format!("cannot append: {e}")))
 }
 
 /// Reads an actions file: header `a0,...,a{dim-1}`, one row per step, finite numbers.
-pub fn read_actions(path: &Path, dim: usize) -> CliResult<Vec<Vec<f32>>> {
+pub fn read_actions(path: &Path, dim: usize) -> Result<Vec<Vec<f32>>> {
     let table = Table::read(path, false)?;
     let expected: Vec<String> = (0..dim).map(|i| format!("a{i}")).collect();
     if table.columns != expected {
-        return Err(CliError::file(
+        return Err(Error::file(
             path,
             Some(1),
             format!("header must be '{}', found '{}'", expected.join(","), table.columns.join(",")),
         ));
     }
     if table.rows.is_empty() {
-        return Err(CliError::file(path, None, "no actions (the file has only a header)"));
+        return Err(Error::file(path, None, "no actions (the file has only a header)"));
     }
     Ok(table.rows.iter().map(|r| r.iter().map(|v| *v as f32).collect()).collect())
 }
@@ -190,12 +190,12 @@ pub fn read_actions(path: &Path, dim: usize) -> CliResult<Vec<Vec<f32>>> {
 mod tests {
     use super::*;
 
-    fn parse_actions(text: &str) -> CliResult<Vec<Vec<f32>>> {
+    fn parse_actions(text: &str) -> Result<Vec<Vec<f32>>> {
         let dir = std::env::temp_dir().join(format!("csvio-{}-{}", std::process::id(), text.len()));
         fs::create_dir_all(&dir).unwrap();
         let path = dir.join("A.csv");
         fs::write(&path, text).unwrap();
-        let result = read_actions(&path, 4).map_err(|e| CliError(e.0.replace(&path.display().to_string(), "A.csv")));
+        let result = read_actions(&path, 4).map_err(|e| Error(e.0.replace(&path.display().to_string(), "A.csv")));
         fs::remove_dir_all(&dir).unwrap();
         result
     }

@@ -3,17 +3,16 @@
 //! and every `eval_every` steps an evaluation of the deterministic policy over `eval_episodes` episodes.
 //! Observations are fed raw, as in sfujim/TD3.
 
-use crate::checkpoint::{self, AgentState};
+use crate::io::checkpoint::{self, AgentState};
 use crate::config::TrainConfig;
-use crate::error::{CliError, CliResult};
+use crate::error::{Error, Result};
 use crate::replay::TransitionBuffer;
-use crate::run::{Progress, RunDir, UpdateTotals, weights_finite};
-use crate::td3::{Batch, Td3};
+use crate::io::run_dir::{Progress, RunDir, UpdateTotals, weights_finite};
+use crate::learn::td3::{Batch, Td3};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use sim::Env;
-use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 /// Evaluation episodes use seeds from here on, disjoint from training.
@@ -119,7 +118,7 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
     /// The environment is not in the checkpoint: a checkpoint taken on an episode boundary (the
     /// default, `eval_every` a multiple of the 1,000-step episode) continues exactly; one taken
     /// mid-episode restarts that episode from its reset.
-    pub fn restore(&mut self, path: &std::path::Path) -> CliResult<()> {
+    pub fn restore(&mut self, path: &std::path::Path) -> Result<()> {
         let metadata = checkpoint::load(path, &mut self.td3, &mut [])?;
         let (counters, rng) = checkpoint::read_run_metadata(path, &metadata)?;
         let checkpoint::RunCounters { epoch, env_steps, episodes, updates } = counters;
@@ -136,7 +135,7 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
     }
 
     /// Trains to `config.steps` environment steps.
-    pub fn train(&mut self, run: &RunDir, progress: &mut Progress) -> CliResult<()> {
+    pub fn train(&mut self, run: &RunDir, progress: &mut Progress, stop: &super::StopSignal) -> Result<()> {
         let action_dim = self.env.action_dim();
         let obs_dim = self.env.observation_dim();
         let max_action = self.config.td3.max_action;
@@ -179,7 +178,7 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
                 let row =
                     totals.progress_row(self.evaluations, self.env_steps, self.updates, f64::NAN, mean_return, wall);
                 if !(totals.finite() && weights_finite(&self.td3)) {
-                    return Err(CliError(format!(
+                    return Err(Error(format!(
                         "training diverged before evaluation {} (non-finite loss or weights); the last checkpoint is kept",
                         self.evaluations
                     )));
@@ -196,7 +195,7 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
                 progress.tick(self.evaluations, 0);
                 totals = UpdateTotals::default();
             }
-            if crate::her::INTERRUPTED.load(Ordering::SeqCst) {
+            if stop.is_stopped() {
                 // The environment's mid-episode state is not checkpointed (see `restore`).
                 progress.message("interrupted: the last evaluation's checkpoint is kept");
                 return Ok(());

@@ -2,8 +2,8 @@
 //! cross-check compares. A trace is a [`Table`] with one row for the state after reset (`t = 0`) and one
 //! after each step.
 
-use crate::csvio::Table;
-use crate::error::{CliError, CliResult};
+use crate::io::csv::Table;
+use crate::error::{Error, Result};
 use sim::{Env, FetchEnv, GoalEnv, GoalObservation, HalfCheetahEnv};
 
 /// The columns of a Fetch trace: `t,obs_0..,ag_0..2,dg_0..2,reward,success`, then, where the arm is
@@ -63,7 +63,7 @@ pub fn rollout_fetch(
     object_xy: Option<[f32; 2]>,
     goal: Option<[f32; 3]>,
     actions: &[Vec<f32>],
-) -> CliResult<Table> {
+) -> Result<Table> {
     let obs = env.reset_to(Some(seed), object_xy, goal)?;
     let mut table = Table::new(fetch_trace_columns(env));
     table.rows.push(fetch_row(env, 0, &obs));
@@ -98,10 +98,10 @@ pub fn rollout_cheetah(
     seed: u64,
     reset_noise: bool,
     actions: &[Vec<f32>],
-) -> CliResult<Table> {
+) -> Result<Table> {
     let dim = env.action_dim();
     if let Some((i, a)) = actions.iter().enumerate().find(|(_, a)| a.len() != dim) {
-        return Err(CliError(format!("action row {} has {} values; the half-cheetah takes {dim}", i + 1, a.len())));
+        return Err(Error(format!("action row {} has {} values; the half-cheetah takes {dim}", i + 1, a.len())));
     }
     let obs = env.reset_to(seed, reset_noise);
     let mut table = Table::new(cheetah_trace_columns(env.observation_dim()));
