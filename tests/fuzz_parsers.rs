@@ -7,12 +7,12 @@
 //! `FUZZ_SECONDS=600 cargo test --test fuzz_parsers -- --ignored --nocapture fuzz_session`
 //! (`FUZZ_TARGETS=csv,urdf` picks targets).
 
-use agent::io::checkpoint::{self, AgentState};
 use agent::config::TrainConfig;
+use agent::io::checkpoint::{self, AgentState};
 use agent::io::csv::{Table, read_actions};
 use agent::learn::normalizer::Normalizer;
-use agent::replay::{Episode, HerBuffer};
 use agent::learn::td3::{Td3, Td3Config};
+use agent::replay::{Episode, HerBuffer};
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use proptest::test_runner::TestRunner;

@@ -4,8 +4,8 @@
 
 use agent::config::TrainConfig;
 use agent::io::csv::Table;
-use agent::train::goal::HerTrainer;
 use agent::io::run_dir::{PROGRESS_FILE, Progress, RunDir};
+use agent::train::goal::HerTrainer;
 use std::path::PathBuf;
 
 /// A training run small enough for a test: `envs` episodes per cycle, one hidden width for both layers.

@@ -2,8 +2,8 @@
 //! The headless-browser check is `#[ignore]`d: it needs chromium (see tools/browser_check/check.sh).
 
 use agent::io::csv::Table;
-use agent::view::plot::plot_runs;
 use agent::view::html::{replay_from_fetch_trace, replay_html, write_replay_html};
+use agent::view::plot::plot_runs;
 use sim::TaskKind;
 use std::path::{Path, PathBuf};
 

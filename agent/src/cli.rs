@@ -1,10 +1,10 @@
 //! Argument parsing (clap) and the dispatch of every `agent` subcommand.
 
-use crate::config::TrainConfig;
-use crate::io::csv::{Table, read_actions};
-use crate::error::{Error, Result};
 use crate::check::expert::{PickPlaceExpert, PushExpert, run_episode};
 use crate::check::rollout::rollout_fetch;
+use crate::config::TrainConfig;
+use crate::error::{Error, Result};
+use crate::io::csv::{Table, read_actions};
 use crate::io::run_dir::{Progress, RunDir, read_config};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use rand::rngs::Xoshiro256PlusPlus;
@@ -576,18 +576,16 @@ fn eval(args: EvalArgs) -> Result<()> {
     if config.task == "half-cheetah" {
         let env = HalfCheetahEnv::new();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
-        let mut td3 = crate::learn::td3::Td3::new(env.observation_dim(), env.action_dim(), config.td3.clone(), &mut rng);
+        let mut td3 =
+            crate::learn::td3::Td3::new(env.observation_dim(), env.action_dim(), config.td3.clone(), &mut rng);
         crate::io::checkpoint::load(&checkpoint, &mut td3, &mut [])?;
         let mean_return = crate::train::flat::evaluate(&td3, &HalfCheetahEnv::new, args.episodes as usize, args.seed);
         println!("episodes: {}", args.episodes);
         println!("mean_return: {mean_return:.3}");
         return Ok(());
     }
-    let kind: TaskKind = config.task.parse().map_err(|e: String| Error::file(&args.run, None, e))?;
+    let (agent, kind) = crate::train::goal::GoalAgent::from_run_dir(&args.run)?;
     let probe = FetchEnv::new(kind);
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
-    let mut agent = crate::train::goal::GoalAgent::new(&config, probe.observation_dim(), probe.action_dim(), &mut rng);
-    agent.load(&checkpoint)?;
     let threads = all_cores();
     let evaluation = crate::train::parallel::install(threads, || {
         crate::train::goal::evaluate(&agent, kind, args.episodes as usize, threads, args.seed)
@@ -843,10 +841,12 @@ fn replay(args: ReplayArgs) -> Result<()> {
             }
             let mut env = FetchEnv::new(kind);
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
-            let mut agent = crate::train::goal::GoalAgent::new(&config, env.observation_dim(), env.action_dim(), &mut rng);
+            let mut agent =
+                crate::train::goal::GoalAgent::new(&config, env.observation_dim(), env.action_dim(), &mut rng);
             agent.load(&checkpoint)?;
             let seeds: Vec<u64> = (0..args.episodes).map(|i| args.seed + i).collect();
-            let table = crate::check::rollout::rollout_policy(&mut env, &seeds, |obs| agent.act(std::slice::from_ref(obs)));
+            let table =
+                crate::check::rollout::rollout_policy(&mut env, &seeds, |obs| agent.act(std::slice::from_ref(obs)));
             replay_from_fetch_trace(&table, run, kind)?
         }
         (None, Some(trace)) => {

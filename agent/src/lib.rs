@@ -12,6 +12,8 @@
 //! | [`check`] | rollouts, the MuJoCo cross-check, the scripted experts |
 //! | [`cli`] | the `agent` command line (used by the binary only) |
 
+#![warn(missing_docs)]
+
 pub mod check;
 pub mod cli;
 pub mod config;

@@ -1,6 +1,8 @@
 //! The robots and scenes of this project as URDF, embedded in the binary so that every command runs
 //! from any folder. See `robots/README.md` for where each model comes from.
 
+#![warn(missing_docs)]
+
 /// The Fetch mobile manipulator's arm and parallel gripper, transcribed from gymnasium-robotics'
 /// `fetch/robot.xml`: link frames, joint axes, limits, damping, masses and inertias as there; collision
 /// shapes are the convex hulls of that model's collision meshes ([`FETCH_MESHES`]; the fingers are boxes

@@ -5,6 +5,8 @@
 //! [`GoalEnv::compute_rewards`] scores relabelled goals in batches for Hindsight Experience Replay.
 //! No neural network code lives here.
 
+#![warn(missing_docs)]
+
 pub mod arm;
 pub mod cheetah;
 pub mod env;

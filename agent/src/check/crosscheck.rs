@@ -2,9 +2,9 @@
 //! from the same start state with the same actions, and the trajectories compared. `agent crosscheck`
 //! prints the table the README shows; `tests/mujoco_crosscheck.rs` holds the thresholds.
 
-use crate::io::csv::{Table, read_actions};
-use crate::error::{Error, Result};
 use crate::check::rollout::{rollout_cheetah, rollout_fetch};
+use crate::error::{Error, Result};
+use crate::io::csv::{Table, read_actions};
 use serde::Deserialize;
 use sim::{CheetahConfig, Env, FetchEnv, HalfCheetahEnv, PhysicsModel, TaskKind};
 use std::path::Path;

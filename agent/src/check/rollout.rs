@@ -2,8 +2,8 @@
 //! cross-check compares. A trace is a [`Table`] with one row for the state after reset (`t = 0`) and one
 //! after each step.
 
-use crate::io::csv::Table;
 use crate::error::{Error, Result};
+use crate::io::csv::Table;
 use sim::{Env, FetchEnv, GoalEnv, GoalObservation, HalfCheetahEnv};
 
 /// The columns of a Fetch trace: `t,obs_0..,ag_0..2,dg_0..2,reward,success`, then, where the arm is
@@ -93,12 +93,7 @@ fn cheetah_row(t: usize, obs: &[f32], reward: f32, x: f32) -> Vec<f64> {
 
 /// Resets `env` from `seed` (without `reset_noise`: MuJoCo's `init_qpos`/`init_qvel` exactly) and replays
 /// `actions`; row 0 is the reset state with reward 0, as in the MuJoCo traces.
-pub fn rollout_cheetah(
-    env: &mut HalfCheetahEnv,
-    seed: u64,
-    reset_noise: bool,
-    actions: &[Vec<f32>],
-) -> Result<Table> {
+pub fn rollout_cheetah(env: &mut HalfCheetahEnv, seed: u64, reset_noise: bool, actions: &[Vec<f32>]) -> Result<Table> {
     let dim = env.action_dim();
     if let Some((i, a)) = actions.iter().enumerate().find(|(_, a)| a.len() != dim) {
         return Err(Error(format!("action row {} has {} values; the half-cheetah takes {dim}", i + 1, a.len())));

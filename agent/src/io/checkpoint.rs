@@ -3,11 +3,11 @@
 //! and the run's configuration as string metadata. Written atomically (temporary file, flush, rename), so
 //! the last good checkpoint survives a crash mid-write.
 
-use crate::io::csv::write_atomic;
 use crate::error::{Error, Result};
+use crate::io::csv::write_atomic;
 use crate::learn::normalizer::Normalizer;
-use crate::replay::StoredBuffer;
 use crate::learn::td3::Td3;
+use crate::replay::StoredBuffer;
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use std::collections::HashMap;
 use std::path::Path;
@@ -202,12 +202,7 @@ pub fn load(path: &Path, td3: &mut Td3, normalizers: &mut [(&'static str, &mut N
 
 /// Writes a run's checkpoint into `dir`, and first, when `buffer` is given (`--save-buffer`), its
 /// replay buffer: written before the checkpoint, a checkpoint never refers to an older buffer.
-pub fn save_run(
-    dir: &Path,
-    state: &AgentState,
-    metadata: Metadata,
-    buffer: Option<&impl StoredBuffer>,
-) -> Result<()> {
+pub fn save_run(dir: &Path, state: &AgentState, metadata: Metadata, buffer: Option<&impl StoredBuffer>) -> Result<()> {
     if let Some(buffer) = buffer {
         save_buffer(&dir.join(BUFFER_FILE), buffer)?;
     }
@@ -233,8 +228,7 @@ pub fn save_buffer(path: &Path, buffer: &impl StoredBuffer) -> Result<()> {
 
 /// Reads a replay buffer written by [`save_buffer`] into `buffer` (built with the run's configuration).
 pub fn load_buffer<B: StoredBuffer>(path: &Path, buffer: &mut B) -> Result<()> {
-    let bytes =
-        std::fs::read(path).map_err(|e| Error::file(path, None, format!("cannot read replay buffer: {e}")))?;
+    let bytes = std::fs::read(path).map_err(|e| Error::file(path, None, format!("cannot read replay buffer: {e}")))?;
     let (tensors, metadata) = parse(path, &bytes)?;
     let len: usize = meta(path, &metadata, "len")?;
     let next: usize = meta(path, &metadata, "next")?;

@@ -79,11 +79,7 @@ impl Table {
                     .parse()
                     .map_err(|_| Error::file(path, line, format!("column '{name}': '{cell}' is not a number")))?;
                 if !value.is_finite() {
-                    return Err(Error::file(
-                        path,
-                        line,
-                        format!("column '{name}': '{cell}' is not a finite number"),
-                    ));
+                    return Err(Error::file(path, line, format!("column '{name}': '{cell}' is not a finite number")));
                 }
                 row.push(value);
             }

@@ -2,8 +2,8 @@
 //! sees: a progress bar with ETA on a terminal, plain log lines otherwise, and one summary line per epoch.
 
 use crate::config::TrainConfig;
-use crate::io::csv::{Table, append_row, write_atomic};
 use crate::error::{Error, Result};
+use crate::io::csv::{Table, append_row, write_atomic};
 use crate::learn::td3::{Td3, UpdateStats};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;

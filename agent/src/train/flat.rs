@@ -3,12 +3,12 @@
 //! and every `eval_every` steps an evaluation of the deterministic policy over `eval_episodes` episodes.
 //! Observations are fed raw, as in sfujim/TD3.
 
-use crate::io::checkpoint::{self, AgentState};
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
-use crate::replay::TransitionBuffer;
+use crate::io::checkpoint::{self, AgentState};
 use crate::io::run_dir::{Progress, RunDir, UpdateTotals, weights_finite};
 use crate::learn::td3::{Batch, Td3};
+use crate::replay::TransitionBuffer;
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;

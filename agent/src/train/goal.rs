@@ -6,20 +6,20 @@
 //! Episodes are collected `envs` at a time in lockstep, so one forward pass computes every
 //! environment's action and the physics of the environments runs on all threads.
 
-use crate::io::checkpoint::{self, AgentState};
+use crate::check::expert::grasp_start;
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
-use crate::check::expert::grasp_start;
-use crate::learn::normalizer::Normalizer;
-use crate::train::parallel;
-use crate::replay::{Episode, GOAL_DIM, GoalBatch, HerBuffer};
+use crate::io::checkpoint::{self, AgentState};
 use crate::io::run_dir::{Progress, RunDir, UpdateTotals, weights_finite};
+use crate::learn::normalizer::Normalizer;
 use crate::learn::td3::{Batch, Td3};
+use crate::replay::{Episode, GOAL_DIM, GoalBatch, HerBuffer};
+use crate::train::StopSignal;
+use crate::train::parallel;
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use sim::{Env, FetchEnv, GoalObservation, TaskKind};
-use crate::train::StopSignal;
 use std::time::Instant;
 
 /// The trained policy: TD3's actor behind the observation and goal normalisers.
@@ -82,6 +82,21 @@ impl GoalAgent {
     /// The checkpoint view of this agent.
     pub fn state(&self) -> AgentState<'_> {
         AgentState { td3: &self.td3, normalizers: vec![("obs", &self.obs_norm), ("goal", &self.goal_norm)] }
+    }
+
+    /// The trained agent of a run folder (`config.json` and `checkpoint.safetensors`), with its task.
+    pub fn from_run_dir(run: &std::path::Path) -> Result<(Self, TaskKind)> {
+        let config = crate::io::run_dir::read_config(run)?;
+        let checkpoint = run.join(checkpoint::CHECKPOINT_FILE);
+        if !checkpoint.exists() {
+            return Err(Error::file(run, None, "has no checkpoint yet (no epoch finished)"));
+        }
+        let kind: TaskKind = config.task.parse().map_err(|e: String| Error::file(run, None, e))?;
+        let probe = FetchEnv::new(kind);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
+        let mut agent = GoalAgent::new(&config, probe.observation_dim(), probe.action_dim(), &mut rng);
+        agent.load(&checkpoint)?;
+        Ok((agent, kind))
     }
 
     /// Loads a checkpoint written by [`GoalAgent::state`].

@@ -6,8 +6,8 @@
 //! keys and space, an orbiting camera (drag, wheel) and per-step readouts. A second trace (MuJoCo's, say)
 //! can be overlaid translucent for side-by-side watching.
 
-use crate::io::csv::{Table, write_atomic};
 use crate::error::{Error, Result};
+use crate::io::csv::{Table, write_atomic};
 use serde::Serialize;
 use sim::TaskKind;
 use std::path::Path;
@@ -142,10 +142,13 @@ pub fn write_replay_html(data: &ReplayData, out: &Path) -> Result<()> {
     write_atomic(out, html.as_bytes())
 }
 
-/// Colours of the scene.
+/// The table's colour (RGB in 0..1).
 pub const TABLE_COLOR: [f32; 3] = [0.82, 0.82, 0.80];
+/// The gripper's and fingers' colour.
 pub const GRIPPER_COLOR: [f32; 3] = [0.33, 0.34, 0.37];
+/// The block's colour.
 pub const BLOCK_COLOR: [f32; 3] = [0.10, 0.16, 0.38];
+/// The colour of an `--overlay` trace.
 pub const OVERLAY_COLOR: [f32; 3] = [0.95, 0.55, 0.10];
 
 fn distance(a: [f32; 3], b: [f32; 3]) -> f32 {

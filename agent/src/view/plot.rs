@@ -6,8 +6,8 @@
 //! band. Text is left to the SVG viewer's fonts (plotters' SVG backend without a font library), so no
 //! system font or C library is needed.
 
-use crate::io::csv::{Table, write_atomic};
 use crate::error::{Error, Result};
+use crate::io::csv::{Table, write_atomic};
 use plotters::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

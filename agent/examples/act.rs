@@ -1,0 +1,29 @@
+//! Loads a trained policy from a run folder and acts with it in its task:
+//! `cargo run --release -p agent --example act -- RUN_DIR` (a run of `agent reach --epochs 1 --out RUN_DIR`
+//! takes about 10 s).
+
+use agent::GoalAgent;
+use sim::{Env, FetchEnv};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let run = std::env::args().nth(1).ok_or("usage: act RUN_DIR")?;
+    let (agent, kind) = GoalAgent::from_run_dir(run.as_ref())?;
+    let mut env = FetchEnv::new(kind);
+    let mut successes = 0;
+    let episodes = 10;
+    for seed in 0..episodes {
+        let mut obs = env.reset(Some(seed));
+        loop {
+            // One observation here; `act` takes a batch and returns the actions row after row.
+            let action = agent.act(std::slice::from_ref(&obs));
+            let step = env.step(&action);
+            obs = step.observation;
+            if step.terminated || step.truncated {
+                successes += step.info.is_success as u64;
+                break;
+            }
+        }
+    }
+    println!("{}: success_rate {:.2} over {episodes} episodes", kind.gym_id(), successes as f64 / episodes as f64);
+    Ok(())
+}
