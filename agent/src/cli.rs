@@ -794,7 +794,7 @@ fn bench_updates(args: BenchUpdatesArgs) -> Result<()> {
     }
     let threads = args.threads as usize;
     let rate = crate::train::parallel::install(threads, || {
-        crate::learn::td3::bench_updates(
+        crate::bench::updates_per_second(
             args.batch as usize,
             args.obs_dim as usize,
             args.action_dim as usize,

@@ -10,10 +10,12 @@
 //! | [`io`] | run folders, checkpoints, the CSV format |
 //! | [`view`] | learning-curve plots and the 3D replay page |
 //! | [`check`] | rollouts, the MuJoCo cross-check, the scripted experts |
+//! | [`bench`] | the TD3-update throughput benchmark |
 //! | [`cli`] | the `agent` command line (used by the binary only) |
 
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod check;
 pub mod cli;
 pub mod config;

@@ -425,24 +425,6 @@ impl Mlp {
         Err(NnError(format!("unknown parameter {name}")))
     }
 
-    /// Loads every tensor of [`Mlp::named_parameters`] from `(name, shape, values)` triples; all
-    /// must be present (extra names are an error too, to catch mismatched checkpoints).
-    pub fn load_named<'a, I>(&mut self, tensors: I) -> Result<(), NnError>
-    where
-        I: IntoIterator<Item = (&'a str, &'a [usize], &'a [f32])>,
-    {
-        let mut seen = 0;
-        for (name, shape, data) in tensors {
-            self.load_parameter(name, shape, data)?;
-            seen += 1;
-        }
-        let want = 2 * self.layers.len();
-        if seen != want {
-            return Err(NnError(format!("expected {want} tensors, got {seen}")));
-        }
-        Ok(())
-    }
-
     /// Polyak averaging towards `online`: `self = tau * online + (1 - tau) * self` (TD3's soft
     /// target update, Algorithm 1 lines 19-20).
     pub fn soft_update_from(&mut self, online: &Mlp, tau: f32) {
@@ -813,7 +795,9 @@ mod tests {
         let names: Vec<&str> = named.iter().map(|t| t.0.as_str()).collect();
         assert_eq!(names, ["l1.weight", "l1.bias", "l2.weight", "l2.bias"]);
         assert_eq!(named[0].1, vec![8, 4]);
-        b.load_named(named.iter().map(|(n, s, v)| (n.as_str(), s.as_slice(), *v))).unwrap();
+        for (name, shape, values) in &named {
+            b.load_parameter(name, shape, values).unwrap();
+        }
         assert_eq!(a, b);
         assert!(b.load_parameter("l1.weight", &[4, 8], &[0.0; 32]).is_err());
         assert!(b.load_parameter("l3.bias", &[2], &[0.0; 2]).is_err());

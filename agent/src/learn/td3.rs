@@ -22,10 +22,9 @@
 
 use crate::learn::nn::{Activation, Adam, Mlp, NnError, Workspace};
 use crate::train::parallel;
-use rand::{Rng, RngExt, SeedableRng};
+use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
-use std::time::Instant;
 
 /// Which actor-critic update rule [`Td3::update`] applies.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -185,6 +184,11 @@ struct Half {
     /// dLoss/dQ `[rows]` and dLoss/d(tanh output) `[rows, act]` in the actor step.
     g_q: Vec<f32>,
     g_u: Vec<f32>,
+    /// `[rows, obs+act]` critic inputs (s', a') of the targets and (s, pi(s)) of the actor step.
+    crit_in_next: Vec<f32>,
+    crit_in_actor: Vec<f32>,
+    /// `[rows]` targets y of this half.
+    y: Vec<f32>,
 }
 
 /// One critic's training scratch.
@@ -201,10 +205,8 @@ struct Scratch {
     halves: [Half; 2],
     c1: CriticScratch,
     c2: CriticScratch,
-    /// `[B, obs+act]` critic inputs (s, a), (s', a') and (s, pi(s)).
+    /// `[B, obs+act]` critic inputs (s, a).
     crit_in: Vec<f32>,
-    crit_in_next: Vec<f32>,
-    crit_in_actor: Vec<f32>,
     /// `[B, act]` clipped target-smoothing noise.
     noise: Vec<f32>,
     /// `[B]` targets y.
@@ -334,19 +336,6 @@ impl Td3 {
         self.critic1.predict(&rows, n)
     }
 
-    /// Exploration actions (Algorithm 1 line 6): `act(obs) + N(0, exploration_noise * max_action)`,
-    /// clipped to `[-max_action, max_action]`.
-    pub fn explore(&self, obs: &[f32], rng: &mut impl Rng) -> Vec<f32> {
-        let m = self.config.max_action;
-        let std = self.config.exploration_noise * m;
-        let mut a = self.act(obs);
-        for v in &mut a {
-            let n: f32 = rng.sample(StandardNormal);
-            *v = (*v + std * n).clamp(-m, m);
-        }
-        a
-    }
-
     /// The networks by name, for checkpoints (DDPG mode leaves out the unused critic 2).
     pub fn networks(&self) -> Vec<(&'static str, &Mlp)> {
         let mut v = vec![
@@ -389,85 +378,91 @@ impl Td3 {
         mlp.load_parameter(tensor, shape, data)
     }
 
-    /// One training iteration on `batch` (Algorithm 1 lines 10-22); `rng` draws the target
-    /// smoothing noise.
+    /// One training iteration on `batch`: Algorithm 1 of Fujimoto et al. (2018), lines 11-17, as
+    /// sfujim/TD3's `train`. `rng` draws the target policy smoothing noise. DDPG (`Algo::Ddpg`) is the
+    /// same iteration with one critic, no smoothing noise and no delay.
     pub fn update(&mut self, batch: &Batch, rng: &mut impl Rng) -> UpdateStats {
-        let (od, ad) = (self.obs_dim, self.action_dim);
-        batch.check(od, ad);
+        batch.check(self.obs_dim, self.action_dim);
         self.total_it += 1;
-        let n = batch.len;
-        let cw = od + ad;
+        self.sample_target_noise(batch.len, rng);
+        self.compute_targets(batch);
+        let (critic_loss, mean_q) = self.critic_step(batch);
+        let mut stats = UpdateStats { critic_loss, actor_loss: None, mean_q };
+        if self.total_it.is_multiple_of(self.config.effective_policy_delay() as u64) {
+            stats.actor_loss = Some(self.actor_step_and_soft_updates(batch));
+        }
+        stats
+    }
+
+    /// Line 11's noise `eps = clip(N(0, sigma), -c, c)` for every target action, drawn on one thread so
+    /// that the stream of random numbers does not depend on threading (zero for DDPG).
+    fn sample_target_noise(&mut self, n: usize, rng: &mut impl Rng) {
         let cfg = &self.config;
-        let ddpg = cfg.algo == Algo::Ddpg;
-        let parallel = self.threads > 1;
-        let max_a = cfg.max_action;
-        let s = &mut self.scratch;
+        let noise = &mut self.scratch.noise;
+        grow(noise, n * self.action_dim);
+        if cfg.algo == Algo::Ddpg {
+            noise.fill(0.0);
+            return;
+        }
+        let (std, clip) = (cfg.policy_noise * cfg.max_action, cfg.noise_clip * cfg.max_action);
+        for e in noise.iter_mut() {
+            let z: f32 = rng.sample(StandardNormal);
+            *e = (z * std).clamp(-clip, clip);
+        }
+    }
 
-        grow(&mut s.crit_in, n * cw);
-        grow(&mut s.crit_in_next, n * cw);
-        grow(&mut s.crit_in_actor, n * cw);
-        grow(&mut s.noise, n * ad);
-        grow(&mut s.y, n);
-
-        // Line 11: target policy smoothing noise eps = clip(N(0, sigma), -c, c), drawn here on
-        // one thread so that the stream of random numbers does not depend on threading.
-        if ddpg {
-            s.noise.fill(0.0);
-        } else {
-            let (std, clip) = (cfg.policy_noise * max_a, cfg.noise_clip * max_a);
-            for e in &mut s.noise {
-                let z: f32 = rng.sample(StandardNormal);
-                *e = (z * std).clamp(-clip, clip);
+    /// Lines 11-12: target actions `a' = clip(pi'(s') + eps)` and TD targets
+    /// `y = r + gamma (1 - done) min(Q1'(s', a'), Q2'(s', a'))` (DDPG: `Q1'` alone), clipped to the return
+    /// range of -1/0 rewards when `clip_target` is set.
+    fn compute_targets(&mut self, batch: &Batch) {
+        let (od, ad, cw) = (self.obs_dim, self.action_dim, self.obs_dim + self.action_dim);
+        let cfg = &self.config;
+        let (max_a, discount, ddpg) = (cfg.max_action, cfg.discount, cfg.algo == Algo::Ddpg);
+        let (y_min, y_max) =
+            if cfg.clip_target { (-1.0 / (1.0 - discount), 0.0) } else { (f32::NEG_INFINITY, f32::INFINITY) };
+        let (actor_t, c1t, c2t) = (&self.actor_target, &self.critic1_target, &self.critic2_target);
+        let noise = &self.scratch.noise;
+        on_row_halves(self.threads > 1, &mut self.scratch.halves, batch.len, |h, rows| {
+            let n = rows.len();
+            grow(&mut h.crit_in_next, n * cw);
+            grow(&mut h.y, n);
+            if n == 0 {
+                return;
             }
-        }
+            let next_obs = &batch.next_obs[rows.start * od..rows.end * od];
+            let u = actor_t.forward(next_obs, n, &mut h.ws_actor_t);
+            concat_rows(next_obs, od, u, ad, &mut h.crit_in_next);
+            let eps = &noise[rows.start * ad..rows.end * ad];
+            for (row, e) in h.crit_in_next.chunks_exact_mut(cw).zip(eps.chunks_exact(ad)) {
+                for (a, &e) in row[od..].iter_mut().zip(e) {
+                    *a = (*a * max_a + e).clamp(-max_a, max_a);
+                }
+            }
+            let q1 = c1t.forward(&h.crit_in_next, n, &mut h.ws_c1_t);
+            let (r, nd) = (&batch.rewards[rows.clone()], &batch.not_done[rows]);
+            if ddpg {
+                for i in 0..n {
+                    h.y[i] = (r[i] + nd[i] * discount * q1[i]).clamp(y_min, y_max);
+                }
+            } else {
+                let q2 = c2t.forward(&h.crit_in_next, n, &mut h.ws_c2_t);
+                for i in 0..n {
+                    h.y[i] = (r[i] + nd[i] * discount * q1[i].min(q2[i])).clamp(y_min, y_max);
+                }
+            }
+        });
+        let s = &mut self.scratch;
+        s.y.clear();
+        s.y.extend_from_slice(&s.halves[0].y);
+        s.y.extend_from_slice(&s.halves[1].y);
+    }
 
-        // Lines 11-12, two row halves: a' = clip(pi_t(s') + eps), y = r + nd * gamma * min Q_t.
-        let half = n.div_ceil(2);
-        {
-            let (h0, h1) = s.halves.split_at_mut(1);
-            let (cin0, cin1) = s.crit_in_next.split_at_mut(half * cw);
-            let (y0, y1) = s.y.split_at_mut(half);
-            let (actor_t, c1t, c2t) = (&self.actor_target, &self.critic1_target, &self.critic2_target);
-            let discount = cfg.discount;
-            // With rewards in [-1, 0], y lies in [-1 / (1 - discount), 0].
-            let (y_min, y_max) =
-                if cfg.clip_target { (-1.0 / (1.0 - discount), 0.0) } else { (f32::NEG_INFINITY, f32::INFINITY) };
-            let target_half = |h: &mut Half, r0: usize, cin: &mut [f32], y: &mut [f32]| {
-                let rows = y.len();
-                if rows == 0 {
-                    return;
-                }
-                let next_obs = &batch.next_obs[r0 * od..(r0 + rows) * od];
-                let u = actor_t.forward(next_obs, rows, &mut h.ws_actor_t);
-                concat_rows(next_obs, od, u, ad, cin);
-                let noise = &s.noise[r0 * ad..(r0 + rows) * ad];
-                for (row, e) in cin.chunks_exact_mut(cw).zip(noise.chunks_exact(ad)) {
-                    for (a, &e) in row[od..].iter_mut().zip(e) {
-                        *a = (*a * max_a + e).clamp(-max_a, max_a);
-                    }
-                }
-                let q1 = c1t.forward(cin, rows, &mut h.ws_c1_t);
-                let r = &batch.rewards[r0..r0 + rows];
-                let nd = &batch.not_done[r0..r0 + rows];
-                if ddpg {
-                    for i in 0..rows {
-                        y[i] = (r[i] + nd[i] * discount * q1[i]).clamp(y_min, y_max);
-                    }
-                } else {
-                    let q2 = c2t.forward(cin, rows, &mut h.ws_c2_t);
-                    for i in 0..rows {
-                        y[i] = (r[i] + nd[i] * discount * q1[i].min(q2[i])).clamp(y_min, y_max);
-                    }
-                }
-            };
-            parallel::join(
-                parallel,
-                || target_half(&mut h0[0], 0, cin0, y0),
-                || target_half(&mut h1[0], half, cin1, y1),
-            );
-        }
-
-        // Line 13: one Adam step per critic on MSE(Q_i(s, a), y); the two critics are independent.
+    /// Line 13: one Adam step per critic on `MSE(Q_i(s, a), y)`, the two critics side by side. Returns
+    /// the summed loss and the mean of `Q1(s, a)` before the step.
+    fn critic_step(&mut self, batch: &Batch) -> (f32, f32) {
+        let (od, ad, n) = (self.obs_dim, self.action_dim, batch.len);
+        let s = &mut self.scratch;
+        grow(&mut s.crit_in, n * (od + ad));
         concat_rows(&batch.obs, od, &batch.actions, ad, &mut s.crit_in);
         let critic_step = |net: &mut Mlp, opt: &mut Adam, cs: &mut CriticScratch, crit_in: &[f32], y: &[f32]| {
             grow(&mut cs.grads, net.num_params());
@@ -486,120 +481,109 @@ impl Td3 {
             ((loss / n as f64) as f32, (sum_q / n as f64) as f32)
         };
         let (crit_in, y) = (&s.crit_in[..], &s.y[..]);
-        let ((loss1, mean_q), (loss2, _)) = if ddpg {
+        let ((loss1, mean_q), (loss2, _)) = if self.config.algo == Algo::Ddpg {
             (critic_step(&mut self.critic1, &mut self.critic1_opt, &mut s.c1, crit_in, y), (0.0, 0.0))
         } else {
             let (c1, o1, s1) = (&mut self.critic1, &mut self.critic1_opt, &mut s.c1);
             let (c2, o2, s2) = (&mut self.critic2, &mut self.critic2_opt, &mut s.c2);
-            parallel::join(parallel, || critic_step(c1, o1, s1, crit_in, y), || critic_step(c2, o2, s2, crit_in, y))
-        };
-        let mut stats = UpdateStats { critic_loss: loss1 + loss2, actor_loss: None, mean_q };
-
-        // Lines 14-21: delayed actor step on -mean Q1(s, pi(s)) and soft target updates.
-        if self.total_it.is_multiple_of(cfg.effective_policy_delay() as u64) {
-            let (actor, critic1) = (&self.actor, &self.critic1);
-            let l2 = cfg.action_l2;
-            let inv_n = 1.0 / n as f32;
-            let l2_scale = 2.0 * l2 / (n * ad) as f32;
-            let (h0, h1) = s.halves.split_at_mut(1);
-            let (cin0, cin1) = s.crit_in_actor.split_at_mut(half * cw);
-            let actor_half = |h: &mut Half, r0: usize, cin: &mut [f32]| -> (f64, f64) {
-                let rows = cin.len() / cw;
-                grow(&mut h.g_actor, actor.num_params());
-                if rows == 0 {
-                    h.g_actor.fill(0.0);
-                    return (0.0, 0.0);
-                }
-                grow(&mut h.g_crit_in, rows * cw);
-                grow(&mut h.g_q, rows);
-                grow(&mut h.g_u, rows * ad);
-                let obs = &batch.obs[r0 * od..(r0 + rows) * od];
-                let u = actor.forward(obs, rows, &mut h.ws_actor);
-                let mut sq = 0.0f64;
-                for (row, (o, u)) in cin.chunks_exact_mut(cw).zip(obs.chunks_exact(od).zip(u.chunks_exact(ad))) {
-                    row[..od].copy_from_slice(o);
-                    for (a, &u) in row[od..].iter_mut().zip(u) {
-                        *a = u * max_a;
-                        sq += (u as f64) * (u as f64);
-                    }
-                }
-                let q = critic1.forward(cin, rows, &mut h.ws_c1_actor);
-                let sum_q: f64 = q.iter().map(|&q| q as f64).sum();
-                // Loss = -mean Q1: dLoss/dQ = -1/N; only the input gradient is needed.
-                h.g_q.fill(-inv_n);
-                critic1.backward(&mut h.ws_c1_actor, cin, &h.g_q, None, Some(&mut h.g_crit_in));
-                // Chain rule through a = max_action * u, plus the action penalty l2 * mean(u^2).
-                let u = h.ws_actor.activation(actor.sizes().len() - 2);
-                for ((gu, &u), gin) in
-                    h.g_u.iter_mut().zip(u).zip(h.g_crit_in.chunks_exact(cw).flat_map(|r| r[od..].iter()))
-                {
-                    *gu = gin * max_a + l2_scale * u;
-                }
-                actor.backward(&mut h.ws_actor, obs, &h.g_u, Some(&mut h.g_actor), None);
-                (sum_q, sq)
-            };
-            let ((q0, sq0), (q1, sq1)) =
-                parallel::join(parallel, || actor_half(&mut h0[0], 0, cin0), || actor_half(&mut h1[0], half, cin1));
-            let actor_loss = -(q0 + q1) / n as f64 + l2 as f64 * (sq0 + sq1) / (n * ad) as f64;
-            stats.actor_loss = Some(actor_loss as f32);
-
-            // The actor's step and target, and the critics' targets, touch disjoint networks: two jobs
-            // (`agent bench updates --threads 2`: 134.7 and 134.1 updates/s against 133.0 and 132.7 serial).
-            let tau = cfg.tau;
-            let (actor, actor_opt, actor_target) = (&mut self.actor, &mut self.actor_opt, &mut self.actor_target);
-            let (critic1, critic1_target) = (&self.critic1, &mut self.critic1_target);
-            let (critic2, critic2_target) = (&self.critic2, &mut self.critic2_target);
-            let (ga, gb) = (&mut h0[0].g_actor, &h1[0].g_actor);
             parallel::join(
-                parallel,
-                || {
-                    // Sum the halves' gradients (always both, in the same order: thread-count independent).
-                    for (a, &b) in ga.iter_mut().zip(gb.iter()) {
-                        *a += b;
-                    }
-                    actor_opt.step(actor.parameters_mut(), ga);
-                    actor_target.soft_update_from(actor, tau);
-                },
-                || {
-                    critic1_target.soft_update_from(critic1, tau);
-                    if !ddpg {
-                        critic2_target.soft_update_from(critic2, tau);
-                    }
-                },
-            );
-        }
-        stats
+                self.threads > 1,
+                || critic_step(c1, o1, s1, crit_in, y),
+                || critic_step(c2, o2, s2, crit_in, y),
+            )
+        };
+        (loss1 + loss2, mean_q)
+    }
+
+    /// Lines 15-17, every `policy_delay` iterations: one Adam step of the actor on
+    /// `-mean Q1(s, pi(s)) + action_l2 mean(pi(s)^2)`, then the soft target updates
+    /// `theta' <- tau theta + (1 - tau) theta'`. Returns the actor loss.
+    fn actor_step_and_soft_updates(&mut self, batch: &Batch) -> f32 {
+        let (od, ad, cw, n) = (self.obs_dim, self.action_dim, self.obs_dim + self.action_dim, batch.len);
+        let cfg = &self.config;
+        let (max_a, l2) = (cfg.max_action, cfg.action_l2);
+        let (inv_n, l2_scale) = (1.0 / n as f32, 2.0 * l2 / (n * ad) as f32);
+        let (actor, critic1) = (&self.actor, &self.critic1);
+        let ((q0, sq0), (q1, sq1)) = on_row_halves(self.threads > 1, &mut self.scratch.halves, n, |h, rows| {
+            let m = rows.len();
+            grow(&mut h.g_actor, actor.num_params());
+            if m == 0 {
+                h.g_actor.fill(0.0);
+                return (0.0, 0.0);
+            }
+            grow(&mut h.crit_in_actor, m * cw);
+            grow(&mut h.g_crit_in, m * cw);
+            grow(&mut h.g_q, m);
+            grow(&mut h.g_u, m * ad);
+            let obs = &batch.obs[rows.start * od..rows.end * od];
+            let u = actor.forward(obs, m, &mut h.ws_actor);
+            let mut sq = 0.0f64;
+            for (row, (o, u)) in h.crit_in_actor.chunks_exact_mut(cw).zip(obs.chunks_exact(od).zip(u.chunks_exact(ad)))
+            {
+                row[..od].copy_from_slice(o);
+                for (a, &u) in row[od..].iter_mut().zip(u) {
+                    *a = u * max_a;
+                    sq += (u as f64) * (u as f64);
+                }
+            }
+            let q = critic1.forward(&h.crit_in_actor, m, &mut h.ws_c1_actor);
+            let sum_q: f64 = q.iter().map(|&q| q as f64).sum();
+            // Loss = -mean Q1: dLoss/dQ = -1/N; only the input gradient is needed.
+            h.g_q.fill(-inv_n);
+            critic1.backward(&mut h.ws_c1_actor, &h.crit_in_actor, &h.g_q, None, Some(&mut h.g_crit_in));
+            // Chain rule through a = max_action * u, plus the action penalty l2 * mean(u^2).
+            let u = h.ws_actor.activation(actor.sizes().len() - 2);
+            for ((gu, &u), gin) in
+                h.g_u.iter_mut().zip(u).zip(h.g_crit_in.chunks_exact(cw).flat_map(|r| r[od..].iter()))
+            {
+                *gu = gin * max_a + l2_scale * u;
+            }
+            actor.backward(&mut h.ws_actor, obs, &h.g_u, Some(&mut h.g_actor), None);
+            (sum_q, sq)
+        });
+        let actor_loss = -(q0 + q1) / n as f64 + l2 as f64 * (sq0 + sq1) / (n * ad) as f64;
+
+        // The actor's step and target, and the critics' targets, touch disjoint networks: two jobs
+        // (`agent bench updates --threads 2`: 134.7 and 134.1 updates/s against 133.0 and 132.7 serial).
+        let (tau, ddpg) = (cfg.tau, cfg.algo == Algo::Ddpg);
+        let (actor, actor_opt, actor_target) = (&mut self.actor, &mut self.actor_opt, &mut self.actor_target);
+        let (critic1, critic1_target) = (&self.critic1, &mut self.critic1_target);
+        let (critic2, critic2_target) = (&self.critic2, &mut self.critic2_target);
+        let (h0, h1) = self.scratch.halves.split_at_mut(1);
+        let (ga, gb) = (&mut h0[0].g_actor, &h1[0].g_actor);
+        parallel::join(
+            self.threads > 1,
+            || {
+                // Sum the halves' gradients (always both, in the same order: thread-count independent).
+                for (a, &b) in ga.iter_mut().zip(gb.iter()) {
+                    *a += b;
+                }
+                actor_opt.step(actor.parameters_mut(), ga);
+                actor_target.soft_update_from(actor, tau);
+            },
+            || {
+                critic1_target.soft_update_from(critic1, tau);
+                if !ddpg {
+                    critic2_target.soft_update_from(critic2, tau);
+                }
+            },
+        );
+        actor_loss as f32
     }
 }
 
-/// Updates per second of [`Td3::update`] with the default config on random data (`batch`
-/// transitions, `obs_dim` observation, `action_dim` action) using `threads` (1 or 2) threads:
-/// a few warm-up updates, then as many as fit in `seconds` (at least 10). Seeded: repeatable.
-pub fn bench_updates(batch: usize, obs_dim: usize, action_dim: usize, threads: usize, seconds: f64) -> f64 {
-    let mut rng = rand::rngs::StdRng::seed_from_u64(0);
-    let mut agent = Td3::new(obs_dim, action_dim, Td3Config::default(), &mut rng);
-    agent.set_threads(threads);
-    let mut b = Batch::new(batch, obs_dim, action_dim);
-    for v in b.obs.iter_mut().chain(b.next_obs.iter_mut()) {
-        *v = rng.sample::<f32, _>(StandardNormal);
-    }
-    for v in &mut b.actions {
-        *v = rng.random_range(-1.0..1.0);
-    }
-    for v in &mut b.rewards {
-        *v = -(rng.random_range(0..2) as f32);
-    }
-    b.not_done.fill(1.0);
-    for _ in 0..4 {
-        agent.update(&b, &mut rng);
-    }
-    let start = Instant::now();
-    let mut done = 0u64;
-    while done < 10 || start.elapsed().as_secs_f64() < seconds {
-        agent.update(&b, &mut rng);
-        done += 1;
-    }
-    done as f64 / start.elapsed().as_secs_f64()
+/// The one way an update splits its work over two threads: `f` runs on the first and the second half of
+/// a batch's `n` rows, each with its own scratch, side by side when `parallel`. The halves are the
+/// same whatever the thread count, so the results are too.
+fn on_row_halves<R: Send>(
+    parallel: bool,
+    halves: &mut [Half; 2],
+    n: usize,
+    f: impl Fn(&mut Half, std::ops::Range<usize>) -> R + Sync,
+) -> (R, R) {
+    let half = n.div_ceil(2);
+    let (h0, h1) = halves.split_at_mut(1);
+    parallel::join(parallel, || f(&mut h0[0], 0..half), || f(&mut h1[0], half..n))
 }
 
 #[cfg(test)]
@@ -902,21 +886,6 @@ mod tests {
         let acts = agent.act(&grid);
         for (s, a) in grid.iter().zip(&acts) {
             assert!((a - 0.5 * s).abs() < 0.1, "pi({s}) = {a}, want {}", 0.5 * s);
-        }
-        let noisy = agent.explore(&grid, &mut rng);
-        assert!(noisy.iter().all(|a| a.abs() <= 1.0));
-    }
-
-    /// Prints updates/s (run with `MATMUL_NUM_THREADS=1 cargo test --release -p agent --lib
-    /// bench_prints -- --ignored --nocapture`).
-    #[test]
-    #[ignore]
-    fn bench_prints() {
-        for batch in [256, 128] {
-            for threads in [1, 2] {
-                let ups = bench_updates(batch, 28, 4, threads, 3.0);
-                eprintln!("batch {batch}, threads {threads}: {ups:.1} updates/s");
-            }
         }
     }
 }
