@@ -178,3 +178,27 @@ fn eval_rejects_corrupt_run_folders() {
         "{message}"
     );
 }
+
+#[test]
+fn flags_a_task_does_not_use_are_refused_before_any_output() {
+    let dir = scratch("task-flags");
+    let out = dir.join("run");
+    let out = out.to_str().unwrap();
+    assert_eq!(
+        failure(&["half-cheetah", "--her-k", "8", "--out", out]),
+        "--her-k applies to the goal tasks (reach, push, pick-place, slide), not half-cheetah, which trains for \
+         --steps with one update per step"
+    );
+    assert_eq!(
+        failure(&["reach", "--steps", "100", "--out", out]),
+        "--steps applies to half-cheetah only; reach trains for --epochs of --cycles"
+    );
+    assert!(!dir.join("run").exists(), "no run folder for a refused command");
+}
+
+#[test]
+fn replay_names_its_two_sources_as_alternatives() {
+    let message = usage_error(&["replay", "--html", "x.html"]);
+    assert!(message.contains("<--run <RUN>|--trace <TRACE>>"), "{message}");
+    assert!(usage_error(&["replay", "--trace", "t.csv", "--html", "x.html"]).contains("--env <ENV>"));
+}

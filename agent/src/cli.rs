@@ -161,9 +161,10 @@ struct PlotArgs {
 }
 
 #[derive(Args, Debug)]
+#[command(group(clap::ArgGroup::new("source").required(true).args(["run", "trace"])))]
 struct ReplayArgs {
     /// Run folder whose policy to roll out.
-    #[arg(long, conflicts_with = "trace", required_unless_present = "trace")]
+    #[arg(long, conflicts_with = "trace")]
     run: Option<PathBuf>,
     /// Episodes to roll out with --run.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
@@ -172,13 +173,13 @@ struct ReplayArgs {
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Trace CSV (t,obs_..,ag_..,dg_..,reward,success) to show instead, e.g. from `agent rollout`.
-    #[arg(long)]
+    #[arg(long, requires = "env")]
     trace: Option<PathBuf>,
     /// Second trace drawn translucent beside the first (e.g. MuJoCo's).
     #[arg(long, requires = "trace")]
     overlay: Option<PathBuf>,
     /// Task of --trace.
-    #[arg(long, value_enum, required_unless_present = "run")]
+    #[arg(long, value_enum)]
     env: Option<EnvName>,
     /// The HTML file to write.
     #[arg(long)]
@@ -435,6 +436,33 @@ fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> Resu
             *slot = v;
         }
         Ok(())
+    }
+    // Flags a task does not use are refused rather than silently ignored.
+    let goal_only = [
+        ("--epochs", args.epochs.is_some()),
+        ("--cycles", args.cycles.is_some()),
+        ("--episodes-per-cycle", args.episodes_per_cycle.is_some()),
+        ("--updates-per-episode", args.updates_per_episode.is_some()),
+        ("--her-k", args.her_k.is_some()),
+        ("--envs", args.envs.is_some()),
+        ("--norm-eps", args.norm_eps.is_some()),
+        ("--norm-clip", args.norm_clip.is_some()),
+        ("--random-action-prob", args.random_action_prob.is_some()),
+    ];
+    // (--stop-at-success and --grasped-starts have their own, more specific messages in validate.)
+    let cheetah_only = [("--steps", args.steps.is_some()), ("--eval-every", args.eval_every.is_some())];
+    if config.task == "half-cheetah" {
+        if let Some((flag, _)) = goal_only.iter().find(|(_, given)| *given) {
+            return Err(Error(format!(
+                "{flag} applies to the goal tasks (reach, push, pick-place, slide), not half-cheetah, which trains \
+                 for --steps with one update per step"
+            )));
+        }
+    } else if let Some((flag, _)) = cheetah_only.iter().find(|(_, given)| *given) {
+        return Err(Error(format!(
+            "{flag} applies to half-cheetah only; {} trains for --epochs of --cycles",
+            config.task
+        )));
     }
     let us = |v: Option<u64>| v.map(|v| v as usize);
     set(&mut config.epochs, us(args.epochs), "--epochs", strict)?;
@@ -828,22 +856,13 @@ fn replay(args: ReplayArgs) -> Result<()> {
     use crate::view::html::{replay_from_fetch_trace, write_replay_html};
     let data = match (&args.run, &args.trace) {
         (Some(run), _) => {
-            let config = read_config(run)?;
-            let kind: TaskKind = config.task.parse().map_err(|e: String| Error::file(run, None, e))?;
+            let (agent, kind) = crate::train::goal::GoalAgent::from_run_dir(run)?;
             if let Some(env) = args.env {
                 if env.task() != Some(kind) {
-                    return Err(Error::file(run, None, format!("is a {} run, not --env {env:?}", config.task)));
+                    return Err(Error::file(run, None, format!("is a {} run, not --env {env:?}", kind.name())));
                 }
             }
-            let checkpoint = run.join(crate::io::checkpoint::CHECKPOINT_FILE);
-            if !checkpoint.exists() {
-                return Err(Error::file(run, None, "has no checkpoint yet (no epoch finished)"));
-            }
             let mut env = FetchEnv::new(kind);
-            let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
-            let mut agent =
-                crate::train::goal::GoalAgent::new(&config, env.observation_dim(), env.action_dim(), &mut rng);
-            agent.load(&checkpoint)?;
             let seeds: Vec<u64> = (0..args.episodes).map(|i| args.seed + i).collect();
             let table =
                 crate::check::rollout::rollout_policy(&mut env, &seeds, |obs| agent.act(std::slice::from_ref(obs)));

@@ -590,6 +590,7 @@ fn on_row_halves<R: Send>(
 #[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
+    use rand::SeedableRng;
     use rand::rngs::StdRng;
 
     /// Tiny agent (obs 1, action 1, one hidden layer of 2) with hand-set target networks:
