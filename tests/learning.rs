@@ -6,7 +6,6 @@ use agent::config::TrainConfig;
 use agent::io::csv::Table;
 use agent::io::run_dir::{PROGRESS_FILE, Progress, RunDir};
 use agent::train::goal::HerTrainer;
-use std::path::PathBuf;
 
 /// A training run small enough for a test: `envs` episodes per cycle, one hidden width for both layers.
 struct Small {
@@ -56,7 +55,7 @@ fn small_reach(seed: u64, threads: usize) -> TrainConfig {
 }
 
 fn train(name: &str, config: TrainConfig) -> Table {
-    let dir = PathBuf::from(std::env::temp_dir()).join(format!("agent-learning-{}-{name}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("agent-learning-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let run = RunDir::create(&dir, &config).unwrap();
     let mut trainer = HerTrainer::new(config.clone()).unwrap();

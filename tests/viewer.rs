@@ -130,7 +130,7 @@ fn plot_draws_runs_mean_and_band() {
     // A cheetah-like run (no success rate) plots its return against environment steps.
     let c = fake_run(&dir, "half-cheetah", 3, &[f64::NAN, f64::NAN]);
     let out2 = dir.join("cheetah.svg");
-    plot_runs(&[c.clone()], &out2).unwrap();
+    plot_runs(std::slice::from_ref(&c), &out2).unwrap();
     let svg = std::fs::read_to_string(&out2).unwrap();
     assert!(svg.contains("environment steps") && svg.contains("half-cheetah seed 3"));
     // ... but not together with a goal task.
@@ -142,14 +142,14 @@ fn plot_draws_runs_mean_and_band() {
 fn plot_errors_name_the_file() {
     let dir = scratch("plot_errors");
     let missing = dir.join("no-such-run");
-    let err = plot_runs(&[missing.clone()], &dir.join("x.svg")).unwrap_err();
+    let err = plot_runs(std::slice::from_ref(&missing), &dir.join("x.svg")).unwrap_err();
     assert!(err.0.contains("no-such-run") && err.0.contains("no such run folder"), "{err}");
 
     let run = fake_run(&dir, "push", 1, &[]);
-    let err = plot_runs(&[run.clone()], &dir.join("x.svg")).unwrap_err();
+    let err = plot_runs(std::slice::from_ref(&run), &dir.join("x.svg")).unwrap_err();
     assert!(err.0.contains("progress.csv") && err.0.contains("empty"), "{err}");
     std::fs::remove_file(run.join("progress.csv")).unwrap();
-    let err = plot_runs(&[run.clone()], &dir.join("x.svg")).unwrap_err();
+    let err = plot_runs(std::slice::from_ref(&run), &dir.join("x.svg")).unwrap_err();
     assert!(err.0.contains("progress.csv") && err.0.contains("missing"), "{err}");
 
     let err = plot_runs(&[run], &dir.join("x.png")).unwrap_err();

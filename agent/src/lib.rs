@@ -14,6 +14,8 @@
 //! | [`cli`] | the `agent` command line (used by the binary only) |
 
 #![warn(missing_docs)]
+// Range checks are written `!(lo <= x)` on purpose: they reject NaN as well.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod bench;
 pub mod check;

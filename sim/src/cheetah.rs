@@ -805,13 +805,11 @@ mod tests {
         let mut env = HalfCheetahEnv::new();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
         env.reset(Some(11));
-        let mut steps = 0;
-        for _ in 0..20_000 {
+        for steps in 0..20_000 {
             let a: Vec<f32> = (0..6).map(|_| rng.random_range(-1.0f32..1.0)).collect();
             let step = env.step(&a);
             assert!(step.observation.iter().all(|v| v.is_finite()) && step.reward.is_finite());
             assert!(!step.info.unstable, "unstable after {steps} steps: {:?}", step.observation);
-            steps += 1;
             if step.truncated {
                 env.reset(None);
             }

@@ -563,10 +563,10 @@ impl FetchEnv {
             }
             self.check_on_table(xy)?;
         }
-        if let Some(g) = goal {
-            if !g.iter().all(|v| v.is_finite()) {
-                return Err(SimError::InvalidState("the goal must be finite".into()));
-            }
+        if let Some(g) = goal
+            && !g.iter().all(|v| v.is_finite())
+        {
+            return Err(SimError::InvalidState("the goal must be finite".into()));
         }
         let object = if self.task.has_object {
             let sampled = self.sample_object_xy();
@@ -820,11 +820,10 @@ impl FetchEnv {
                 v_next -= outward * excess;
             }
             *arm_recoil = physics.next_recoil(*arm_recoil, v_next, d.x, h);
-            for i in 0..2 {
+            for (&handle, &axis) in scene.fingers.iter().zip(finger_axes.iter()) {
                 // Carry the fingers along so that the joints start each solve satisfied; only their
                 // motion along the slide axis is their own.
-                let finger = &mut scene.world.bodies[scene.fingers[i]];
-                let axis = finger_axes[i];
+                let finger = &mut scene.world.bodies[handle];
                 let along = (finger.linvel() - v).dot(axis);
                 finger.set_linvel(v_next + axis * along, false);
             }

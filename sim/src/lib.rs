@@ -6,6 +6,8 @@
 //! No neural network code lives here.
 
 #![warn(missing_docs)]
+// Range checks are written `!(lo <= x)` on purpose: they reject NaN as well.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod arm;
 pub mod cheetah;

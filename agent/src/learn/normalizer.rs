@@ -142,7 +142,7 @@ mod tests {
         a.recompute();
         let (sum, sum_sq, count) = a.sums();
         let mut b = Normalizer::new(3, 1e-2, 5.0);
-        assert!(b.set_sums(&sum.to_vec(), &sum_sq.to_vec(), count));
+        assert!(b.set_sums(sum, sum_sq, count));
         assert_eq!(a, b);
         assert!(!b.set_sums(&[0.0], &[0.0], 1.0));
     }

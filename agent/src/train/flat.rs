@@ -171,7 +171,7 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
                 totals.add(&self.td3.update(&batch, &mut self.rng));
                 self.updates += 1;
             }
-            if self.env_steps as usize % self.config.eval_every == 0 {
+            if (self.env_steps as usize).is_multiple_of(self.config.eval_every) {
                 let mean_return = evaluate(&self.td3, &self.make_env, self.config.eval_episodes, EVAL_SEED_BASE);
                 self.evaluations += 1;
                 let wall = wall_before + started.elapsed().as_secs_f64();

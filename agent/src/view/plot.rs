@@ -55,8 +55,11 @@ fn points(table: &Table, file: &Path, x: &str, y: &str) -> Result<Vec<(f64, f64)
     Ok(xs.into_iter().zip(ys).filter(|(x, y)| x.is_finite() && y.is_finite()).collect())
 }
 
+/// A curve's points `(x, y)`.
+type Curve = Vec<(f64, f64)>;
+
 /// Reads one run folder: its label and both candidate curves (success per epoch, return per step).
-fn read_run(run: &Path) -> Result<(String, u64, Vec<(f64, f64)>, Vec<(f64, f64)>)> {
+fn read_run(run: &Path) -> Result<(String, u64, Curve, Curve)> {
     if !run.is_dir() {
         return Err(Error::file(run, None, "no such run folder"));
     }
