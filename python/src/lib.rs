@@ -15,7 +15,6 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use rand::SeedableRng;
 use rayon::prelude::*;
 use sim::{Env, FetchEnv, GoalEnv, GoalObservation, HalfCheetahEnv, TaskKind};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -759,19 +758,15 @@ impl Policy {
         let loaded = no_panic("load_policy", || {
             let config = agent::io::run_dir::read_config(&run_dir).map_err(|e| e.to_string())?;
             let config_json = serde_json::to_string(&config).map_err(|e| e.to_string())?;
-            let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(0);
+            // The agent crate's own run-folder loaders, as `agent eval` uses them.
             if config.task == CHEETAH {
-                let env = HalfCheetahEnv::new();
-                let (obs_dim, action_dim) = (env.observation_dim(), env.action_dim());
-                let mut td3 = agent::learn::td3::Td3::new(obs_dim, action_dim, config.td3.clone(), &mut rng);
-                agent::io::checkpoint::load(&checkpoint, &mut td3, &mut []).map_err(|e| e.to_string())?;
+                let td3 = agent::train::flat::policy_from_run_dir(&run_dir).map_err(|e| e.to_string())?;
+                let (obs_dim, action_dim) = (td3.obs_dim, td3.action_dim);
                 return Ok((config.task, obs_dim, action_dim, config_json, Actor::Flat(Box::new(td3))));
             }
-            let kind: TaskKind = config.task.parse()?;
+            let (goal_agent, kind) = agent::GoalAgent::from_run_dir(&run_dir).map_err(|e| e.to_string())?;
             let probe = FetchEnv::new(kind);
             let (obs_dim, action_dim) = (probe.observation_dim(), probe.action_dim());
-            let mut goal_agent = agent::train::goal::GoalAgent::new(&config, obs_dim, action_dim, &mut rng);
-            goal_agent.load(&checkpoint).map_err(|e| e.to_string())?;
             Ok((config.task, obs_dim, action_dim, config_json, Actor::Goal(Box::new(goal_agent))))
         });
         let (task, obs_dim, action_dim, config_json, actor) = loaded?;
