@@ -202,3 +202,19 @@ fn replay_names_its_two_sources_as_alternatives() {
     assert!(message.contains("<--run <RUN>|--trace <TRACE>>"), "{message}");
     assert!(usage_error(&["replay", "--trace", "t.csv", "--html", "x.html"]).contains("--env <ENV>"));
 }
+
+#[test]
+fn several_seeds_run_one_after_another_each_in_its_own_folder() {
+    let dir = scratch("seeds");
+    let out = dir.join("runs");
+    let args = ["reach", "--seeds", "0,1", "--epochs", "1", "--cycles", "1", "--episodes-per-cycle", "2"];
+    let rest = ["--eval-episodes", "2", "--random-steps", "100", "--envs", "2", "--threads", "1"];
+    let mut all: Vec<&str> = args.iter().chain(rest.iter()).copied().collect();
+    all.extend(["--out", out.to_str().unwrap()]);
+    run(std::iter::once("agent").chain(all.iter().copied())).unwrap();
+    for seed in [0, 1] {
+        let progress = fs::read_to_string(out.join(format!("seed-{seed}/progress.csv"))).unwrap();
+        assert_eq!(progress.lines().count(), 2, "a header and one epoch for seed {seed}");
+    }
+    assert!(usage_error(&["reach", "--seeds", "0,1", "--seed", "2"]).contains("cannot be used with"));
+}

@@ -277,14 +277,18 @@ fn parse_hidden(text: &str) -> Result<HiddenSizes, String> {
 
 /// Training flags. Each overrides the task's default (shown in brackets), all of which are written to the
 /// run's `config.json`.
-#[derive(Args, Debug, Default)]
+#[derive(Args, Debug, Default, Clone)]
 struct TrainArgs {
     /// Epochs to train [2 for reach, 100 otherwise].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     epochs: Option<u64>,
     /// Seed of everything [0].
-    #[arg(long)]
+    #[arg(long, conflicts_with = "seeds")]
     seed: Option<u64>,
+    /// Several seeds, comma-separated: one run each, one after another (each in `--out DIR/seed-S`, or
+    /// its own default folder), then a table of their median and range.
+    #[arg(long, value_delimiter = ',', num_args = 1.., conflicts_with = "resume")]
+    seeds: Option<Vec<u64>>,
     /// Run folder [runs/<task>-<seed>-<utc time>].
     #[arg(long, conflicts_with = "resume")]
     out: Option<PathBuf>,
@@ -523,6 +527,79 @@ fn utc_stamp() -> String {
 }
 
 fn train(task: &str, args: TrainArgs) -> Result<()> {
+    let stop = crate::train::StopSignal::new();
+    let on_ctrl_c = stop.clone();
+    let _ = ctrlc::set_handler(move || on_ctrl_c.stop());
+    let Some(seeds) = args.seeds.clone() else {
+        return train_one(task, args, &stop).map(|_| ());
+    };
+    if seeds.is_empty() {
+        return Err(Error("--seeds needs at least one seed".into()));
+    }
+    let mut runs = Vec::with_capacity(seeds.len());
+    for &seed in &seeds {
+        let mut one = args.clone();
+        one.seeds = None;
+        one.seed = Some(seed);
+        one.out = args.out.as_ref().map(|dir| dir.join(format!("seed-{seed}")));
+        runs.push((seed, train_one(task, one, &stop)?));
+        if stop.is_stopped() {
+            break;
+        }
+    }
+    print!("{}", seeds_summary(&runs, args.stop_at_success)?);
+    Ok(())
+}
+
+/// The multi-seed table: each seed's last epoch, its success (or return) there and, with
+/// `--stop-at-success`, when it first got there; then the median and range of each column.
+fn seeds_summary(runs: &[(u64, PathBuf)], target: Option<f64>) -> Result<String> {
+    let mut rows = Vec::new();
+    for (seed, run) in runs {
+        let file = run.join(crate::io::run_dir::PROGRESS_FILE);
+        let table = Table::read(&file, true)?;
+        let column =
+            |name: &str| table.column(name).ok_or_else(|| Error::file(&file, Some(1), format!("no column '{name}'")));
+        let (epochs, wall) = (column("epoch")?, column("wall_s")?);
+        let score = match column("success_rate") {
+            Ok(s) if s.iter().any(|v| v.is_finite()) => s,
+            _ => column("mean_return")?,
+        };
+        let last = table.rows.len().checked_sub(1).ok_or_else(|| Error::file(&file, None, "no epoch finished"))?;
+        let first = target.and_then(|t| score.iter().position(|s| *s >= t));
+        rows.push((*seed, epochs[last], score[last], wall[last], first.map(|i| (epochs[i], wall[i]))));
+    }
+    let mut out = String::from("| seed | epochs | last score | wall_s |");
+    if let Some(t) = target {
+        out.push_str(&format!(" first >= {t}: epoch, wall_s |"));
+    }
+    out.push('\n');
+    for (seed, epochs, score, wall, first) in &rows {
+        out.push_str(&format!("| {seed} | {epochs} | {score:.3} | {wall:.1} |"));
+        if target.is_some() {
+            out.push_str(&first.map_or(" not reached |".to_string(), |(e, w)| format!(" {e}, {w:.1} |")));
+        }
+        out.push('\n');
+    }
+    let stats = |mut v: Vec<f64>| -> String {
+        if v.is_empty() {
+            return "-".into();
+        }
+        v.sort_by(f64::total_cmp);
+        let median = if v.len() % 2 == 1 { v[v.len() / 2] } else { (v[v.len() / 2 - 1] + v[v.len() / 2]) / 2.0 };
+        format!("median {median:.3}, range {:.3} to {:.3}", v[0], v[v.len() - 1])
+    };
+    out.push_str(&format!("last score: {}\n", stats(rows.iter().map(|r| r.2).collect())));
+    out.push_str(&format!("wall_s: {}\n", stats(rows.iter().map(|r| r.3).collect())));
+    if target.is_some() {
+        let reached: Vec<f64> = rows.iter().filter_map(|r| r.4.map(|(_, w)| w)).collect();
+        out.push_str(&format!("seeds that reached the target: {} of {}\n", reached.len(), rows.len()));
+        out.push_str(&format!("wall_s to the target: {}\n", stats(reached)));
+    }
+    Ok(out)
+}
+
+fn train_one(task: &str, args: TrainArgs, stop: &crate::train::StopSignal) -> Result<PathBuf> {
     let (mut run, config, resuming) = match &args.resume {
         Some(dir) => {
             let (run, mut config) = RunDir::open(dir)?;
@@ -546,9 +623,6 @@ fn train(task: &str, args: TrainArgs) -> Result<()> {
             (RunDir::create(&out, &config)?, config, false)
         }
     };
-    let stop = crate::train::StopSignal::new();
-    let on_ctrl_c = stop.clone();
-    let _ = ctrlc::set_handler(move || on_ctrl_c.stop());
     let checkpoint = run.path().join(crate::io::checkpoint::CHECKPOINT_FILE);
     if task == "half-cheetah" {
         let mut trainer = crate::train::flat::FlatTrainer::new(config.clone(), HalfCheetahEnv::new);
@@ -561,9 +635,9 @@ fn train(task: &str, args: TrainArgs) -> Result<()> {
         println!("run: {}", run.path().display());
         let evaluations = config.steps / config.eval_every;
         let mut progress = Progress::new(evaluations, 1, trainer.evaluations());
-        let result = crate::train::parallel::install(config.threads, || trainer.train(&run, &mut progress, &stop));
+        let result = crate::train::parallel::install(config.threads, || trainer.train(&run, &mut progress, stop));
         progress.finish();
-        return result.and_then(|()| write_curve(&run));
+        return result.and_then(|()| write_curve(&run)).map(|()| run.path().to_path_buf());
     }
     let mut trainer = crate::train::goal::HerTrainer::new(config.clone())?;
     if resuming {
@@ -574,10 +648,10 @@ fn train(task: &str, args: TrainArgs) -> Result<()> {
     }
     println!("run: {}", run.path().display());
     let mut progress = Progress::new(config.epochs, config.cycles_per_epoch, trainer.epoch());
-    let result = crate::train::parallel::install(config.threads, || trainer.train(&run, &mut progress, &stop));
+    let result = crate::train::parallel::install(config.threads, || trainer.train(&run, &mut progress, stop));
     progress.finish();
     println!("{}", trainer.profile().summary());
-    result.and_then(|()| write_curve(&run))
+    result.and_then(|()| write_curve(&run)).map(|()| run.path().to_path_buf())
 }
 
 /// Draws the run's learning curve into `curve.svg` beside its `progress.csv`.
