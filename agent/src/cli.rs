@@ -299,7 +299,7 @@ struct TrainArgs {
     /// README) or `report` (Table 1 and section 2.2 of the report exactly) [fast]
     #[arg(long, value_enum, conflicts_with = "resume")]
     preset: Option<PresetName>,
-    /// Cycles per epoch [10 for reach, 50 otherwise].
+    /// Cycles per epoch [50; reach 10, but 50 with --preset report].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     cycles: Option<u64>,
     /// Episodes per cycle [16].

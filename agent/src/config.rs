@@ -94,9 +94,8 @@ impl TrainConfig {
                 "reach" => 2,
                 _ => 100,
             },
-            // Reach is solved within a few cycles (success 1.0 after 5 cycles, measured): a 10-cycle
-            // epoch keeps `agent reach --epochs 1` under a minute. The report's epoch is `--cycles 50`.
-            cycles_per_epoch: if task == "reach" { 10 } else { 50 },
+            // The report's epoch: 50 cycles (the fast preset shortens reach's below).
+            cycles_per_epoch: 50,
             episodes_per_cycle: 16,
             updates_per_episode: 40,
             steps: 200_000,
@@ -115,6 +114,11 @@ impl TrainConfig {
             grasped_starts: 0.0,
             td3: Td3Config::default(),
         };
+        if preset == Preset::Fast && task == "reach" {
+            // Reach is solved within a few cycles (success 1.0 after 5 cycles, measured): a 10-cycle
+            // epoch keeps `agent reach --epochs 1` under a minute.
+            config.cycles_per_epoch = 10;
+        }
         if preset == Preset::Fast && !cheetah {
             // 100 and not 20: the first 20 evaluation episodes hold 13 goals on the table and 1 above 0.30 m
             // (half and a third are expected), so they read 0.95 for pick-and-place policies that succeed in
