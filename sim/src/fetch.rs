@@ -770,15 +770,14 @@ impl FetchEnv {
     /// One control step of the simulated arm: MuJoCo's mocap and finger actuators, then the physics.
     fn step_arm(&mut self, displacement: Vector, finger_targets: Option<[f32; 2]>) {
         let scene = &mut self.scene;
-        let Drive::Arm(robot) = &scene.drive else { unreachable!("step_arm runs the arm drive") };
-        robot.move_mocap(&mut scene.world, displacement);
+        let Drive::Arm(robot) = &mut scene.drive else { unreachable!("step_arm runs the arm drive") };
+        robot.move_mocap(&scene.world, displacement);
         if let Some(targets) = finger_targets {
             robot.set_finger_targets(&mut scene.world, targets, FINGER_KP);
         }
         let h = scene.world.integration_parameters.dt / scene.world.integration_parameters.num_solver_iterations as f32;
         for _ in 0..self.physics.substeps {
-            robot.update_weld(&mut scene.world, &self.physics.weld, h);
-            robot.update_limits(&mut scene.world, &self.physics.joint_limits, h);
+            robot.apply_constraints(&mut scene.world, &self.physics.weld, &self.physics.joint_limits, h);
             scene.world.step();
         }
     }

@@ -331,12 +331,122 @@ pub struct Robot {
     pub fingers: [RigidBodyHandle; 2],
     /// Every moving link's body, in [`RobotModel`] order (for drawing).
     pub link_bodies: Vec<(String, RigidBodyHandle)>,
-    weld: ImpulseJointHandle,
-    /// The weld's second half: a drag toward the velocity at the start of each step ([`SoftConstraint::motors`]).
-    weld_drag: ImpulseJointHandle,
+    /// The mocap body's pose, which the weld pulls `gripper_link` toward.
+    mocap: Pose,
+    /// The moving links, parents first, for the joint-space dynamics ([`Robot::apply_constraints`]).
+    dyn_links: Vec<DynLink>,
+    /// `gripper_link`'s multibody link id.
+    gripper_link_id: usize,
     /// The arm joints' limits (none for the continuous rolls).
     arm_limits: [Option<[f32; 2]>; 7],
     grip_site: Vector,
+}
+
+/// How a moving link hangs from its parent.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum DofKind {
+    Revolute,
+    Prismatic,
+    Fixed,
+}
+
+/// One moving link, for the joint-space dynamics ([`Robot::apply_constraints`]).
+#[derive(Debug, Clone)]
+struct DynLink {
+    body: RigidBodyHandle,
+    /// Index of the parent in `Robot::dyn_links`; `None` when the parent is fixed.
+    parent: Option<usize>,
+    parent_body: RigidBodyHandle,
+    /// The joint's origin in the parent body's frame.
+    anchor: Vector,
+    /// The joint axis in the link's frame.
+    axis: Vector,
+    kind: DofKind,
+    /// The DoF's index in the multibody's generalized coordinates.
+    dof: Option<usize>,
+    /// The multibody link id.
+    link_id: usize,
+}
+
+/// MuJoCo's `body_invweight0` of `gripper_link` (translation, rotation), the weld's `diagApprox`:
+/// the mean inverse inertia at MuJoCo's `qpos0`, which scales the weld's regulariser `R = (1 - d) / d
+/// diagApprox` (a constant, not the row's effective mass at the current pose). Read off the compiled model
+/// by `tools/mujoco_traces/invweight.py`.
+pub const MUJOCO_GRIPPER_INVWEIGHT0: [f32; 2] = [0.04587898, 0.75853992];
+
+/// MuJoCo's `dof_invweight0` of the arm joints ([`ARM_JOINTS`] order): the joint limits' `diagApprox`.
+/// Read off the compiled model by `tools/mujoco_traces/invweight.py`.
+pub const MUJOCO_ARM_DOF_INVWEIGHT0: [f32; 7] =
+    [0.07366371, 0.34035614, 0.8563917, 0.6829783, 0.3446229, 0.80945959, 0.86237761];
+
+/// One row of MuJoCo's constraint problem.
+struct Row {
+    j: Vec<f64>,
+    /// MuJoCo's reference acceleration `-b J v - k d r`.
+    aref: f64,
+    /// MuJoCo's regulariser `(1 - d) / d diagApprox`.
+    r: f64,
+    inequality: bool,
+}
+
+impl Row {
+    fn new(j: Vec<f64>, err: f32, imp: f32, invweight: f32, c: &SoftConstraint, v: &[f64], inequality: bool) -> Row {
+        let [tau, zeta] = c.solref;
+        let dmax = c.solimp[1];
+        let k = 1.0 / (dmax * dmax * tau * tau * zeta * zeta);
+        let b = 2.0 / (dmax * tau);
+        let vel: f64 = j.iter().zip(v).map(|(a, b)| a * b).sum();
+        let aref = -(b as f64) * vel - (k * imp * err) as f64;
+        Row { j, aref, r: ((1.0 - imp) / imp * invweight) as f64, inequality }
+    }
+}
+
+/// A dense Cholesky factorisation `L Lᵀ` of a small symmetric positive definite matrix (row-major).
+struct Cholesky {
+    l: Vec<f64>,
+    n: usize,
+}
+
+impl Cholesky {
+    fn new(mut a: Vec<f64>, n: usize) -> Option<Cholesky> {
+        for j in 0..n {
+            let mut d = a[j * n + j];
+            for k in 0..j {
+                d -= a[j * n + k] * a[j * n + k];
+            }
+            if !(d > 0.0) {
+                return None;
+            }
+            let d = d.sqrt();
+            a[j * n + j] = d;
+            for i in j + 1..n {
+                let mut s = a[i * n + j];
+                for k in 0..j {
+                    s -= a[i * n + k] * a[j * n + k];
+                }
+                a[i * n + j] = s / d;
+            }
+        }
+        Some(Cholesky { l: a, n })
+    }
+
+    fn solve(&self, b: &mut [f64]) {
+        let (l, n) = (&self.l, self.n);
+        for i in 0..n {
+            let mut s = b[i];
+            for k in 0..i {
+                s -= l[i * n + k] * b[k];
+            }
+            b[i] = s / l[i * n + i];
+        }
+        for i in (0..n).rev() {
+            let mut s = b[i];
+            for k in i + 1..n {
+                s -= l[k * n + i] * b[k];
+            }
+            b[i] = s / l[i * n + i];
+        }
+    }
 }
 
 /// Options for [`Robot::insert`].
@@ -367,6 +477,8 @@ impl Robot {
         let mut handles: Vec<Option<RigidBodyHandle>> = vec![None; model.links.len()];
         let mut root_joint = None;
         let mut link_bodies = Vec::new();
+        // (model link index, body, parent body) of each moving link, for `dyn_links`.
+        let mut moving = Vec::new();
         for (i, l) in model.links.iter().enumerate() {
             if l.shapes.is_empty() && l.mass.mass() == 0.0 {
                 continue; // A site such as `grip`.
@@ -400,6 +512,7 @@ impl Robot {
             if moves {
                 link_bodies.push((l.name.clone(), handle));
                 let parent = handles[l.parent.expect("moving links have parents")].expect("parents come first");
+                moving.push((i, handle, parent));
                 let frame1 = l.origin;
                 let joint: GenericJoint = match l.joint_type {
                     JointType::Revolute | JointType::Continuous => {
@@ -460,29 +573,47 @@ impl Robot {
         mb.forward_kinematics(&world.bodies, false);
         mb.update_rigid_bodies(&mut world.bodies, true);
 
-        // The weld: a 6-DoF joint from a fixed anchor (whose frame is the mocap pose) to gripper_link,
-        // every axis a motor, all free.
-        let anchor = world.bodies.insert(RigidBodyBuilder::fixed());
-        let mut weld = GenericJoint::default();
-        weld.set_contacts_enabled(false);
-        weld.set_local_frame1(*world.bodies[gripper].position());
-        for axis in
-            [JointAxis::LinX, JointAxis::LinY, JointAxis::LinZ, JointAxis::AngX, JointAxis::AngY, JointAxis::AngZ]
-        {
-            weld.set_motor_model(axis, MotorModel::AccelerationBased);
-        }
-        let weld_drag = world.impulse_joints.insert(anchor, gripper, weld.clone(), true);
-        let weld = world.impulse_joints.insert(anchor, gripper, weld, true);
+        let link_ids: Vec<usize> = moving
+            .iter()
+            .map(|&(_, body, _)| world.multibody_joints.rigid_body_link(body).expect("moving links are links").id)
+            .collect();
+        let mb = world.multibody_joints.get(root_joint).expect("root joint exists").0;
+        let dyn_links: Vec<DynLink> = moving
+            .iter()
+            .zip(&link_ids)
+            .map(|(&(i, body, parent_body), &link_id)| {
+                let l = &model.links[i];
+                let link = mb.link(link_id).expect("link exists");
+                let kind = match l.joint_type {
+                    JointType::Revolute | JointType::Continuous => DofKind::Revolute,
+                    JointType::Prismatic => DofKind::Prismatic,
+                    _ => DofKind::Fixed,
+                };
+                DynLink {
+                    body,
+                    parent: moving.iter().position(|&(_, b, _)| b == parent_body),
+                    parent_body,
+                    anchor: l.origin.translation,
+                    axis: l.axis,
+                    kind,
+                    dof: (kind != DofKind::Fixed).then(|| link.assembly_id()),
+                    link_id,
+                }
+            })
+            .collect();
+        let gripper_link_id = world.multibody_joints.rigid_body_link(gripper).expect("gripper is a link").id;
+        let mocap = *world.bodies[gripper].position();
         let arm_limits = std::array::from_fn(|k| model.links[model.dof_links[k]].limits);
         Robot {
-            weld_drag,
+            mocap,
+            dyn_links,
+            gripper_link_id,
             arm_limits,
             root_joint,
             dof_link_ids,
             gripper,
             fingers,
             link_bodies,
-            weld,
             grip_site: model.grip_site,
         }
     }
@@ -493,7 +624,10 @@ impl Robot {
 
     /// The joint positions and velocities.
     pub fn joint_state(&self, world: &PhysicsWorld) -> JointState {
-        let mb = self.multibody(world);
+        self.joint_state_of(self.multibody(world))
+    }
+
+    fn joint_state_of(&self, mb: &Multibody) -> JointState {
         let v = mb.generalized_velocity();
         let mut state = JointState { q: [0.0; 9], qd: [0.0; 9] };
         for (k, &id) in self.dof_link_ids.iter().enumerate() {
@@ -520,80 +654,206 @@ impl Robot {
 
     /// MuJoCo's `mocap_set_action`: the mocap moves to the gripper link's position plus `displacement`,
     /// with the orientation `normalize(gripper_quat + (1, 0, 1, 0))`.
-    pub fn move_mocap(&self, world: &mut PhysicsWorld, displacement: Vector) {
+    pub fn move_mocap(&mut self, world: &PhysicsWorld, displacement: Vector) {
         let pose = self.gripper_pose(world);
         let q = pose.rotation;
         // Quaternions in MuJoCo's (w, x, y, z) order; rapier's `Rotation` is glam's (x, y, z, w).
         let (w, x, y, z) = (q.w + 1.0, q.x, q.y + 1.0, q.z);
         let n = (w * w + x * x + y * y + z * z).sqrt();
         let rotation = Rotation::from_xyzw(x / n, y / n, z / n, w / n);
-        let mocap = Pose::from_parts(pose.translation + displacement, rotation);
-        for handle in [self.weld, self.weld_drag] {
-            world.impulse_joints.get_mut(handle, false).expect("weld exists").data.set_local_frame1(mocap);
-        }
+        self.mocap = Pose::from_parts(pose.translation + displacement, rotation);
     }
 
-    /// Sets the weld's motors for the current error and velocity, for a solver step of `h` seconds
-    /// ([`SoftConstraint::motors`]).
-    pub fn update_weld(&self, world: &mut PhysicsWorld, weld: &SoftConstraint, h: f32) {
-        let pose = self.gripper_pose(world);
-        let body = &world.bodies[self.gripper];
-        let (linvel, angvel) = (body.velocity_at_point(pose.translation), body.angvel());
-        let mocap = world.impulse_joints.get(self.weld).expect("weld exists").data.local_frame1;
-        let inv = mocap.rotation.inverse();
-        let lin = inv * (pose.translation - mocap.translation);
-        let rel = inv * pose.rotation;
-        let ang = Vector::new(rel.x, rel.y, rel.z) * (2.0 * rel.w.signum());
-        let (v, w) = (inv * linvel, inv * angvel);
-        let rows = [(lin.x, v.x), (lin.y, v.y), (lin.z, v.z), (ang.x, w.x), (ang.y, w.y), (ang.z, w.z)];
-        let axes =
-            [JointAxis::LinX, JointAxis::LinY, JointAxis::LinZ, JointAxis::AngX, JointAxis::AngY, JointAxis::AngZ];
-        for (axis, (r, velocity)) in axes.into_iter().zip(rows) {
-            let (stiffness, damping, drag) = weld.motors(r, h);
-            world
-                .impulse_joints
-                .get_mut(self.weld, false)
-                .expect("weld exists")
-                .data
-                .set_motor(axis, 0.0, 0.0, stiffness, damping);
-            world
-                .impulse_joints
-                .get_mut(self.weld_drag, false)
-                .expect("weld exists")
-                .data
-                .set_motor(axis, 0.0, velocity, 0.0, drag);
-        }
+    /// The mocap body's pose.
+    pub fn mocap_pose(&self) -> Pose {
+        self.mocap
     }
 
-    /// Sets the arm joints' limit motors for a solver step of `h` seconds: MuJoCo's soft limit
-    /// ([`SoftConstraint::motors`], with the drag folded into the motor's damping and target velocity),
-    /// on each joint that is past a limit at the start of the step, and none elsewhere.
-    pub fn update_limits(&self, world: &mut PhysicsWorld, limits: &SoftConstraint, h: f32) {
-        let state = self.joint_state(world);
+    /// MuJoCo's constraint solve of the weld and the arm's joint limits, in joint space, for a rapier step
+    /// of `h` seconds that follows: the constraint force `f` of MuJoCo's soft constraints (see the module
+    /// documentation) at the start of the step, applied as the velocity change `h M⁻¹ Jᵀ f`. rapier's own
+    /// step then adds gravity, Coriolis forces and the joint damping through `M + h D`, as MuJoCo's Euler
+    /// integrator does, and the contacts.
+    pub fn apply_constraints(&self, world: &mut PhysicsWorld, weld: &SoftConstraint, limits: &SoftConstraint, h: f32) {
+        let gravity = world.gravity;
         let (mb, _) = world.multibody_joints.get_mut(self.root_joint).expect("root joint exists");
-        for (k, range) in self.arm_limits.iter().enumerate() {
-            let Some([lo, hi]) = *range else { continue };
-            let (q, qd) = (state.q[k], state.qd[k]);
-            let joint = &mut mb.link_mut(self.dof_link_ids[k]).expect("arm link exists").joint.data;
-            let bound = if q > hi {
-                Some(hi)
-            } else if q < lo {
-                Some(lo)
-            } else {
-                None
+        mb.forward_kinematics(&world.bodies, false);
+        let mb = &*mb;
+        let bodies = &world.bodies;
+        let n = mb.ndofs();
+        let v: Vec<f64> = mb.generalized_velocity().iter().map(|&x| x as f64).collect();
+        // Joint-space inertia M (with MuJoCo's armature) and the smooth force: gravity, minus the bias
+        // (Coriolis, centrifugal, gyroscopic) forces, minus the joint damping, plus the finger actuators.
+        let mut m = vec![0.0f64; n * n];
+        let mut force = vec![0.0f64; n];
+        for i in 0..n {
+            m[i * n + i] = mb.armature()[i] as f64;
+            force[i] = -(mb.damping()[i] as f64) * v[i];
+        }
+        // Per link: angular velocity, linear and angular bias acceleration (qdd = 0) at the centre of mass.
+        let mut kin: Vec<(Vector, Vector, Vector)> = Vec::with_capacity(self.dyn_links.len());
+        for l in &self.dyn_links {
+            let rb = &bodies[l.body];
+            let jac = mb.body_jacobian(l.link_id);
+            let mut vel = [0.0f32; 6];
+            for (r, out) in vel.iter_mut().enumerate() {
+                *out = (0..n).map(|c| jac[(r, c)] * v[c] as f32).sum();
+            }
+            let w = Vector::new(vel[3], vel[4], vel[5]);
+            let (wp, ap, alphap, cp) = match l.parent {
+                Some(p) => (kin[p].0, kin[p].1, kin[p].2, bodies[self.dyn_links[p].body].center_of_mass()),
+                None => (Vector::ZERO, Vector::ZERO, Vector::ZERO, bodies[l.parent_body].center_of_mass()),
             };
-            match bound {
-                Some(bound) => {
-                    let (stiffness, damping, drag) = limits.motors(q - bound, h);
-                    let total = damping + drag;
-                    joint.set_motor(JointAxis::AngX, bound, drag * qd / total, stiffness, total);
-                    joint.set_motor_max_force(JointAxis::AngX, Real::MAX);
-                }
-                None => {
-                    // A motor without gains would be a rigid velocity lock: switch it off instead.
-                    joint.set_motor_max_force(JointAxis::AngX, 0.0);
+            let origin = bodies[l.parent_body].position() * l.anchor;
+            let axis = rb.position().rotation * l.axis;
+            let qd = l.dof.map_or(0.0, |d| v[d] as f32);
+            let c = rb.center_of_mass();
+            let (r1, r2) = (origin - cp, c - origin);
+            let mut alpha = alphap;
+            let mut a = ap + alphap.cross(r1) + wp.cross(wp.cross(r1));
+            match l.kind {
+                DofKind::Revolute => alpha += wp.cross(axis * qd),
+                DofKind::Prismatic => a += 2.0 * wp.cross(axis * qd),
+                DofKind::Fixed => {}
+            }
+            a += alpha.cross(r2) + w.cross(w.cross(r2));
+            kin.push((w, a, alpha));
+            let mass = rb.mass();
+            let inertia = rb.mass_properties().effective_angular_inertia();
+            let wrench_lin = gravity * mass - a * mass;
+            let wrench_ang = -(inertia * alpha + w.cross(inertia * w));
+            let wrench = [wrench_lin.x, wrench_lin.y, wrench_lin.z, wrench_ang.x, wrench_ang.y, wrench_ang.z];
+            for c1 in 0..n {
+                force[c1] += (0..6).map(|r| jac[(r, c1)] * wrench[r]).sum::<f32>() as f64;
+                // M += Jᵀ diag(m, I) J, column c1 of the linear part and of the angular part.
+                let jl = Vector::new(jac[(0, c1)], jac[(1, c1)], jac[(2, c1)]);
+                let ja = Vector::new(jac[(3, c1)], jac[(4, c1)], jac[(5, c1)]);
+                let ija = inertia * ja;
+                for c2 in c1..n {
+                    let kl = Vector::new(jac[(0, c2)], jac[(1, c2)], jac[(2, c2)]);
+                    let ka = Vector::new(jac[(3, c2)], jac[(4, c2)], jac[(5, c2)]);
+                    let e = (mass * jl.dot(kl) + ija.dot(ka)) as f64;
+                    m[c1 * n + c2] += e;
+                    if c2 != c1 {
+                        m[c2 * n + c1] += e;
+                    }
                 }
             }
+        }
+        for (k, &id) in self.dof_link_ids[7..].iter().enumerate() {
+            let link = mb.link(id).expect("finger link exists");
+            let motor = &link.joint.data.motors[0];
+            if motor.max_force > 0.0 && motor.stiffness > 0.0 {
+                let q = link.joint.coords()[0];
+                force[link.assembly_id()] += (motor.stiffness * (motor.target_pos - q)) as f64;
+            }
+            let _ = k;
+        }
+        let chol = Cholesky::new(m.clone(), n).expect("the joint-space inertia is positive definite");
+        let mut a0 = force.clone();
+        chol.solve(&mut a0);
+
+        // Constraint rows: Jacobian, error, MuJoCo's reference acceleration and regulariser, inequality.
+        let mut rows: Vec<Row> = Vec::with_capacity(13);
+        let pose = *bodies[self.gripper].position();
+        let jac = mb.body_jacobian(self.gripper_link_id);
+        let d = pose.translation - bodies[self.gripper].center_of_mass();
+        let qg = pose.rotation;
+        let qm = self.mocap.rotation;
+        let lin_err = pose.translation - self.mocap.translation;
+        let rot = qm.conjugate() * qg;
+        let rot_err = Vector::new(rot.x, rot.y, rot.z);
+        let r6 = [lin_err.x, lin_err.y, lin_err.z, rot_err.x, rot_err.y, rot_err.z];
+        let norm = r6.iter().map(|x| x * x).sum::<f32>().sqrt();
+        let imp = weld.impedance(norm).clamp(1e-4, 0.9999);
+        // d/dt imag(conj(qm) qg) = E w, E's column k = imag(0.5 conj(qm) (0, e_k) qg).
+        let e_cols = [Vector::X, Vector::Y, Vector::Z].map(|e| {
+            let p = qm.conjugate() * Rotation::from_xyzw(e.x, e.y, e.z, 0.0) * qg;
+            Vector::new(p.x, p.y, p.z) * 0.5
+        });
+        for k in 0..6 {
+            let mut j = vec![0.0f64; n];
+            for (c, out) in j.iter_mut().enumerate() {
+                let jl = Vector::new(jac[(0, c)], jac[(1, c)], jac[(2, c)]);
+                let ja = Vector::new(jac[(3, c)], jac[(4, c)], jac[(5, c)]);
+                *out = if k < 3 {
+                    (jl + ja.cross(d))[k] as f64
+                } else {
+                    (e_cols[0] * ja.x + e_cols[1] * ja.y + e_cols[2] * ja.z)[k - 3] as f64
+                };
+            }
+            let invweight = MUJOCO_GRIPPER_INVWEIGHT0[usize::from(k >= 3)];
+            rows.push(Row::new(j, r6[k], imp, invweight, weld, &v, false));
+        }
+        let state = self.joint_state_of(mb);
+        for (k, range) in self.arm_limits.iter().enumerate() {
+            let Some([lo, hi]) = *range else { continue };
+            let q = state.q[k];
+            let dof = mb.link(self.dof_link_ids[k]).expect("arm link exists").assembly_id();
+            for (dist, sign) in [(q - lo, 1.0), (hi - q, -1.0)] {
+                if dist < 0.0 {
+                    let mut j = vec![0.0f64; n];
+                    j[dof] = sign;
+                    let imp = limits.impedance(dist).clamp(1e-4, 0.9999);
+                    rows.push(Row::new(j, dist, imp, MUJOCO_ARM_DOF_INVWEIGHT0[k], limits, &v, true));
+                }
+            }
+        }
+
+        // X = M⁻¹ Jᵀ, A = J X; solve (A + R) f = aref - J a0 over the active rows (MuJoCo's soft
+        // constraints are exact there: equality rows always, a limit while it pushes).
+        let nr = rows.len();
+        let x: Vec<Vec<f64>> = rows
+            .iter()
+            .map(|r| {
+                let mut col = r.j.clone();
+                chol.solve(&mut col);
+                col
+            })
+            .collect();
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+        let amat: Vec<f64> = (0..nr * nr).map(|ij| dot(&rows[ij / nr].j, &x[ij % nr])).collect();
+        let b: Vec<f64> = rows.iter().map(|r| r.aref - dot(&r.j, &a0)).collect();
+        let mut active: Vec<bool> = vec![true; nr];
+        let mut f = vec![0.0f64; nr];
+        for _ in 0..8 {
+            let idx: Vec<usize> = (0..nr).filter(|&i| active[i]).collect();
+            let k = idx.len();
+            let mut sys = vec![0.0f64; k * k];
+            let mut rhs: Vec<f64> = idx.iter().map(|&i| b[i]).collect();
+            for (p, &i) in idx.iter().enumerate() {
+                for (q, &jj) in idx.iter().enumerate() {
+                    sys[p * k + q] = amat[i * nr + jj];
+                }
+                sys[p * k + p] += rows[i].r;
+            }
+            Cholesky::new(sys, k).expect("A + R is positive definite").solve(&mut rhs);
+            f.iter_mut().for_each(|x| *x = 0.0);
+            for (p, &i) in idx.iter().enumerate() {
+                f[i] = rhs[p];
+            }
+            // An inequality row is active where it pushes: f >= 0, equivalently J a <= aref.
+            let mut changed = false;
+            for i in 0..nr {
+                if !rows[i].inequality {
+                    continue;
+                }
+                let jar = (0..nr).map(|jj| amat[i * nr + jj] * f[jj]).sum::<f64>() - b[i];
+                let want = if active[i] { f[i] > 0.0 } else { jar < 0.0 };
+                if want != active[i] {
+                    active[i] = want;
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        let (mb, _) = world.multibody_joints.get_mut(self.root_joint).expect("root joint exists");
+        let mut vel = mb.generalized_velocity_mut();
+        for c in 0..n {
+            let dv: f64 = (0..nr).map(|i| x[i][c] * f[i]).sum::<f64>() * h as f64;
+            vel[c] += dv as f32;
         }
     }
 
