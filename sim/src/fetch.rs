@@ -773,7 +773,7 @@ impl FetchEnv {
         let Drive::Arm(robot) = &mut scene.drive else { unreachable!("step_arm runs the arm drive") };
         robot.move_mocap(&scene.world, displacement);
         if let Some(targets) = finger_targets {
-            robot.set_finger_targets(&mut scene.world, targets, FINGER_KP);
+            robot.set_finger_targets(targets, FINGER_KP);
         }
         let h = scene.world.integration_parameters.dt / scene.world.integration_parameters.num_solver_iterations as f32;
         for _ in 0..self.physics.substeps {

@@ -333,12 +333,18 @@ pub struct Robot {
     pub link_bodies: Vec<(String, RigidBodyHandle)>,
     /// The mocap body's pose, which the weld pulls `gripper_link` toward.
     mocap: Pose,
+    /// The weld's hold against the contacts within a step ([`Robot::apply_constraints`]).
+    weld_hold: ImpulseJointHandle,
     /// The moving links, parents first, for the joint-space dynamics ([`Robot::apply_constraints`]).
     dyn_links: Vec<DynLink>,
     /// `gripper_link`'s multibody link id.
     gripper_link_id: usize,
     /// The arm joints' limits (none for the continuous rolls).
     arm_limits: [Option<[f32; 2]>; 7],
+    /// The fingers' limits, `None` when they are held shut (`block_gripper`).
+    finger_limits: Option<[f32; 2]>,
+    /// The fingers' position actuators: targets and gain.
+    finger_drive: Option<([f32; 2], f32)>,
     grip_site: Vector,
 }
 
@@ -378,6 +384,20 @@ pub const MUJOCO_GRIPPER_INVWEIGHT0: [f32; 2] = [0.04587898, 0.75853992];
 /// Read off the compiled model by `tools/mujoco_traces/invweight.py`.
 pub const MUJOCO_ARM_DOF_INVWEIGHT0: [f32; 7] =
     [0.07366371, 0.34035614, 0.8563917, 0.6829783, 0.3446229, 0.80945959, 0.86237761];
+
+/// The weld's six axes, translations then rotations.
+const WELD_AXES: [JointAxis; 6] =
+    [JointAxis::LinX, JointAxis::LinY, JointAxis::LinZ, JointAxis::AngX, JointAxis::AngY, JointAxis::AngZ];
+
+/// Whether the weld holds the gripper against contacts within a step (1) or not (0); for measuring.
+const WELD_HOLD: f64 = 1.0;
+
+/// MuJoCo's `dof_invweight0` of the finger joints.
+pub const MUJOCO_FINGER_DOF_INVWEIGHT0: f32 = 0.00972635;
+
+/// The finger joints' limit softness, `solreflimit` and `solimplimit` of gymnasium-robotics'
+/// `fetch/robot.xml` (as MuJoCo compiles them).
+pub const FINGER_LIMITS: SoftConstraint = SoftConstraint { solref: [0.01, 1.0], solimp: [0.99, 0.999, 0.01, 0.5, 2.0] };
 
 /// One row of MuJoCo's constraint problem.
 struct Row {
@@ -525,15 +545,14 @@ impl Robot {
                             .into()
                     }
                     JointType::Prismatic => {
-                        let limits = if options.block_gripper { [0.0, 0.0] } else { l.limits.unwrap_or([0.0, 0.0]) };
-                        PrismaticJointBuilder::new(l.axis)
+                        // Blocked fingers are held shut; free ones have MuJoCo's soft limits
+                        // (`Robot::apply_constraints`).
+                        let builder = PrismaticJointBuilder::new(l.axis)
                             .local_anchor1(frame1.translation)
                             .local_anchor2(Vector::ZERO)
-                            .limits(limits)
-                            .motor_model(MotorModel::ForceBased)
-                            .contacts_enabled(false)
-                            .build()
-                            .into()
+                            .contacts_enabled(false);
+                        let builder = if options.block_gripper { builder.limits([0.0, 0.0]) } else { builder };
+                        builder.build().into()
                     }
                     _ => FixedJointBuilder::new().local_frame1(frame1).contacts_enabled(false).build().into(),
                 };
@@ -603,12 +622,27 @@ impl Robot {
             .collect();
         let gripper_link_id = world.multibody_joints.rigid_body_link(gripper).expect("gripper is a link").id;
         let mocap = *world.bodies[gripper].position();
+        // The weld's hold on the contacts: a 6-DoF joint from a fixed anchor (frame: the mocap pose) to
+        // gripper_link, every axis a velocity motor toward the velocity MuJoCo's solve gives the step
+        // (`Robot::apply_constraints`).
+        let anchor = world.bodies.insert(RigidBodyBuilder::fixed());
+        let mut hold = GenericJoint::default();
+        hold.set_contacts_enabled(false);
+        hold.set_local_frame1(mocap);
+        for axis in WELD_AXES {
+            hold.set_motor_model(axis, MotorModel::AccelerationBased);
+        }
+        let weld_hold = world.impulse_joints.insert(anchor, gripper, hold, true);
         let arm_limits = std::array::from_fn(|k| model.links[model.dof_links[k]].limits);
         Robot {
             mocap,
+            weld_hold,
             dyn_links,
             gripper_link_id,
             arm_limits,
+            finger_limits: (!options.block_gripper)
+                .then(|| model.links[model.dof_links[7]].limits.unwrap_or([0.0, 0.05])),
+            finger_drive: None,
             root_joint,
             dof_link_ids,
             gripper,
@@ -740,14 +774,16 @@ impl Robot {
                 }
             }
         }
-        for (k, &id) in self.dof_link_ids[7..].iter().enumerate() {
-            let link = mb.link(id).expect("finger link exists");
-            let motor = &link.joint.data.motors[0];
-            if motor.max_force > 0.0 && motor.stiffness > 0.0 {
-                let q = link.joint.coords()[0];
-                force[link.assembly_id()] += (motor.stiffness * (motor.target_pos - q)) as f64;
+        // The finger actuators' explicit force, which the velocity change carries too.
+        let mut actuator = vec![0.0f64; n];
+        if let (Some((targets, kp)), Some(_)) = (self.finger_drive, self.finger_limits) {
+            for (k, &id) in self.dof_link_ids[7..].iter().enumerate() {
+                let link = mb.link(id).expect("finger link exists");
+                actuator[link.assembly_id()] = (kp * (targets[k] - link.joint.coords()[0])) as f64;
             }
-            let _ = k;
+        }
+        for (f, a) in force.iter_mut().zip(&actuator) {
+            *f += a;
         }
         let chol = Cholesky::new(m.clone(), n).expect("the joint-space inertia is positive definite");
         let mut a0 = force.clone();
@@ -799,10 +835,26 @@ impl Robot {
                 }
             }
         }
+        if let Some([lo, hi]) = self.finger_limits {
+            for k in 7..9 {
+                let q = state.q[k];
+                let dof = mb.link(self.dof_link_ids[k]).expect("finger link exists").assembly_id();
+                for (dist, sign) in [(q - lo, 1.0), (hi - q, -1.0)] {
+                    if dist < 0.0 {
+                        let mut j = vec![0.0f64; n];
+                        j[dof] = sign;
+                        let imp = FINGER_LIMITS.impedance(dist).clamp(1e-4, 0.9999);
+                        rows.push(Row::new(j, dist, imp, MUJOCO_FINGER_DOF_INVWEIGHT0, &FINGER_LIMITS, &v, true));
+                    }
+                }
+            }
+        }
 
         // X = M⁻¹ Jᵀ, A = J X; solve (A + R) f = aref - J a0 over the active rows (MuJoCo's soft
         // constraints are exact there: equality rows always, a limit while it pushes).
         let nr = rows.len();
+        let mut mact = actuator;
+        chol.solve(&mut mact);
         let x: Vec<Vec<f64>> = rows
             .iter()
             .map(|r| {
@@ -849,21 +901,49 @@ impl Robot {
                 break;
             }
         }
+        // MuJoCo's velocity at the end of the step, `v + h (M + h D)⁻¹ (F + Jᵀ f)`, which the weld holds
+        // the gripper to while rapier solves the contacts: per row, a velocity motor that takes out the
+        // share `A / (A + R)` of a disturbance that MuJoCo's coupled solve lets the weld take.
+        let mut total = force.clone();
+        for i in 0..nr {
+            for c in 0..n {
+                total[c] += rows[i].j[c] * f[i];
+            }
+        }
+        let mut mh = m;
+        for i in 0..n {
+            mh[i * n + i] += h as f64 * mb.damping()[i] as f64;
+        }
+        Cholesky::new(mh, n).expect("M + h D is positive definite").solve(&mut total);
+        let v_end: Vec<f64> = (0..n).map(|c| v[c] + h as f64 * total[c]).collect();
+        let lin =
+            Vector::new(dot(&rows[0].j, &v_end) as f32, dot(&rows[1].j, &v_end) as f32, dot(&rows[2].j, &v_end) as f32);
+        let mut ang = Vector::ZERO;
+        for c in 0..n {
+            ang += Vector::new(jac[(3, c)], jac[(4, c)], jac[(5, c)]) * v_end[c] as f32;
+        }
+        let inv = self.mocap.rotation.inverse();
+        let (lin, ang) = (inv * lin, inv * ang);
+        let targets = [lin.x, lin.y, lin.z, ang.x, ang.y, ang.z];
         let (mb, _) = world.multibody_joints.get_mut(self.root_joint).expect("root joint exists");
         let mut vel = mb.generalized_velocity_mut();
         for c in 0..n {
-            let dv: f64 = (0..nr).map(|i| x[i][c] * f[i]).sum::<f64>() * h as f64;
+            let dv: f64 = ((0..nr).map(|i| x[i][c] * f[i]).sum::<f64>() + mact[c]) * h as f64;
             vel[c] += dv as f32;
+        }
+        let joint = &mut world.impulse_joints.get_mut(self.weld_hold, false).expect("weld exists").data;
+        joint.set_local_frame1(self.mocap);
+        for (k, axis) in WELD_AXES.into_iter().enumerate() {
+            let share = (amat[k * nr + k] / (amat[k * nr + k] + rows[k].r)).min(0.999) * WELD_HOLD;
+            let damping = (share / (h as f64 * (1.0 - share))) as f32;
+            joint.set_motor(axis, 0.0, targets[k], 0.0, damping);
         }
     }
 
     /// Drives the fingers like MuJoCo's position actuators: force `kp (target - q)`.
-    pub fn set_finger_targets(&self, world: &mut PhysicsWorld, targets: [f32; 2], kp: f32) {
-        let (mb, _) = world.multibody_joints.get_mut(self.root_joint).expect("root joint exists");
-        for (i, target) in targets.into_iter().enumerate() {
-            let link = mb.link_mut(self.dof_link_ids[7 + i]).expect("finger link exists");
-            link.joint.data.set_motor_position(JointAxis::LinX, target, kp, 0.0);
-        }
+    /// The force is explicit, as MuJoCo's, and applied with the constraints ([`Robot::apply_constraints`]).
+    pub fn set_finger_targets(&mut self, targets: [f32; 2], kp: f32) {
+        self.finger_drive = Some((targets, kp));
     }
 }
 
