@@ -16,23 +16,36 @@ fn comparisons() -> Vec<FetchComparison> {
 
 #[test]
 fn the_simulated_arm_stays_at_its_measured_distance_from_mujoco() {
-    // The simulated arm (docs/arm-physics.md), not yet the default: measured 5.5 / 19.6 mm (reach) and
-    // 6.5 / 18.7 mm (pick-and-place) free-space mean / max, joint angles 0.020 and 0.022 rad RMS, with no
-    // fitted term. A change that makes it worse fails here; the target is 5 / 15 and 0.1 rad.
+    // The simulated arm (docs/arm-physics.md), not yet the default, with MuJoCo's constraint solve in
+    // joint space and no fitted term: measured 1.6 / 4.3 mm (reach) and 4.2 / 9.2 mm (pick-and-place)
+    // free-space mean / max, joint angles 0.006 and 0.011 rad RMS; the edges 9.7 / 15.6 mm; the arm-limit
+    // traces 13.9 / 134.7 mm. A change that makes it worse fails here; the target is 5 / 15 mm
+    // and 0.1 rad (10 / 30 mm at the limits).
     let all = comparisons_with(PhysicsModel::Arm);
     let free = of_kind(&all, "free", 28);
-    for env in ["reach", "pick-place"] {
+    for (env, mean_bound, max_bound, rms_bound) in
+        [("reach", 0.0017, 0.0044, 0.007), ("pick-place", 0.0043, 0.0093, 0.012)]
+    {
         let cases: Vec<&FetchComparison> = free.iter().copied().filter(|c| c.case.env == env).collect();
         let (mean, max) = gripper_stats(cases.iter().copied());
         assert!(
-            mean <= 0.007 && max <= 0.022,
+            mean <= mean_bound && max <= max_bound,
             "{env} arm free-space error mean {:.1} mm, max {:.1} mm",
             mean * 1000.0,
             max * 1000.0
         );
         let rms: Vec<f64> = cases.iter().map(|c| c.joint_rms.expect("traces and the arm have joint angles")).collect();
         let rms = (rms.iter().map(|r| r * r).sum::<f64>() / rms.len() as f64).sqrt();
-        assert!(rms <= 0.03, "{env} arm joint angles {rms:.3} rad RMS from MuJoCo's");
+        assert!(rms <= rms_bound, "{env} arm joint angles {rms:.3} rad RMS from MuJoCo's");
+    }
+    for (kind, count, mean_bound, max_bound) in [("free-edge", 8, 0.0098, 0.0157), ("arm", 6, 0.0140, 0.1348)] {
+        let (mean, max) = gripper_stats(of_kind(&all, kind, count).into_iter());
+        assert!(
+            mean <= mean_bound && max <= max_bound,
+            "{kind} arm error mean {:.1} mm, max {:.1} mm",
+            mean * 1000.0,
+            max * 1000.0
+        );
     }
 }
 

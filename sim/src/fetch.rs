@@ -356,10 +356,10 @@ impl Default for FetchPhysics {
 }
 
 impl FetchPhysics {
-    /// The simulated arm ([`PhysicsModel::Arm`]): steps of 4 ms with one solver iteration each, so that
-    /// the weld's and the joint limits' motors, set at the start of each step, reproduce MuJoCo's soft
-    /// constraints ([`crate::fetch_robot`]); 4 Gauss-Seidel passes for the coupled weld, limits and
-    /// contacts. Of the settings measured (`docs/arm-physics.md`), the one closest to MuJoCo's traces.
+    /// The simulated arm ([`PhysicsModel::Arm`]): steps of 4 ms with one solver iteration each; before
+    /// each, MuJoCo's weld and joint limits are solved in joint space ([`Robot::apply_constraints`]);
+    /// 4 Gauss-Seidel passes for the contacts and the weld's hold on them. 2 ms steps (MuJoCo's) are
+    /// closer still and half as fast (`docs/arm-physics.md`).
     pub fn arm() -> Self {
         FetchPhysics {
             model: PhysicsModel::Arm,

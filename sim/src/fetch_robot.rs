@@ -13,18 +13,21 @@
 //! lower limit, which it starts below), so here they are fixed at MuJoCo's reset values, as are the head
 //! joints (damping 50 and 1000 with no load worth the name).
 //!
-//! **The weld.** MuJoCo's tasks move a mocap body to `gripper + 0.05 action[:3]` with the orientation
-//! `normalize(gripper_quat + (1, 0, 1, 0))` each control step, and a soft weld pulls `gripper_link`
-//! toward it. MuJoCo solves such a soft constraint so that, per constraint row, the acceleration is
-//! `(1 - d) a0 + d a_ref`, with `a0` the row's acceleration without the weld, `a_ref = -b v - k r`,
-//! `b = 2 / (dmax tau)`, `k = d / (dmax^2 tau^2 zeta^2)` (`solref = (tau, zeta)`) and the impedance
-//! `d(|r|)` from `solimp`. A rapier acceleration-based joint motor with stiffness `K` and damping `C`
-//! is an implicit spring: over a solver step `h` it gives `a = (a0 - K r - (C + h K) v) / S` with
-//! `S = 1 + h^2 K + h C`, its regularisation proportional to each row's effective mass as MuJoCo's
-//! is. Choosing `S = 1 / (1 - d)`, `K = d k S` and `C = (S - 1 - h^2 K) / h` reproduces MuJoCo's
-//! leak `1 - d` and stiffness `d k` exactly; the damping comes out as `d / h` instead of `d b`
-//! (95 against 100 1/s at `h` = 10 ms: the two agree at `h = 1 / b`). [`Weld::motor`] computes these
-//! per row from the row's error each solver step, so nothing in the weld is fitted.
+//! **The weld and the limits.** MuJoCo's tasks move a mocap body to `gripper + 0.05 action[:3]` with the
+//! orientation `normalize(gripper_quat + (1, 0, 1, 0))` each control step, and a soft weld pulls
+//! `gripper_link` toward it. MuJoCo solves its soft constraints as a convex problem in joint space: per
+//! row, `aref = -b J v - k d r` (`b = 2 / (dmax tau)`, `k = 1 / (dmax^2 tau^2 zeta^2)`, the impedance `d`
+//! from `solimp` at the norm of the weld's 6-row error), the regulariser `R = (1 - d) / d diagApprox`
+//! with `diagApprox` the body's or DoF's `invweight0` (a constant of the model, not the row's effective
+//! mass), and the force `f = (A + R)⁻¹ (aref - J a0)`, `A = J M⁻¹ Jᵀ`, over the rows that are active
+//! (the weld's always; a limit's while it pushes). [`Robot::apply_constraints`] does exactly that each
+//! step, with `M` (armature included), gravity, the bias forces and the damping from the multibody, the
+//! weld's rotation rows as MuJoCo's (the imaginary part of `conj(q_mocap) q_gripper`, Jacobian
+//! `0.5 conj(q_mocap) ω q_gripper`), and applies it as the velocity change `h M⁻¹ Jᵀ f`; rapier's step
+//! then integrates through `M + h D` as MuJoCo's Euler integrator does. Contacts are rapier's, solved
+//! after that; during their solve a velocity motor per weld row holds the gripper to MuJoCo's
+//! end-of-step velocity with the share `A / (A + R)` of any push that MuJoCo's coupled solve gives the
+//! weld. Nothing in the weld is fitted.
 
 use crate::SimError;
 use crate::arm::pose_of;
