@@ -931,10 +931,10 @@ fn replay(args: ReplayArgs) -> Result<()> {
     let data = match (&args.run, &args.trace) {
         (Some(run), _) => {
             let (agent, kind) = crate::train::goal::GoalAgent::from_run_dir(run)?;
-            if let Some(env) = args.env {
-                if env.task() != Some(kind) {
-                    return Err(Error::file(run, None, format!("is a {} run, not --env {env:?}", kind.name())));
-                }
+            if let Some(env) = args.env
+                && env.task() != Some(kind)
+            {
+                return Err(Error::file(run, None, format!("is a {} run, not --env {env:?}", kind.name())));
             }
             let mut env = FetchEnv::new(kind);
             let seeds: Vec<u64> = (0..args.episodes).map(|i| args.seed + i).collect();

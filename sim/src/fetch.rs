@@ -446,8 +446,8 @@ struct Scene {
 
 /// What moves the gripper ([`PhysicsModel`]).
 enum Drive {
-    /// The simulated robot.
-    Arm(Robot),
+    /// The simulated robot (boxed: it is much larger than the other variant).
+    Arm(Box<Robot>),
     /// The single gripper body and its fitted weld.
     Gripper {
         finger_joints: [ImpulseJointHandle; 2],
@@ -863,7 +863,7 @@ fn build_scene(
                 &task.initial_joints,
                 options,
             );
-            (robot.gripper, robot.fingers, Drive::Arm(robot))
+            (robot.gripper, robot.fingers, Drive::Arm(Box::new(robot)))
         }
         PhysicsModel::Gripper => insert_gripper(&mut world, task, physics),
     };

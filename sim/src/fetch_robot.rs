@@ -196,11 +196,11 @@ impl RobotModel {
                 Some(j) => {
                     let axis = Vector::from(j.axis.xyz.0.map(|v| v as f32)).normalize_or_zero();
                     let limited = matches!(j.joint_type, JointType::Revolute | JointType::Prismatic);
-                    let limits = limited.then(|| [j.limit.lower as f32, j.limit.upper as f32]);
-                    if let Some([lo, hi]) = limits {
-                        if !(lo <= hi) {
-                            return Err(error(format!("joint '{}' needs lower <= upper limits", j.name)));
-                        }
+                    let limits = limited.then_some([j.limit.lower as f32, j.limit.upper as f32]);
+                    if let Some([lo, hi]) = limits
+                        && !(lo <= hi)
+                    {
+                        return Err(error(format!("joint '{}' needs lower <= upper limits", j.name)));
                     }
                     let damping = j.dynamics.as_ref().map_or(0.0, |d| d.damping as f32);
                     (j.name.clone(), j.joint_type.clone(), pose_of(&j.origin), axis, limits, damping)
@@ -381,12 +381,12 @@ struct DynLink {
 /// the mean inverse inertia at MuJoCo's `qpos0`, which scales the weld's regulariser `R = (1 - d) / d
 /// diagApprox` (a constant, not the row's effective mass at the current pose). Read off the compiled model
 /// by `tools/mujoco_traces/invweight.py`.
-pub const MUJOCO_GRIPPER_INVWEIGHT0: [f32; 2] = [0.04587898, 0.75853992];
+pub const MUJOCO_GRIPPER_INVWEIGHT0: [f32; 2] = [0.045_878_98, 0.758_539_9];
 
 /// MuJoCo's `dof_invweight0` of the arm joints ([`ARM_JOINTS`] order): the joint limits' `diagApprox`.
 /// Read off the compiled model by `tools/mujoco_traces/invweight.py`.
 pub const MUJOCO_ARM_DOF_INVWEIGHT0: [f32; 7] =
-    [0.07366371, 0.34035614, 0.8563917, 0.6829783, 0.3446229, 0.80945959, 0.86237761];
+    [0.073_663_71, 0.340_356_14, 0.856_391_7, 0.682_978_3, 0.344_622_9, 0.809_459_6, 0.862_377_6];
 
 /// The weld's six axes, translations then rotations.
 const WELD_AXES: [JointAxis; 6] =
@@ -908,9 +908,9 @@ impl Robot {
         // the gripper to while rapier solves the contacts: per row, a velocity motor that takes out the
         // share `A / (A + R)` of a disturbance that MuJoCo's coupled solve lets the weld take.
         let mut total = force.clone();
-        for i in 0..nr {
-            for c in 0..n {
-                total[c] += rows[i].j[c] * f[i];
+        for (row, &fi) in rows.iter().zip(f.iter()).take(nr) {
+            for (t, &jc) in total.iter_mut().zip(row.j.iter()).take(n) {
+                *t += jc * fi;
             }
         }
         let mut mh = m;
