@@ -387,6 +387,10 @@ struct TrainArgs {
     /// Save the replay buffer with each checkpoint, so --resume continues exactly [off].
     #[arg(long)]
     save_buffer: bool,
+    /// What moves the Fetch gripper: `gripper` (the single-body approximation) or `arm` (the simulated
+    /// 7-joint arm behind MuJoCo's weld) [gripper]
+    #[arg(long, value_parser = parse_physics)]
+    physics: Option<sim::PhysicsModel>,
     /// Pick-and-place: share of training episodes that start with the block in the gripper, as the
     /// HER paper trains (evaluation starts from the task's reset) [0.5; report 0]
     #[arg(long, value_name = "P")]
@@ -452,6 +456,7 @@ fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> Resu
         ("--norm-eps", args.norm_eps.is_some()),
         ("--norm-clip", args.norm_clip.is_some()),
         ("--random-action-prob", args.random_action_prob.is_some()),
+        ("--physics", args.physics.is_some()),
     ];
     // (--stop-at-success and --grasped-starts have their own, more specific messages in validate.)
     let cheetah_only = [("--steps", args.steps.is_some()), ("--eval-every", args.eval_every.is_some())];
@@ -504,6 +509,7 @@ fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> Resu
     set(&mut config.norm_eps, args.norm_eps, "--norm-eps", strict)?;
     set(&mut config.norm_clip, args.norm_clip, "--norm-clip", strict)?;
     set(&mut config.grasped_starts, args.grasped_starts, "--grasped-starts", strict)?;
+    set(&mut config.physics, args.physics.map(|p| p.name().to_string()), "--physics", strict)?;
     set(&mut config.save_buffer, args.save_buffer.then_some(true), "--save-buffer", strict)?;
     set(&mut config.stop_at_success, args.stop_at_success.map(Some), "--stop-at-success", strict)?;
     config.validate().map_err(Error)
@@ -687,10 +693,11 @@ fn eval(args: EvalArgs) -> Result<()> {
         return Ok(());
     }
     let (agent, kind) = crate::train::goal::GoalAgent::from_run_dir(&args.run)?;
-    let probe = FetchEnv::new(kind);
+    let physics = config.physics_model().map_err(|e| Error::file(&args.run, None, e))?;
+    let probe = FetchEnv::with_model(kind, physics);
     let threads = all_cores();
     let evaluation = crate::train::parallel::install(threads, || {
-        crate::train::goal::evaluate(&agent, kind, args.episodes as usize, threads, args.seed)
+        crate::train::goal::evaluate(&agent, kind, physics, args.episodes as usize, threads, args.seed)
     });
     println!("episodes: {}", args.episodes);
     if probe.task().has_object && probe.task().target_in_the_air {
@@ -936,7 +943,8 @@ fn replay(args: ReplayArgs) -> Result<()> {
             {
                 return Err(Error::file(run, None, format!("is a {} run, not --env {env:?}", kind.name())));
             }
-            let mut env = FetchEnv::new(kind);
+            let physics = read_config(run)?.physics_model().map_err(|e| Error::file(run, None, e))?;
+            let mut env = FetchEnv::with_model(kind, physics);
             let seeds: Vec<u64> = (0..args.episodes).map(|i| args.seed + i).collect();
             let table =
                 crate::check::rollout::rollout_policy(&mut env, &seeds, |obs| agent.act(std::slice::from_ref(obs)));

@@ -56,8 +56,16 @@ pub struct TrainConfig {
     /// reset). The HER paper starts half of its pick-and-place training episodes that way.
     #[serde(default)]
     pub grasped_starts: f32,
+    /// Goal tasks: what moves the gripper, `gripper` (the single-body model, the default) or `arm` (the
+    /// simulated 7-joint arm, `sim::fetch_robot`). Training, evaluation and replay use the run's.
+    #[serde(default = "default_physics")]
+    pub physics: String,
     /// TD3 (or DDPG) hyper-parameters.
     pub td3: Td3Config,
+}
+
+fn default_physics() -> String {
+    sim::PhysicsModel::Gripper.name().to_string()
 }
 
 /// A named set of defaults that a new run starts from (`--preset`); single flags then override it.
@@ -112,6 +120,7 @@ impl TrainConfig {
             save_buffer: false,
             stop_at_success: None,
             grasped_starts: 0.0,
+            physics: default_physics(),
             td3: Td3Config::default(),
         };
         if preset == Preset::Fast && task == "reach" {
@@ -151,6 +160,11 @@ impl TrainConfig {
             td3.exploration_noise = 0.2;
         }
         config
+    }
+
+    /// The physics model the run trains on (`physics`).
+    pub fn physics_model(&self) -> Result<sim::PhysicsModel, String> {
+        self.physics.parse().map_err(|e| format!("--physics: {e}"))
     }
 
     /// Checks ranges; the message names the offending flag.
@@ -219,6 +233,7 @@ impl TrainConfig {
                 return Err(format!("--stop-at-success must be in (0, 1], got {target}"));
             }
         }
+        self.physics_model()?;
         if self.td3.policy_delay == 0 {
             return Err("--policy-delay must be at least 1".into());
         }

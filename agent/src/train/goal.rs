@@ -19,7 +19,7 @@ use crate::train::parallel;
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
-use sim::{Env, FetchEnv, GoalObservation, TaskKind};
+use sim::{Env, FetchEnv, GoalObservation, PhysicsModel, TaskKind};
 use std::time::Instant;
 
 /// The trained policy: TD3's actor behind the observation and goal normalisers.
@@ -189,10 +189,17 @@ impl Evaluation {
 
 /// Evaluates `agent` over `episodes` episodes (seeds `seed_base + i`) with the deterministic policy.
 /// Success is counted at the last step, as gymnasium-robotics evaluations do.
-pub fn evaluate(agent: &GoalAgent, kind: TaskKind, episodes: usize, threads: usize, seed_base: u64) -> Evaluation {
+pub fn evaluate(
+    agent: &GoalAgent,
+    kind: TaskKind,
+    physics: PhysicsModel,
+    episodes: usize,
+    threads: usize,
+    seed_base: u64,
+) -> Evaluation {
     let mut envs: Vec<(FetchEnv, GoalObservation, EvalEpisode)> = (0..episodes)
         .map(|i| {
-            let mut env = FetchEnv::new(kind);
+            let mut env = FetchEnv::with_model(kind, physics);
             let obs = env.reset(Some(seed_base + i as u64));
             let goal_height = if env.task().has_object { obs.desired_goal[2] - env.height_offset() } else { 0.0 };
             (env, obs, EvalEpisode { success: false, episode_return: 0.0, goal_height, start_value: 0.0 })
@@ -269,6 +276,7 @@ fn timed<T>(slot: &mut f64, f: impl FnOnce() -> T) -> T {
 pub struct HerTrainer {
     config: TrainConfig,
     kind: TaskKind,
+    physics: PhysicsModel,
     agent: GoalAgent,
     buffer: HerBuffer,
     workers: Vec<Worker>,
@@ -301,13 +309,14 @@ impl HerTrainer {
     /// A fresh run.
     pub fn new(config: TrainConfig) -> Result<Self> {
         let kind: TaskKind = config.task.parse().map_err(Error)?;
+        let physics = config.physics_model().map_err(Error)?;
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(config.seed);
-        let probe = FetchEnv::new(kind);
+        let probe = FetchEnv::with_model(kind, physics);
         let (obs_dim, action_dim, horizon) = (probe.observation_dim(), probe.action_dim(), probe.max_episode_steps());
         let agent = GoalAgent::new(&config, obs_dim, action_dim, &mut rng);
         let workers = (0..config.envs)
             .map(|i| {
-                let mut env = FetchEnv::new(kind);
+                let mut env = FetchEnv::with_model(kind, physics);
                 let obs = env.reset(Some(episode_seed(config.seed, i as u64)));
                 Worker {
                     env,
@@ -321,6 +330,7 @@ impl HerTrainer {
         Ok(HerTrainer {
             buffer: HerBuffer::new(obs_dim, action_dim, horizon, config.buffer_size),
             kind,
+            physics,
             agent,
             workers,
             rng,
@@ -521,7 +531,8 @@ impl HerTrainer {
                 }
             }
             let evaluation = timed(&mut self.profile.evaluation, || {
-                evaluate(&self.agent, self.kind, self.config.eval_episodes, self.config.threads, EVAL_SEED_BASE)
+                let (threads, episodes) = (self.config.threads, self.config.eval_episodes);
+                evaluate(&self.agent, self.kind, self.physics, episodes, threads, EVAL_SEED_BASE)
             });
             let (success, mean_return) = (evaluation.success_rate(), evaluation.mean_return());
             self.epoch += 1;
