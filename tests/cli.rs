@@ -121,7 +121,7 @@ fn rollout_rejects_an_object_off_the_table_and_bad_flags() {
 #[test]
 fn training_flags_and_run_folders_are_checked() {
     assert!(usage_error(&["pick-place", "--epochs", "-3"]).contains("unexpected argument '-3'"));
-    assert!(usage_error(&["pick-place", "--epochs", "0"]).contains("--epochs"));
+    assert_eq!(failure(&["pick-place", "--epochs", "0"]), "--epochs must be at least 1");
     assert!(usage_error(&["fly"]).contains("unrecognized subcommand 'fly'"));
     let dir = scratch("train-flags");
     let out = dir.join("run");

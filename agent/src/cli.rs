@@ -258,37 +258,11 @@ fn all_cores() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
-/// Hidden layer widths from `--hidden` (a newtype: clap would read a bare `Vec` as repeated values).
-#[derive(Debug, Clone, PartialEq)]
-struct HiddenSizes(Vec<usize>);
-
-fn parse_hidden(text: &str) -> Result<HiddenSizes, String> {
-    text.split(',')
-        .map(|w| {
-            w.trim()
-                .parse::<usize>()
-                .ok()
-                .filter(|w| *w > 0)
-                .ok_or_else(|| format!("--hidden: '{w}' is not a positive width"))
-        })
-        .collect::<Result<Vec<_>, _>>()
-        .map(HiddenSizes)
-}
-
-/// Training flags. Each overrides the task's default (shown in brackets), all of which are written to the
-/// run's `config.json`.
+/// Training flags: the run's own (folder, resume, preset, seeds), then every setting of [`TrainConfig`]
+/// (and its TD3 part), which declares each flag once; a flag overrides the task's default, and all are
+/// written to the run's `config.json`.
 #[derive(Args, Debug, Default, Clone)]
-struct TrainArgs {
-    /// Epochs to train [2 for reach, 100 otherwise].
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
-    epochs: Option<u64>,
-    /// Seed of everything [0].
-    #[arg(long, conflicts_with = "seeds")]
-    seed: Option<u64>,
-    /// Several seeds, comma-separated: one run each, one after another (each in `--out DIR/seed-S`, or
-    /// its own default folder), then a table of their median and range.
-    #[arg(long, value_delimiter = ',', num_args = 1.., conflicts_with = "resume")]
-    seeds: Option<Vec<u64>>,
+struct RunFlags {
     /// Run folder [runs/<task>-<seed>-<utc time>].
     #[arg(long, conflicts_with = "resume")]
     out: Option<PathBuf>,
@@ -299,102 +273,74 @@ struct TrainArgs {
     /// README) or `report` (Table 1 and section 2.2 of the report exactly) [fast]
     #[arg(long, value_enum, conflicts_with = "resume")]
     preset: Option<PresetName>,
-    /// Cycles per epoch [50; reach 10, but 50 with --preset report].
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
-    cycles: Option<u64>,
-    /// Episodes per cycle [16].
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
-    episodes_per_cycle: Option<u64>,
-    /// Optimisation steps P per episode [10; report 40; half-cheetah: one per step].
-    #[arg(long)]
-    updates_per_episode: Option<u64>,
-    /// Half-cheetah: environment steps to train [200000].
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
-    steps: Option<u64>,
-    /// Half-cheetah: steps between evaluations [5000].
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
-    eval_every: Option<u64>,
-    /// Uniformly random steps at the start [25000].
-    #[arg(long)]
-    random_steps: Option<u64>,
-    /// Evaluation episodes per epoch [100; pick-place 500; report and half-cheetah 10].
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
-    eval_episodes: Option<u64>,
-    /// HER relabels k per transition, `future` strategy [4].
-    #[arg(long)]
-    her_k: Option<u64>,
-    /// Replay capacity in transitions [1000000].
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
-    buffer_size: Option<u64>,
-    /// Mini-batch size N [256; report 128 with HER].
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=65536))]
-    batch_size: Option<u64>,
-    /// Environments in lockstep [16; half-cheetah: 1].
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
-    envs: Option<u64>,
-    /// Threads [all cores].
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=256))]
-    threads: Option<u64>,
-    /// Algorithm [td3].
-    #[arg(long, value_enum)]
-    algo: Option<AlgoName>,
-    /// Hidden layer widths, comma-separated [256,256].
-    #[arg(long, value_parser = parse_hidden)]
-    hidden: Option<HiddenSizes>,
-    /// Actor learning rate [0.001; report and half-cheetah 0.0003].
-    #[arg(long)]
-    actor_lr: Option<f32>,
-    /// Critic learning rate [0.001; report and half-cheetah 0.0003].
-    #[arg(long)]
-    critic_lr: Option<f32>,
-    /// Discount gamma [0.98; report and half-cheetah 0.99].
-    #[arg(long)]
-    discount: Option<f32>,
-    /// Soft update tau [0.005].
-    #[arg(long)]
-    tau: Option<f32>,
-    /// Target policy smoothing noise sigma_a [0.2].
-    #[arg(long)]
-    policy_noise: Option<f32>,
-    /// Noise clip c [0.5].
-    #[arg(long)]
-    noise_clip: Option<f32>,
-    /// Policy delay d [2].
-    #[arg(long)]
-    policy_delay: Option<u32>,
-    /// Exploration noise sigma_beta [0.2; report and half-cheetah 0.1].
-    #[arg(long)]
-    exploration_noise: Option<f32>,
-    /// L2 penalty on actions in the actor loss [1; report and half-cheetah 0].
-    #[arg(long)]
-    action_l2: Option<f32>,
-    /// Clip TD targets to [-1/(1-gamma), 0], the return range of -1/0 rewards [true; report and half-cheetah false]
-    #[arg(long)]
-    clip_target: Option<bool>,
-    /// Probability of a uniformly random exploration action [0.3; report and half-cheetah 0]
-    #[arg(long)]
-    random_action_prob: Option<f32>,
-    /// Normaliser eps [0.01].
-    #[arg(long)]
-    norm_eps: Option<f32>,
-    /// Normaliser clip z [5; pick-place 10].
-    #[arg(long)]
-    norm_clip: Option<f32>,
-    /// Stop after the first epoch whose evaluation success rate reaches X and print the wall time,
-    /// env steps and updates it took (the end-to-end benchmark) [off]
-    #[arg(long, value_name = "X")]
-    stop_at_success: Option<f64>,
-    /// Save the replay buffer with each checkpoint, so --resume continues exactly [off].
-    #[arg(long)]
-    save_buffer: bool,
-    /// What moves the Fetch gripper: `gripper` (the single-body approximation) or `arm` (the simulated
-    /// 7-joint arm behind MuJoCo's weld) [gripper]
-    #[arg(long, value_parser = parse_physics)]
-    physics: Option<sim::PhysicsModel>,
-    /// Pick-and-place: share of training episodes that start with the block in the gripper, as the
-    /// HER paper trains (evaluation starts from the task's reset) [0.5; report 0]
-    #[arg(long, value_name = "P")]
-    grasped_starts: Option<f32>,
+    /// Several seeds, comma-separated: one run each, one after another (each in `--out DIR/seed-S`, or
+    /// its own default folder), then a table of their median and range.
+    #[arg(long, value_delimiter = ',', num_args = 1.., conflicts_with = "resume")]
+    seeds: Option<Vec<u64>>,
+}
+
+/// [`RunFlags`] and the parsed setting flags, applied to a [`TrainConfig`] by [`apply_flags`].
+#[derive(Debug, Default, Clone)]
+struct TrainArgs {
+    run: RunFlags,
+    settings: clap::ArgMatches,
+}
+
+impl clap::FromArgMatches for TrainArgs {
+    fn from_arg_matches(matches: &clap::ArgMatches) -> std::result::Result<Self, clap::Error> {
+        Ok(TrainArgs { run: <RunFlags as clap::FromArgMatches>::from_arg_matches(matches)?, settings: matches.clone() })
+    }
+
+    fn update_from_arg_matches(&mut self, matches: &clap::ArgMatches) -> std::result::Result<(), clap::Error> {
+        clap::FromArgMatches::update_from_arg_matches(&mut self.run, matches)?;
+        self.settings = matches.clone();
+        Ok(())
+    }
+}
+
+impl Args for TrainArgs {
+    fn augment_args(cmd: clap::Command) -> clap::Command {
+        TrainConfig::augment_args(RunFlags::augment_args(cmd))
+    }
+
+    fn augment_args_for_update(cmd: clap::Command) -> clap::Command {
+        Self::augment_args(cmd)
+    }
+}
+
+impl TrainArgs {
+    /// The ids of the setting flags given on the command line.
+    fn given(&self) -> Vec<String> {
+        let settings = TrainConfig::augment_args(clap::Command::new("settings"));
+        settings
+            .get_arguments()
+            .map(|a| a.get_id().to_string())
+            .filter(|id| self.settings.value_source(id) == Some(clap::parser::ValueSource::CommandLine))
+            .collect()
+    }
+
+    fn gives(&self, id: &str) -> bool {
+        self.settings.value_source(id) == Some(clap::parser::ValueSource::CommandLine)
+    }
+}
+
+/// The `--flag` of a setting's id.
+fn flag_of(id: &str) -> String {
+    let settings = TrainConfig::augment_args(clap::Command::new("settings"));
+    let long = settings.get_arguments().find(|a| a.get_id() == id).and_then(|a| a.get_long());
+    format!("--{}", long.unwrap_or(id))
+}
+
+/// A setting's value in a config's JSON (top level or its `td3` part), as the user would type it.
+fn setting_value(config: &serde_json::Value, id: &str) -> Option<String> {
+    let v = config.get(id).or_else(|| config.get("td3").and_then(|t| t.get(id)))?;
+    Some(match v {
+        serde_json::Value::Number(n) if n.is_f64() => format!("{}", n.as_f64().unwrap_or(f64::NAN) as f32),
+        serde_json::Value::String(text) => text.clone(),
+        serde_json::Value::Null => "off".into(),
+        serde_json::Value::Array(items) => items.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(","),
+        other => other.to_string(),
+    })
 }
 
 /// Presets on the command line.
@@ -404,15 +350,6 @@ enum PresetName {
     Fast,
     /// The report's settings exactly.
     Report,
-}
-
-/// Algorithms on the command line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum AlgoName {
-    /// TD3 (twin critics, target smoothing, delayed actor).
-    Td3,
-    /// DDPG (TD3's three changes off), as the HER authors used.
-    Ddpg,
 }
 
 #[derive(Args, Debug)]
@@ -431,87 +368,52 @@ struct EvalArgs {
 /// Applies the given flags to `config`. With `strict`, a flag that differs from `config` is an error
 /// (resuming a run must not change it).
 fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> Result<()> {
-    fn set<T: PartialEq + std::fmt::Debug + Clone>(
-        slot: &mut T,
-        value: Option<T>,
-        flag: &str,
-        strict: bool,
-    ) -> Result<()> {
-        if let Some(v) = value {
-            if strict && *slot != v {
-                return Err(Error(format!("{flag} {v:?} conflicts with the run's recorded value {:?}", slot)));
-            }
-            *slot = v;
-        }
-        Ok(())
-    }
     // Flags a task does not use are refused rather than silently ignored.
     let goal_only = [
-        ("--epochs", args.epochs.is_some()),
-        ("--cycles", args.cycles.is_some()),
-        ("--episodes-per-cycle", args.episodes_per_cycle.is_some()),
-        ("--updates-per-episode", args.updates_per_episode.is_some()),
-        ("--her-k", args.her_k.is_some()),
-        ("--envs", args.envs.is_some()),
-        ("--norm-eps", args.norm_eps.is_some()),
-        ("--norm-clip", args.norm_clip.is_some()),
-        ("--random-action-prob", args.random_action_prob.is_some()),
-        ("--physics", args.physics.is_some()),
+        "epochs",
+        "cycles_per_epoch",
+        "episodes_per_cycle",
+        "updates_per_episode",
+        "her_k",
+        "envs",
+        "norm_eps",
+        "norm_clip",
+        "random_action_prob",
+        "physics",
     ];
     // (--stop-at-success and --grasped-starts have their own, more specific messages in validate.)
-    let cheetah_only = [("--steps", args.steps.is_some()), ("--eval-every", args.eval_every.is_some())];
+    let cheetah_only = ["steps", "eval_every"];
     if config.task == "half-cheetah" {
-        if let Some((flag, _)) = goal_only.iter().find(|(_, given)| *given) {
+        if let Some(id) = goal_only.iter().find(|id| args.gives(id)) {
             return Err(Error(format!(
-                "{flag} applies to the goal tasks (reach, push, pick-place, slide), not half-cheetah, which trains \
-                 for --steps with one update per step"
+                "{} applies to the goal tasks (reach, push, pick-place, slide), not half-cheetah, which trains \
+                 for --steps with one update per step",
+                flag_of(id)
             )));
         }
-    } else if let Some((flag, _)) = cheetah_only.iter().find(|(_, given)| *given) {
+    } else if let Some(id) = cheetah_only.iter().find(|id| args.gives(id)) {
         return Err(Error(format!(
-            "{flag} applies to half-cheetah only; {} trains for --epochs of --cycles",
+            "{} applies to half-cheetah only; {} trains for --epochs of --cycles",
+            flag_of(id),
             config.task
         )));
     }
-    let us = |v: Option<u64>| v.map(|v| v as usize);
-    set(&mut config.epochs, us(args.epochs), "--epochs", strict)?;
-    set(&mut config.seed, args.seed, "--seed", strict)?;
-    set(&mut config.cycles_per_epoch, us(args.cycles), "--cycles", strict)?;
-    set(&mut config.episodes_per_cycle, us(args.episodes_per_cycle), "--episodes-per-cycle", strict)?;
-    set(&mut config.updates_per_episode, us(args.updates_per_episode), "--updates-per-episode", strict)?;
-    set(&mut config.steps, us(args.steps), "--steps", strict)?;
-    set(&mut config.eval_every, us(args.eval_every), "--eval-every", strict)?;
-    set(&mut config.random_steps, us(args.random_steps), "--random-steps", strict)?;
-    set(&mut config.eval_episodes, us(args.eval_episodes), "--eval-episodes", strict)?;
-    set(&mut config.her_k, us(args.her_k), "--her-k", strict)?;
-    set(&mut config.buffer_size, us(args.buffer_size), "--buffer-size", strict)?;
-    set(&mut config.batch_size, us(args.batch_size), "--batch-size", strict)?;
-    set(&mut config.envs, us(args.envs), "--envs", strict)?;
-    set(&mut config.threads, us(args.threads), "--threads", strict)?;
-    let algo = args.algo.map(|a| match a {
-        AlgoName::Td3 => crate::learn::td3::Algo::Td3,
-        AlgoName::Ddpg => crate::learn::td3::Algo::Ddpg,
-    });
-    let td3 = &mut config.td3;
-    set(&mut td3.algo, algo, "--algo", strict)?;
-    set(&mut td3.hidden, args.hidden.clone().map(|h| h.0), "--hidden", strict)?;
-    set(&mut td3.actor_lr, args.actor_lr, "--actor-lr", strict)?;
-    set(&mut td3.critic_lr, args.critic_lr, "--critic-lr", strict)?;
-    set(&mut td3.discount, args.discount, "--discount", strict)?;
-    set(&mut td3.tau, args.tau, "--tau", strict)?;
-    set(&mut td3.policy_noise, args.policy_noise, "--policy-noise", strict)?;
-    set(&mut td3.noise_clip, args.noise_clip, "--noise-clip", strict)?;
-    set(&mut td3.policy_delay, args.policy_delay, "--policy-delay", strict)?;
-    set(&mut td3.exploration_noise, args.exploration_noise, "--exploration-noise", strict)?;
-    set(&mut td3.action_l2, args.action_l2, "--action-l2", strict)?;
-    set(&mut td3.clip_target, args.clip_target, "--clip-target", strict)?;
-    set(&mut td3.random_action_prob, args.random_action_prob, "--random-action-prob", strict)?;
-    set(&mut config.norm_eps, args.norm_eps, "--norm-eps", strict)?;
-    set(&mut config.norm_clip, args.norm_clip, "--norm-clip", strict)?;
-    set(&mut config.grasped_starts, args.grasped_starts, "--grasped-starts", strict)?;
-    set(&mut config.physics, args.physics.map(|p| p.name().to_string()), "--physics", strict)?;
-    set(&mut config.save_buffer, args.save_buffer.then_some(true), "--save-buffer", strict)?;
-    set(&mut config.stop_at_success, args.stop_at_success.map(Some), "--stop-at-success", strict)?;
+    let before = serde_json::to_value(&*config).map_err(|e| Error(e.to_string()))?;
+    clap::FromArgMatches::update_from_arg_matches(config, &args.settings).map_err(|e| Error(e.to_string()))?;
+    if strict {
+        let after = serde_json::to_value(&*config).map_err(|e| Error(e.to_string()))?;
+        for id in args.given() {
+            let (old, new) = (setting_value(&before, &id), setting_value(&after, &id));
+            if old != new {
+                return Err(Error(format!(
+                    "{} {} conflicts with the run's recorded value {}",
+                    flag_of(&id),
+                    new.unwrap_or_default(),
+                    old.unwrap_or_default()
+                )));
+            }
+        }
+    }
     config.validate().map_err(Error)
 }
 
@@ -536,8 +438,8 @@ fn train(task: &str, args: TrainArgs) -> Result<()> {
     let stop = crate::train::StopSignal::new();
     let on_ctrl_c = stop.clone();
     let _ = ctrlc::set_handler(move || on_ctrl_c.stop());
-    let Some(seeds) = args.seeds.clone() else {
-        return train_one(task, args, &stop).map(|_| ());
+    let Some(seeds) = args.run.seeds.clone() else {
+        return train_one(task, args, &stop, None).map(|_| ());
     };
     if seeds.is_empty() {
         return Err(Error("--seeds needs at least one seed".into()));
@@ -545,15 +447,14 @@ fn train(task: &str, args: TrainArgs) -> Result<()> {
     let mut runs = Vec::with_capacity(seeds.len());
     for &seed in &seeds {
         let mut one = args.clone();
-        one.seeds = None;
-        one.seed = Some(seed);
-        one.out = args.out.as_ref().map(|dir| dir.join(format!("seed-{seed}")));
-        runs.push((seed, train_one(task, one, &stop)?));
+        one.run.seeds = None;
+        one.run.out = args.run.out.as_ref().map(|dir| dir.join(format!("seed-{seed}")));
+        runs.push((seed, train_one(task, one, &stop, Some(seed))?));
         if stop.is_stopped() {
             break;
         }
     }
-    print!("{}", seeds_summary(&runs, args.stop_at_success)?);
+    print!("{}", seeds_summary(&runs, args.settings.get_one::<f64>("stop_at_success").copied())?);
     Ok(())
 }
 
@@ -605,8 +506,9 @@ fn seeds_summary(runs: &[(u64, PathBuf)], target: Option<f64>) -> Result<String>
     Ok(out)
 }
 
-fn train_one(task: &str, args: TrainArgs, stop: &crate::train::StopSignal) -> Result<PathBuf> {
-    let (mut run, config, resuming) = match &args.resume {
+/// One training run; `seed` (from `--seeds`) overrides the config's.
+fn train_one(task: &str, args: TrainArgs, stop: &crate::train::StopSignal, seed: Option<u64>) -> Result<PathBuf> {
+    let (mut run, config, resuming) = match &args.run.resume {
         Some(dir) => {
             let (run, mut config) = RunDir::open(dir)?;
             if config.task != task {
@@ -616,13 +518,17 @@ fn train_one(task: &str, args: TrainArgs, stop: &crate::train::StopSignal) -> Re
             (run, config, true)
         }
         None => {
-            let preset = match args.preset {
+            let preset = match args.run.preset {
                 Some(PresetName::Report) => crate::config::Preset::Report,
                 _ => crate::config::Preset::Fast,
             };
             let mut config = TrainConfig::preset(task, preset);
             apply_flags(&args, &mut config, false)?;
+            if let Some(seed) = seed {
+                config.seed = seed;
+            }
             let out = args
+                .run
                 .out
                 .clone()
                 .unwrap_or_else(|| PathBuf::from("runs").join(format!("{task}-{}-{}", config.seed, utc_stamp())));
@@ -748,7 +654,10 @@ where
     I: IntoIterator<Item = T>,
     T: Into<OsString> + Clone,
 {
-    let cli = match Cli::try_parse_from(args) {
+    let parsed = with_defaults_in_help(<Cli as clap::CommandFactory>::command())
+        .try_get_matches_from(args)
+        .and_then(|m| <Cli as clap::FromArgMatches>::from_arg_matches(&m));
+    let cli = match parsed {
         Ok(cli) => cli,
         Err(e) if e.use_stderr() => return Err(RunError::Usage(e)),
         Err(e) => {
@@ -758,6 +667,36 @@ where
         }
     };
     dispatch(cli).map_err(RunError::Failed)
+}
+
+/// Adds each training setting's defaults to its help, read from [`TrainConfig::preset`] for the task
+/// (`[default: X]`, and `--preset report`'s where it differs), so that `--help` cannot drift from them.
+fn with_defaults_in_help(cli: clap::Command) -> clap::Command {
+    let tasks = [("reach", "reach"), ("push", "push"), ("pick-place", "pick-place"), ("slide", "slide")];
+    let mut cli = cli;
+    for (command, task) in tasks.into_iter().chain([("half-cheetah", "half-cheetah")]) {
+        let fast = serde_json::to_value(TrainConfig::preset(task, crate::config::Preset::Fast)).unwrap_or_default();
+        let report = serde_json::to_value(TrainConfig::preset(task, crate::config::Preset::Report)).unwrap_or_default();
+        cli = cli.mut_subcommand(command, |sub| {
+            let ids: Vec<String> = TrainConfig::augment_args(clap::Command::new("settings"))
+                .get_arguments()
+                .map(|a| a.get_id().to_string())
+                .collect();
+            ids.into_iter().fold(sub, |sub, id| {
+                let (f, r) = (setting_value(&fast, &id), setting_value(&report, &id));
+                let Some(f) = f else { return sub };
+                let note = match r {
+                    Some(r) if r != f => format!("[default: {f}; --preset report: {r}]"),
+                    _ => format!("[default: {f}]"),
+                };
+                sub.mut_arg(&id, |arg| {
+                    let help = arg.get_help().map(|h| h.to_string()).unwrap_or_default();
+                    arg.help(format!("{help} {note}"))
+                })
+            })
+        });
+    }
+    cli
 }
 
 fn dispatch(cli: Cli) -> Result<()> {

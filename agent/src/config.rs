@@ -5,62 +5,88 @@ use crate::learn::td3::Td3Config;
 use serde::{Deserialize, Serialize};
 
 /// The settings of one training run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+///
+/// This is the one declaration of each setting: its type, its doc comment (which is also its flag's
+/// help) and its flag (`#[arg]`). [`TrainConfig::preset`] gives the defaults, [`TrainConfig::validate`]
+/// the ranges, and `agent`'s `--help` shows each task's and preset's default from them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, clap::Args)]
 #[serde(deny_unknown_fields)]
 pub struct TrainConfig {
     /// Task: `reach`, `push`, `pick-place`, `slide` or `half-cheetah`.
+    #[arg(skip)]
     pub task: String,
     /// Seed of everything: networks, environments, exploration, replay sampling.
+    #[arg(long, required = false, conflicts_with = "seeds")]
     pub seed: u64,
     /// Goal tasks: epochs to train (report: 2 for reach, 100 for pick-and-place).
+    #[arg(long, required = false)]
     pub epochs: usize,
     /// Goal tasks: cycles per epoch (report: 50; reach defaults to 10).
+    #[arg(long = "cycles", required = false)]
     pub cycles_per_epoch: usize,
     /// Goal tasks: episodes per cycle (report: 16).
+    #[arg(long, required = false)]
     pub episodes_per_cycle: usize,
     /// Goal tasks: optimisation steps P per collected episode (report: 40).
+    #[arg(long, required = false)]
     pub updates_per_episode: usize,
     /// Cheetah: environment steps to train (report: 200,000).
+    #[arg(long, required = false)]
     pub steps: usize,
     /// Cheetah: environment steps between evaluations (TD3 protocol: 5,000).
+    #[arg(long, required = false)]
     pub eval_every: usize,
     /// First environment steps with uniformly random actions ("random start"; report: 25,000).
+    #[arg(long, required = false)]
     pub random_steps: usize,
     /// Episodes per evaluation with the deterministic policy (report: 10).
+    #[arg(long, required = false)]
     pub eval_episodes: usize,
     /// HER: relabelled goals per real transition, `future` strategy (report: k = 4).
+    #[arg(long, required = false)]
     pub her_k: usize,
     /// Replay capacity in transitions (1e6).
+    #[arg(long, required = false)]
     pub buffer_size: usize,
     /// Mini-batch size N (report: 256; 128 with HER).
+    #[arg(long, required = false)]
     pub batch_size: usize,
     /// Normaliser floor eps of sigma (report: 1e-2).
+    #[arg(long, required = false)]
     pub norm_eps: f32,
     /// Normaliser clip z (report: 5).
+    #[arg(long, required = false)]
     pub norm_clip: f32,
     /// Environments stepped in lockstep, their actions computed in one forward pass. Episodes are
     /// collected this many at a time, followed by their `updates_per_episode` updates each.
+    #[arg(long, required = false)]
     pub envs: usize,
     /// Worker threads for rollouts and updates (1 or 2 are used by the update).
+    #[arg(long, required = false)]
     pub threads: usize,
     /// Goal tasks: also save the replay buffer with each checkpoint, so that a resumed run continues
     /// exactly as an uninterrupted one (costs disk: about 0.2 KB per stored transition).
     #[serde(default)]
+    #[arg(long, required = false, num_args = 0..=1, default_missing_value = "true", action = clap::ArgAction::Set)]
     pub save_buffer: bool,
     /// Goal tasks: stop after the first epoch whose evaluation success rate reaches this (the
     /// end-to-end benchmark's rule); `None` trains all `epochs`.
     #[serde(default)]
+    #[arg(long, value_name = "X")]
     pub stop_at_success: Option<f64>,
     /// Pick-and-place: share of training episodes that start with the block already in the gripper
     /// (the scripted expert grasps it, then the episode starts; evaluation always starts from the task's
     /// reset). The HER paper starts half of its pick-and-place training episodes that way.
     #[serde(default)]
+    #[arg(long, required = false, value_name = "P")]
     pub grasped_starts: f32,
     /// Goal tasks: what moves the gripper, `gripper` (the single-body model, the default) or `arm` (the
     /// simulated 7-joint arm, `sim::fetch_robot`). Training, evaluation and replay use the run's.
     #[serde(default = "default_physics")]
+    #[arg(long, required = false, value_parser = ["gripper", "arm"])]
     pub physics: String,
     /// TD3 (or DDPG) hyper-parameters.
+    #[command(flatten)]
     pub td3: Td3Config,
 }
 

@@ -27,7 +27,7 @@ use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
 /// Which actor-critic update rule [`Td3::update`] applies.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Algo {
     /// Twin critics with the min in the target, target policy smoothing and a delayed actor.
@@ -40,42 +40,58 @@ pub enum Algo {
 }
 
 /// Hyper-parameters of TD3 (defaults: Table 1 of the report and sfujim/TD3).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+///
+/// Each field is also its command-line flag (`--actor-lr`, ...): its doc comment is the flag's help, and
+/// `agent`'s `--help` adds each preset's default ([`crate::config::TrainConfig`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, clap::Args)]
 #[serde(default)]
 pub struct Td3Config {
     /// Hidden layer widths of the actor and of each critic (report: two ReLU layers of 256).
+    #[arg(long, required = false, value_delimiter = ',', num_args = 1)]
     pub hidden: Vec<usize>,
     /// Adam learning rate of the actor. 3e-4 as in sfujim/TD3; baselines' HER uses 1e-3.
+    #[arg(long, required = false)]
     pub actor_lr: f32,
     /// Adam learning rate of each critic. 3e-4 as in sfujim/TD3; baselines' HER uses 1e-3.
+    #[arg(long, required = false)]
     pub critic_lr: f32,
     /// Discount gamma (Table 1: 0.99; baselines' HER uses 0.98).
+    #[arg(long, required = false)]
     pub discount: f32,
     /// Polyak coefficient tau of the soft target update (Table 1: 0.005).
+    #[arg(long, required = false)]
     pub tau: f32,
     /// Std of the target-smoothing noise, as a fraction of `max_action` (Table 1: 0.2).
+    #[arg(long, required = false)]
     pub policy_noise: f32,
     /// Clip of the target-smoothing noise, as a fraction of `max_action` (Table 1: 0.5).
+    #[arg(long, required = false)]
     pub noise_clip: f32,
     /// The actor and the targets are updated every `policy_delay`-th update (Table 1: 2).
+    #[arg(long, required = false)]
     pub policy_delay: u32,
-    /// Std of the Gaussian exploration noise of [`Td3::explore`], a fraction of `max_action`
-    /// (Table 1: 0.1).
+    /// Std of the Gaussian exploration noise, a fraction of `max_action` (Table 1: 0.1).
+    #[arg(long, required = false)]
     pub exploration_noise: f32,
     /// Actions lie in `[-max_action, max_action]` (the Fetch tasks clip to 1).
+    #[arg(skip = 1.0)]
     pub max_action: f32,
     /// Coefficient of `mean((pi(s) / max_action)^2)` added to the actor loss; baselines' HER uses
     /// 1.0 to keep actions off the tanh saturation, TD3 none (0.0).
+    #[arg(long, required = false)]
     pub action_l2: f32,
     /// Clip each target y to `[-1 / (1 - discount), 0]`, the range of discounted returns of rewards
     /// in [-1, 0] (baselines' HER `clip_return`): for the sparse goal tasks, whose early critics
     /// otherwise overshoot. Off for other rewards.
+    #[arg(long, required = false, action = clap::ArgAction::Set)]
     pub clip_target: bool,
     /// Probability that an exploration action is drawn uniformly from the action box instead of
     /// from the noisy policy (baselines' HER `random_eps`: 0.3; TD3: 0). Applied per action in the
     /// goal-task rollouts, after the random start.
+    #[arg(long, required = false)]
     pub random_action_prob: f32,
     /// TD3 or the DDPG baseline.
+    #[arg(long, required = false, value_enum)]
     pub algo: Algo,
 }
 
