@@ -459,6 +459,19 @@ enum Drive {
 }
 
 /// A Fetch task on rapier, with Gymnasium-Robotics' observations, reward and reset distribution.
+///
+/// ```
+/// use sim::{Env, FetchEnv, GoalEnv, TaskKind};
+///
+/// let mut env = FetchEnv::new(TaskKind::PickAndPlace);
+/// let obs = env.reset(Some(0));
+/// assert_eq!(obs.observation.len(), 25); // gymnasium-robotics' layout
+/// let step = env.step(&[0.0, 0.0, 1.0, -1.0]); // up 5 cm, fingers closing
+/// assert!(step.reward == -1.0 || step.info.is_success);
+/// // The reward of any goal, as HER relabels: here the block's own position.
+/// let achieved = step.observation.achieved_goal;
+/// assert_eq!(env.compute_reward(&achieved, &achieved), 0.0);
+/// ```
 pub struct FetchEnv {
     task: FetchTask,
     physics: FetchPhysics,

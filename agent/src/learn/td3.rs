@@ -230,6 +230,20 @@ struct Scratch {
 }
 
 /// TD3 agent: actor, twin critics, their targets and Adam optimisers (sfujim's `TD3` class).
+///
+/// ```
+/// use agent::learn::td3::{Batch, Td3, Td3Config};
+/// use rand::SeedableRng;
+///
+/// let mut rng = rand::rngs::StdRng::seed_from_u64(0);
+/// let config = Td3Config { hidden: vec![16, 16], ..Td3Config::default() };
+/// let mut td3 = Td3::new(3, 1, config, &mut rng); // observation 3, action 1
+/// let batch = Batch::new(8, 3, 1); // 8 transitions (all zeros here)
+/// let first = td3.update(&batch, &mut rng);
+/// assert!(first.actor_loss.is_none()); // the policy delay: the actor steps every 2nd update
+/// assert!(td3.update(&batch, &mut rng).actor_loss.is_some());
+/// assert_eq!(td3.act(&[0.1, 0.2, 0.3]).len(), 1);
+/// ```
 #[derive(Clone, Debug)]
 pub struct Td3 {
     /// Hyper-parameters.
