@@ -311,8 +311,7 @@ impl Args for TrainArgs {
 impl TrainArgs {
     /// The ids of the setting flags given on the command line.
     fn given(&self) -> Vec<String> {
-        let settings = TrainConfig::augment_args(clap::Command::new("settings"));
-        settings
+        setting_args()
             .get_arguments()
             .map(|a| a.get_id().to_string())
             .filter(|id| self.settings.value_source(id) == Some(clap::parser::ValueSource::CommandLine))
@@ -324,9 +323,14 @@ impl TrainArgs {
     }
 }
 
+/// The setting flags alone, as [`TrainConfig`] declares them.
+fn setting_args() -> clap::Command {
+    TrainConfig::augment_args(clap::Command::new("settings"))
+}
+
 /// The `--flag` of a setting's id.
 fn flag_of(id: &str) -> String {
-    let settings = TrainConfig::augment_args(clap::Command::new("settings"));
+    let settings = setting_args();
     let long = settings.get_arguments().find(|a| a.get_id() == id).and_then(|a| a.get_long());
     format!("--{}", long.unwrap_or(id))
 }
@@ -583,22 +587,14 @@ const GOAL_HEIGHT_BANDS: [f32; 5] = [0.0, 0.001, 0.15, 0.30, 0.4501];
 
 fn eval(args: EvalArgs) -> Result<()> {
     let config = read_config(&args.run)?;
-    let checkpoint = args.run.join(crate::io::checkpoint::CHECKPOINT_FILE);
-    if !checkpoint.exists() {
-        return Err(Error::file(&args.run, None, "has no checkpoint yet (no epoch finished)"));
-    }
     if config.task == "half-cheetah" {
-        let env = HalfCheetahEnv::new();
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
-        let mut td3 =
-            crate::learn::td3::Td3::new(env.observation_dim(), env.action_dim(), config.td3.clone(), &mut rng);
-        crate::io::checkpoint::load(&checkpoint, &mut td3, &mut [])?;
+        let td3 = crate::train::flat::policy_from_run(&args.run, &config)?;
         let mean_return = crate::train::flat::evaluate(&td3, &HalfCheetahEnv::new, args.episodes as usize, args.seed);
         println!("episodes: {}", args.episodes);
         println!("mean_return: {mean_return:.3}");
         return Ok(());
     }
-    let (agent, kind) = crate::train::goal::GoalAgent::from_run_dir(&args.run)?;
+    let (agent, kind) = crate::train::goal::GoalAgent::from_run(&args.run, &config)?;
     let physics = config.physics_model().map_err(|e| Error::file(&args.run, None, e))?;
     let probe = FetchEnv::with_model(kind, physics);
     let threads = all_cores();
@@ -672,24 +668,20 @@ where
 /// Adds each training setting's defaults to its help, read from [`TrainConfig::preset`] for the task
 /// (`[default: X]`, and `--preset report`'s where it differs), so that `--help` cannot drift from them.
 fn with_defaults_in_help(cli: clap::Command) -> clap::Command {
-    let tasks = [("reach", "reach"), ("push", "push"), ("pick-place", "pick-place"), ("slide", "slide")];
+    let ids: Vec<String> = setting_args().get_arguments().map(|a| a.get_id().to_string()).collect();
     let mut cli = cli;
-    for (command, task) in tasks.into_iter().chain([("half-cheetah", "half-cheetah")]) {
+    for task in ["reach", "push", "pick-place", "slide", "half-cheetah"] {
         let fast = serde_json::to_value(TrainConfig::preset(task, crate::config::Preset::Fast)).unwrap_or_default();
         let report = serde_json::to_value(TrainConfig::preset(task, crate::config::Preset::Report)).unwrap_or_default();
-        cli = cli.mut_subcommand(command, |sub| {
-            let ids: Vec<String> = TrainConfig::augment_args(clap::Command::new("settings"))
-                .get_arguments()
-                .map(|a| a.get_id().to_string())
-                .collect();
-            ids.into_iter().fold(sub, |sub, id| {
-                let (f, r) = (setting_value(&fast, &id), setting_value(&report, &id));
+        cli = cli.mut_subcommand(task, |sub| {
+            ids.iter().fold(sub, |sub, id| {
+                let (f, r) = (setting_value(&fast, id), setting_value(&report, id));
                 let Some(f) = f else { return sub };
                 let note = match r {
                     Some(r) if r != f => format!("[default: {f}; --preset report: {r}]"),
                     _ => format!("[default: {f}]"),
                 };
-                sub.mut_arg(&id, |arg| {
+                sub.mut_arg(id, |arg| {
                     let help = arg.get_help().map(|h| h.to_string()).unwrap_or_default();
                     arg.help(format!("{help} {note}"))
                 })
@@ -876,13 +868,14 @@ fn replay(args: ReplayArgs) -> Result<()> {
     use crate::view::html::{replay_from_fetch_trace, write_replay_html};
     let data = match (&args.run, &args.trace) {
         (Some(run), _) => {
-            let (agent, kind) = crate::train::goal::GoalAgent::from_run_dir(run)?;
+            let config = read_config(run)?;
+            let (agent, kind) = crate::train::goal::GoalAgent::from_run(run, &config)?;
             if let Some(env) = args.env
                 && env.task() != Some(kind)
             {
                 return Err(Error::file(run, None, format!("is a {} run, not --env {env:?}", kind.name())));
             }
-            let physics = read_config(run)?.physics_model().map_err(|e| Error::file(run, None, e))?;
+            let physics = config.physics_model().map_err(|e| Error::file(run, None, e))?;
             let mut env = FetchEnv::with_model(kind, physics);
             let seeds: Vec<u64> = (0..args.episodes).map(|i| args.seed + i).collect();
             let table =

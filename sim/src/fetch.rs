@@ -708,12 +708,6 @@ impl FetchEnv {
         }
     }
 
-    /// The gripper link's orientation as a quaternion `(w, x, y, z)` (MuJoCo's `xquat`).
-    pub fn gripper_rotation(&self) -> [f32; 4] {
-        let q = self.body(self.scene.gripper).rotation();
-        [q.w, q.x, q.y, q.z]
-    }
-
     /// The object's position, if the task has one.
     pub fn object_pos(&self) -> Option<[f32; 3]> {
         self.scene.object.map(|h| to_array(self.body(h).translation()))

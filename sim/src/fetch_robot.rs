@@ -100,23 +100,6 @@ impl SoftConstraint {
         };
         dmin + y * (dmax - dmin)
     }
-
-    /// The acceleration-based motors that reproduce MuJoCo's soft row at error `r` over a solver step of
-    /// `h` seconds (see the module documentation): the spring's `(stiffness, damping)` and the drag's
-    /// damping toward the row's velocity at the start of the step. Valid for `h < dmax tau / 2`
-    /// (9.5 ms for the Fetch weld), where the drag is not negative.
-    pub fn motors(&self, r: f32, h: f32) -> (f32, f32, f32) {
-        let [tau, zeta] = self.solref;
-        let dmax = self.solimp[1];
-        let d = self.impedance(r).clamp(1e-4, 0.9999);
-        let k = d / (dmax * dmax * tau * tau * zeta * zeta);
-        let b = 2.0 / (dmax * tau);
-        let s = 1.0 / (1.0 - d);
-        let stiffness = d * k * s;
-        let damping = (d * b * s - h * stiffness).max(0.0);
-        let drag = ((s - 1.0 - h * d * b * s) / h).max(0.0);
-        (stiffness, damping, drag)
-    }
 }
 
 /// One link of the tree below `base_link`, in parent-before-child order.
@@ -332,8 +315,6 @@ pub struct Robot {
     pub gripper: RigidBodyHandle,
     /// The fingers' bodies, right then left.
     pub fingers: [RigidBodyHandle; 2],
-    /// Every moving link's body, in [`RobotModel`] order (for drawing).
-    pub link_bodies: Vec<(String, RigidBodyHandle)>,
     /// The mocap body's pose, which the weld pulls `gripper_link` toward.
     mocap: Pose,
     /// The weld's hold against the contacts within a step ([`Robot::apply_constraints`]).
@@ -499,7 +480,6 @@ impl Robot {
         let finger_links = [model.dof_links[7], model.dof_links[8]];
         let mut handles: Vec<Option<RigidBodyHandle>> = vec![None; model.links.len()];
         let mut root_joint = None;
-        let mut link_bodies = Vec::new();
         // (model link index, body, parent body) of each moving link, for `dyn_links`.
         let mut moving = Vec::new();
         for (i, l) in model.links.iter().enumerate() {
@@ -533,7 +513,6 @@ impl Robot {
             }
             handles[i] = Some(handle);
             if moves {
-                link_bodies.push((l.name.clone(), handle));
                 let parent = handles[l.parent.expect("moving links have parents")].expect("parents come first");
                 moving.push((i, handle, parent));
                 let frame1 = l.origin;
@@ -650,7 +629,6 @@ impl Robot {
             dof_link_ids,
             gripper,
             fingers,
-            link_bodies,
             grip_site: model.grip_site,
         }
     }
@@ -699,11 +677,6 @@ impl Robot {
         let n = (w * w + x * x + y * y + z * z).sqrt();
         let rotation = Rotation::from_xyzw(x / n, y / n, z / n, w / n);
         self.mocap = Pose::from_parts(pose.translation + displacement, rotation);
-    }
-
-    /// The mocap body's pose.
-    pub fn mocap_pose(&self) -> Pose {
-        self.mocap
     }
 
     /// MuJoCo's constraint solve of the weld and the arm's joint limits, in joint space, for a rapier step
@@ -824,32 +797,28 @@ impl Robot {
             let invweight = MUJOCO_GRIPPER_INVWEIGHT0[usize::from(k >= 3)];
             rows.push(Row::new(j, r6[k], imp, invweight, weld, &v, false));
         }
+        // A joint past a limit gets one inequality row on its own DoF.
         let state = self.joint_state_of(mb);
-        for (k, range) in self.arm_limits.iter().enumerate() {
-            let Some([lo, hi]) = *range else { continue };
+        let mut limit_rows = |k: usize, [lo, hi]: [f32; 2], invweight: f32, softness: &SoftConstraint| {
             let q = state.q[k];
-            let dof = mb.link(self.dof_link_ids[k]).expect("arm link exists").assembly_id();
+            let dof = mb.link(self.dof_link_ids[k]).expect("joint link exists").assembly_id();
             for (dist, sign) in [(q - lo, 1.0), (hi - q, -1.0)] {
                 if dist < 0.0 {
                     let mut j = vec![0.0f64; n];
                     j[dof] = sign;
-                    let imp = limits.impedance(dist).clamp(1e-4, 0.9999);
-                    rows.push(Row::new(j, dist, imp, MUJOCO_ARM_DOF_INVWEIGHT0[k], limits, &v, true));
+                    let imp = softness.impedance(dist).clamp(1e-4, 0.9999);
+                    rows.push(Row::new(j, dist, imp, invweight, softness, &v, true));
                 }
             }
+        };
+        for (k, range) in self.arm_limits.iter().enumerate() {
+            if let Some(range) = *range {
+                limit_rows(k, range, MUJOCO_ARM_DOF_INVWEIGHT0[k], limits);
+            }
         }
-        if let Some([lo, hi]) = self.finger_limits {
+        if let Some(range) = self.finger_limits {
             for k in 7..9 {
-                let q = state.q[k];
-                let dof = mb.link(self.dof_link_ids[k]).expect("finger link exists").assembly_id();
-                for (dist, sign) in [(q - lo, 1.0), (hi - q, -1.0)] {
-                    if dist < 0.0 {
-                        let mut j = vec![0.0f64; n];
-                        j[dof] = sign;
-                        let imp = FINGER_LIMITS.impedance(dist).clamp(1e-4, 0.9999);
-                        rows.push(Row::new(j, dist, imp, MUJOCO_FINGER_DOF_INVWEIGHT0, &FINGER_LIMITS, &v, true));
-                    }
-                }
+                limit_rows(k, range, MUJOCO_FINGER_DOF_INVWEIGHT0, &FINGER_LIMITS);
             }
         }
 
@@ -967,14 +936,8 @@ mod tests {
     }
 
     #[test]
-    fn weld_motors_reproduce_mujocos_leak_stiffness_and_damping() {
+    fn impedance_is_mujocos() {
         let w = SoftConstraint::MUJOCO_DEFAULT;
         assert!((w.impedance(0.0) - 0.9).abs() < 1e-6 && (w.impedance(0.01) - 0.95).abs() < 1e-6);
-        let h = 0.008;
-        let (k, c, drag) = w.motors(0.01, h);
-        let s = 1.0 + h * h * k + h * c + h * drag;
-        assert!((1.0 / s - 0.05).abs() < 1e-4, "leak {}", 1.0 / s);
-        assert!((k / s - 2500.0).abs() < 1.0, "stiffness {}", k / s);
-        assert!(((c + h * k) / s - 100.0).abs() < 0.1, "damping {}", (c + h * k) / s);
     }
 }

@@ -10,18 +10,10 @@ import gymnasium as gym
 import gymnasium_robotics
 import mujoco
 
+from record import ARM_JOINTS
+
 gym.register_envs(gymnasium_robotics)
-JOINTS = [
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "upperarm_roll_joint",
-    "elbow_flex_joint",
-    "forearm_roll_joint",
-    "wrist_flex_joint",
-    "wrist_roll_joint",
-    "r_gripper_finger_joint",
-    "l_gripper_finger_joint",
-]
+JOINTS = ARM_JOINTS + ["r_gripper_finger_joint", "l_gripper_finger_joint"]
 
 model = gym.make("FetchPickAndPlace-v4").unwrapped.model
 body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "robot0:gripper_link")

@@ -20,14 +20,18 @@ const EVAL_SEED_BASE: u64 = 1 << 40;
 
 /// The trained TD3 agent of a half-cheetah run folder (`config.json` and `checkpoint.safetensors`).
 pub fn policy_from_run_dir(run: &std::path::Path) -> Result<Td3> {
-    let config = crate::io::run_dir::read_config(run)?;
+    policy_from_run(run, &crate::io::run_dir::read_config(run)?)
+}
+
+/// [`policy_from_run_dir`] with the run's `config.json` already read.
+pub fn policy_from_run(run: &std::path::Path, config: &TrainConfig) -> Result<Td3> {
     let checkpoint = run.join(checkpoint::CHECKPOINT_FILE);
     if !checkpoint.exists() {
         return Err(Error::file(run, None, "has no checkpoint yet (no epoch finished)"));
     }
     let env = sim::HalfCheetahEnv::new();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
-    let mut td3 = Td3::new(env.observation_dim(), env.action_dim(), config.td3, &mut rng);
+    let mut td3 = Td3::new(env.observation_dim(), env.action_dim(), config.td3.clone(), &mut rng);
     checkpoint::load(&checkpoint, &mut td3, &mut [])?;
     Ok(td3)
 }

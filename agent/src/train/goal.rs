@@ -86,7 +86,11 @@ impl GoalAgent {
 
     /// The trained agent of a run folder (`config.json` and `checkpoint.safetensors`), with its task.
     pub fn from_run_dir(run: &std::path::Path) -> Result<(Self, TaskKind)> {
-        let config = crate::io::run_dir::read_config(run)?;
+        Self::from_run(run, &crate::io::run_dir::read_config(run)?)
+    }
+
+    /// [`GoalAgent::from_run_dir`] with the run's `config.json` already read.
+    pub fn from_run(run: &std::path::Path, config: &TrainConfig) -> Result<(Self, TaskKind)> {
         let checkpoint = run.join(checkpoint::CHECKPOINT_FILE);
         if !checkpoint.exists() {
             return Err(Error::file(run, None, "has no checkpoint yet (no epoch finished)"));
@@ -94,7 +98,7 @@ impl GoalAgent {
         let kind: TaskKind = config.task.parse().map_err(|e: String| Error::file(run, None, e))?;
         let probe = FetchEnv::new(kind);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
-        let mut agent = GoalAgent::new(&config, probe.observation_dim(), probe.action_dim(), &mut rng);
+        let mut agent = GoalAgent::new(config, probe.observation_dim(), probe.action_dim(), &mut rng);
         agent.load(&checkpoint)?;
         Ok((agent, kind))
     }
