@@ -161,7 +161,7 @@ fn eval_rejects_corrupt_run_folders() {
     fs::write(dir.join("config.json"), "{ not json").unwrap();
     let message = failure(&["eval", "--run", dir.to_str().unwrap()]);
     assert!(message.starts_with(&format!("{}/config.json:1: bad config", dir.display())), "{message}");
-    let config = agent::config::TrainConfig::for_task("reach");
+    let config = agent::config::TrainConfig::for_task(agent::Task::Reach);
     fs::write(dir.join("config.json"), serde_json::to_string(&config).unwrap()).unwrap();
     assert_eq!(
         failure(&["eval", "--run", dir.to_str().unwrap()]),

@@ -103,7 +103,7 @@ fn fuzz_config(text: &str, field: usize, value: &str) {
         let _ = config.validate();
     }
     // A valid config with one number replaced.
-    let json = serde_json::to_string(&TrainConfig::for_task("push")).unwrap();
+    let json = serde_json::to_string(&TrainConfig::for_task(agent::Task::Push)).unwrap();
     let numbers: Vec<(usize, usize)> = json
         .match_indices(':')
         .map(|(i, _)| (i + 1, json[i + 1..].find([',', '}']).map_or(json.len(), |e| i + 1 + e)))

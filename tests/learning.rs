@@ -21,7 +21,7 @@ struct Small {
 
 impl Small {
     fn config(&self, task: &str, seed: u64, threads: usize) -> TrainConfig {
-        let mut config = TrainConfig::for_task(task);
+        let mut config = TrainConfig::for_task(task.parse().unwrap());
         config.seed = seed;
         config.epochs = self.epochs;
         config.cycles_per_epoch = self.cycles;

@@ -92,7 +92,7 @@ fn replay_of_reach_and_slide_traces() {
 fn fake_run(dir: &Path, task: &str, seed: u64, success: &[f64]) -> PathBuf {
     let run = dir.join(format!("{task}-{seed}"));
     std::fs::create_dir_all(&run).unwrap();
-    let mut config = agent::config::TrainConfig::for_task(task);
+    let mut config = agent::config::TrainConfig::for_task(task.parse().unwrap());
     config.seed = seed;
     std::fs::write(run.join("config.json"), serde_json::to_string_pretty(&config).unwrap()).unwrap();
     let mut table = Table::new(

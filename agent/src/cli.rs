@@ -2,6 +2,7 @@
 
 use crate::check::expert::{PickPlaceExpert, PushExpert, run_episode};
 use crate::check::rollout::rollout_fetch;
+use crate::config::Task;
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
 use crate::io::csv::{Table, read_actions};
@@ -51,34 +52,6 @@ enum Command {
     Bench(BenchCommand),
 }
 
-/// The environments on the command line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum EnvName {
-    /// FetchReach.
-    Reach,
-    /// FetchPush.
-    Push,
-    /// FetchPickAndPlace.
-    PickPlace,
-    /// FetchSlide.
-    Slide,
-    /// The planar half-cheetah.
-    HalfCheetah,
-}
-
-impl EnvName {
-    /// The Fetch task, or `None` for the cheetah.
-    fn task(self) -> Option<TaskKind> {
-        match self {
-            EnvName::Reach => Some(TaskKind::Reach),
-            EnvName::Push => Some(TaskKind::Push),
-            EnvName::PickPlace => Some(TaskKind::PickAndPlace),
-            EnvName::Slide => Some(TaskKind::Slide),
-            EnvName::HalfCheetah => None,
-        }
-    }
-}
-
 fn parse_floats<const N: usize>(flag: &str, text: &str) -> Result<[f32; N], String> {
     let parts: Vec<&str> = text.split(',').collect();
     if parts.len() != N {
@@ -107,7 +80,7 @@ fn parse_xyz(text: &str) -> Result<[f32; 3], String> {
 struct RolloutArgs {
     /// Environment.
     #[arg(long, value_enum)]
-    env: EnvName,
+    env: Task,
     /// The block's start x,y on the table (sampled from --seed if absent).
     #[arg(long, value_parser = parse_xy)]
     object: Option<[f32; 2]>,
@@ -137,7 +110,7 @@ struct RolloutArgs {
 struct ExpertArgs {
     /// pick-place or push.
     #[arg(long, value_enum)]
-    env: EnvName,
+    env: Task,
     /// Episodes to run.
     #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
     episodes: u64,
@@ -180,7 +153,7 @@ struct ReplayArgs {
     overlay: Option<PathBuf>,
     /// Task of --trace.
     #[arg(long, value_enum)]
-    env: Option<EnvName>,
+    env: Option<Task>,
     /// The HTML file to write.
     #[arg(long)]
     html: PathBuf,
@@ -216,7 +189,7 @@ enum BenchCommand {
 struct BenchEnvArgs {
     /// Environment.
     #[arg(long, value_enum)]
-    env: EnvName,
+    env: Task,
     /// Environment steps to time.
     #[arg(long, default_value_t = 20_000, value_parser = clap::value_parser!(u64).range(1..))]
     steps: u64,
@@ -383,11 +356,12 @@ fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> Resu
         "norm_eps",
         "norm_clip",
         "random_action_prob",
+        "rarity_priority",
         "physics",
     ];
     // (--stop-at-success and --grasped-starts have their own, more specific messages in validate.)
     let cheetah_only = ["steps", "eval_every"];
-    if config.task == "half-cheetah" {
+    if !config.task.has_goals() {
         if let Some(id) = goal_only.iter().find(|id| args.gives(id)) {
             return Err(Error(format!(
                 "{} applies to the goal tasks (reach, push, pick-place, slide), not half-cheetah, which trains \
@@ -438,7 +412,7 @@ fn utc_stamp() -> String {
     format!("{year:04}{month:02}{day:02}-{:02}{:02}{:02}", rem / 3600, rem % 3600 / 60, rem % 60)
 }
 
-fn train(task: &str, args: TrainArgs) -> Result<()> {
+fn train(task: Task, args: TrainArgs) -> Result<()> {
     let stop = crate::train::StopSignal::new();
     let on_ctrl_c = stop.clone();
     let _ = ctrlc::set_handler(move || on_ctrl_c.stop());
@@ -511,7 +485,7 @@ fn seeds_summary(runs: &[(u64, PathBuf)], target: Option<f64>) -> Result<String>
 }
 
 /// One training run; `seed` (from `--seeds`) overrides the config's.
-fn train_one(task: &str, args: TrainArgs, stop: &crate::train::StopSignal, seed: Option<u64>) -> Result<PathBuf> {
+fn train_one(task: Task, args: TrainArgs, stop: &crate::train::StopSignal, seed: Option<u64>) -> Result<PathBuf> {
     let (mut run, config, resuming) = match &args.run.resume {
         Some(dir) => {
             let (run, mut config) = RunDir::open(dir)?;
@@ -540,7 +514,7 @@ fn train_one(task: &str, args: TrainArgs, stop: &crate::train::StopSignal, seed:
         }
     };
     let checkpoint = run.path().join(crate::io::checkpoint::CHECKPOINT_FILE);
-    if task == "half-cheetah" {
+    if !task.has_goals() {
         let mut trainer = crate::train::flat::FlatTrainer::new(config.clone(), HalfCheetahEnv::new);
         if resuming {
             if checkpoint.exists() {
@@ -587,7 +561,7 @@ const GOAL_HEIGHT_BANDS: [f32; 5] = [0.0, 0.001, 0.15, 0.30, 0.4501];
 
 fn eval(args: EvalArgs) -> Result<()> {
     let config = read_config(&args.run)?;
-    if config.task == "half-cheetah" {
+    if !config.task.has_goals() {
         let td3 = crate::train::flat::policy_from_run(&args.run, &config)?;
         let mean_return = crate::train::flat::evaluate(&td3, &HalfCheetahEnv::new, args.episodes as usize, args.seed);
         println!("episodes: {}", args.episodes);
@@ -670,10 +644,10 @@ where
 fn with_defaults_in_help(cli: clap::Command) -> clap::Command {
     let ids: Vec<String> = setting_args().get_arguments().map(|a| a.get_id().to_string()).collect();
     let mut cli = cli;
-    for task in ["reach", "push", "pick-place", "slide", "half-cheetah"] {
+    for task in Task::ALL {
         let fast = serde_json::to_value(TrainConfig::preset(task, crate::config::Preset::Fast)).unwrap_or_default();
         let report = serde_json::to_value(TrainConfig::preset(task, crate::config::Preset::Report)).unwrap_or_default();
-        cli = cli.mut_subcommand(task, |sub| {
+        cli = cli.mut_subcommand(task.name(), |sub| {
             ids.iter().fold(sub, |sub, id| {
                 let (f, r) = (setting_value(&fast, id), setting_value(&report, id));
                 let Some(f) = f else { return sub };
@@ -693,11 +667,11 @@ fn with_defaults_in_help(cli: clap::Command) -> clap::Command {
 
 fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Reach(args) => train("reach", args),
-        Command::Push(args) => train("push", args),
-        Command::PickPlace(args) => train("pick-place", args),
-        Command::Slide(args) => train("slide", args),
-        Command::HalfCheetah(args) => train("half-cheetah", args),
+        Command::Reach(args) => train(Task::Reach, args),
+        Command::Push(args) => train(Task::Push, args),
+        Command::PickPlace(args) => train(Task::PickPlace, args),
+        Command::Slide(args) => train(Task::Slide, args),
+        Command::HalfCheetah(args) => train(Task::HalfCheetah, args),
         Command::Eval(args) => eval(args),
         Command::Rollout(args) => rollout(args),
         Command::Expert(args) => expert(args),
@@ -714,7 +688,7 @@ fn dispatch(cli: Cli) -> Result<()> {
 }
 
 fn rollout(args: RolloutArgs) -> Result<()> {
-    let trace: Table = match args.env.task() {
+    let trace: Table = match args.env.fetch() {
         Some(kind) => {
             if args.no_reset_noise {
                 return Err(Error("--no-reset-noise applies to --env half-cheetah only".into()));
@@ -738,14 +712,14 @@ fn rollout(args: RolloutArgs) -> Result<()> {
 }
 
 fn expert(args: ExpertArgs) -> Result<()> {
-    let kind = args.env.task().ok_or_else(|| Error("--env half-cheetah has no scripted expert".into()))?;
+    let kind = args.env.fetch().ok_or_else(|| Error("--env half-cheetah has no scripted expert".into()))?;
     let mut env = FetchEnv::with_model(kind, args.physics);
     let mut successes = 0u64;
     for i in 0..args.episodes {
         let seed = args.seed + i;
         let (_, success) = match args.env {
-            EnvName::PickPlace => run_episode::<PickPlaceExpert>(&mut env, seed),
-            EnvName::Push => run_episode::<PushExpert>(&mut env, seed),
+            Task::PickPlace => run_episode::<PickPlaceExpert>(&mut env, seed),
+            Task::Push => run_episode::<PushExpert>(&mut env, seed),
             other => {
                 return Err(Error(format!(
                     "--env {}: the scripted expert exists for pick-place and push only",
@@ -805,7 +779,7 @@ fn peak_memory_mib() -> Option<f64> {
 }
 
 fn bench_env(args: BenchEnvArgs) -> Result<()> {
-    let (run, name) = match args.env.task() {
+    let (run, name) = match args.env.fetch() {
         Some(kind) => (
             random_steps(&mut FetchEnv::with_model(kind, args.physics), args.steps, args.seed, |o| {
                 o.observation.iter().all(|v| v.is_finite())
@@ -860,8 +834,8 @@ fn crosscheck(args: CrosscheckArgs) -> Result<()> {
     Ok(())
 }
 
-fn fetch_task_of(env: EnvName) -> Result<TaskKind> {
-    env.task().ok_or_else(|| Error("the HTML replay shows the Fetch tasks only".into()))
+fn fetch_task_of(env: Task) -> Result<TaskKind> {
+    env.fetch().ok_or_else(|| Error("the HTML replay shows the Fetch tasks only".into()))
 }
 
 fn replay(args: ReplayArgs) -> Result<()> {
@@ -871,9 +845,9 @@ fn replay(args: ReplayArgs) -> Result<()> {
             let config = read_config(run)?;
             let (agent, kind) = crate::train::goal::GoalAgent::from_run(run, &config)?;
             if let Some(env) = args.env
-                && env.task() != Some(kind)
+                && env.fetch() != Some(kind)
             {
-                return Err(Error::file(run, None, format!("is a {} run, not --env {env:?}", kind.name())));
+                return Err(Error::file(run, None, format!("is a {} run, not --env {env}", kind.name())));
             }
             let physics = config.physics_model().map_err(|e| Error::file(run, None, e))?;
             let mut env = FetchEnv::with_model(kind, physics);

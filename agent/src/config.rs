@@ -3,6 +3,69 @@
 
 use crate::learn::td3::Td3Config;
 use serde::{Deserialize, Serialize};
+use sim::TaskKind;
+
+/// What `agent` trains on: the four Fetch tasks and the half-cheetah. Written to `config.json` by its
+/// command-line name (`pick-place`, `half-cheetah`, ...).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Task {
+    /// FetchReach.
+    Reach,
+    /// FetchPush.
+    Push,
+    /// FetchPickAndPlace.
+    PickPlace,
+    /// FetchSlide.
+    Slide,
+    /// The planar half-cheetah.
+    HalfCheetah,
+}
+
+impl Task {
+    /// Every task, in the order the command line lists them.
+    pub const ALL: [Task; 5] = [Task::Reach, Task::Push, Task::PickPlace, Task::Slide, Task::HalfCheetah];
+
+    /// The command-line name, also the subcommand that trains it.
+    pub fn name(self) -> &'static str {
+        match self.fetch() {
+            Some(kind) => kind.name(),
+            None => "half-cheetah",
+        }
+    }
+
+    /// The Fetch task, or `None` for the half-cheetah.
+    pub fn fetch(self) -> Option<TaskKind> {
+        match self {
+            Task::Reach => Some(TaskKind::Reach),
+            Task::Push => Some(TaskKind::Push),
+            Task::PickPlace => Some(TaskKind::PickAndPlace),
+            Task::Slide => Some(TaskKind::Slide),
+            Task::HalfCheetah => None,
+        }
+    }
+
+    /// Whether it is a goal task (trained with HER), that is a Fetch task.
+    pub fn has_goals(self) -> bool {
+        self.fetch().is_some()
+    }
+}
+
+impl std::fmt::Display for Task {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Task {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Task::ALL.into_iter().find(|t| t.name() == s).ok_or_else(|| {
+            let names: Vec<_> = Task::ALL.iter().map(|t| t.name()).collect();
+            format!("unknown task '{s}' (expected one of: {})", names.join(", "))
+        })
+    }
+}
 
 /// The settings of one training run.
 ///
@@ -12,9 +75,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, clap::Args)]
 #[serde(deny_unknown_fields)]
 pub struct TrainConfig {
-    /// Task: `reach`, `push`, `pick-place`, `slide` or `half-cheetah`.
-    #[arg(skip)]
-    pub task: String,
+    /// The task trained on.
+    #[arg(skip = Task::Reach)]
+    pub task: Task,
     /// Seed of everything: networks, environments, exploration, replay sampling.
     #[arg(long, required = false, conflicts_with = "seeds")]
     pub seed: u64,
@@ -80,6 +143,12 @@ pub struct TrainConfig {
     #[serde(default)]
     #[arg(long, required = false, value_name = "P")]
     pub grasped_starts: f32,
+    /// Goal tasks: draw replayed episodes by the rank of how rare their achieved-goal trajectory is,
+    /// with weight `rank^X` (MEP's rank-based prioritisation, Zhao, Sun and Tresp 2019, is X = 1; 0
+    /// draws uniformly, as HER does). See `HerBuffer::refresh_priorities`.
+    #[serde(default)]
+    #[arg(long, required = false, value_name = "X")]
+    pub rarity_priority: f32,
     /// Goal tasks: what moves the gripper, `gripper` (the single-body model, the default) or `arm` (the
     /// simulated 7-joint arm, `sim::fetch_robot`). Training, evaluation and replay use the run's.
     #[serde(default = "default_physics")]
@@ -107,7 +176,7 @@ pub enum Preset {
 
 impl TrainConfig {
     /// The defaults for a task ([`Preset::Fast`]).
-    pub fn for_task(task: &str) -> Self {
+    pub fn for_task(task: Task) -> Self {
         Self::preset(task, Preset::Fast)
     }
 
@@ -119,15 +188,12 @@ impl TrainConfig {
     /// 30 % uniformly random exploration actions with noise 0.2) at batch 256 learned faster with 10
     /// updates per episode than with 20, at the same wall time; the report's 40 updates of 128 cost the
     /// same as 20 of 256. The cheetah keeps TD3's protocol in both.
-    pub fn preset(task: &str, preset: Preset) -> Self {
-        let cheetah = task == "half-cheetah";
+    pub fn preset(task: Task, preset: Preset) -> Self {
+        let cheetah = !task.has_goals();
         let mut config = TrainConfig {
-            task: task.to_string(),
+            task,
             seed: 0,
-            epochs: match task {
-                "reach" => 2,
-                _ => 100,
-            },
+            epochs: if task == Task::Reach { 2 } else { 100 },
             // The report's epoch: 50 cycles (the fast preset shortens reach's below).
             cycles_per_epoch: 50,
             episodes_per_cycle: 16,
@@ -146,10 +212,11 @@ impl TrainConfig {
             save_buffer: false,
             stop_at_success: None,
             grasped_starts: 0.0,
+            rarity_priority: 0.0,
             physics: default_physics(),
             td3: Td3Config::default(),
         };
-        if preset == Preset::Fast && task == "reach" {
+        if preset == Preset::Fast && task == Task::Reach {
             // Reach is solved within a few cycles (success 1.0 after 5 cycles, measured): a 10-cycle
             // epoch keeps `agent reach --epochs 1` under a minute.
             config.cycles_per_epoch = 10;
@@ -159,7 +226,7 @@ impl TrainConfig {
             // (half and a third are expected), so they read 0.95 for pick-and-place policies that succeed in
             // 0.83 of 100 fresh episodes and miss every goal that high. 100 cost under 1 % of an epoch.
             config.eval_episodes = 100;
-            if task == "pick-place" {
+            if task == Task::PickPlace {
                 // Without them three seeds placed 1 of 48 goals more than 0.30 m up after 44 to 58
                 // epochs: the critic read -1/(1-gamma) for such goals, because no stored episode had
                 // lifted the block that high, so the actor got no gradient there and sat still. Held
@@ -241,18 +308,22 @@ impl TrainConfig {
         if !(self.norm_eps > 0.0 && self.norm_clip > 0.0) {
             return Err("--norm-eps and --norm-clip must be positive".into());
         }
+        let x = self.rarity_priority;
+        if !(x >= 0.0 && x.is_finite()) {
+            return Err(format!("--rarity-priority must be a non-negative number, got {x}"));
+        }
         let g = self.grasped_starts;
         if !(0.0..=1.0).contains(&g) {
             return Err(format!("--grasped-starts must be in [0, 1], got {g}"));
         }
-        if g > 0.0 && self.task != "pick-place" {
+        if g > 0.0 && self.task != Task::PickPlace {
             return Err(format!(
                 "--grasped-starts applies to pick-place only (the gripper is blocked or absent in {})",
                 self.task
             ));
         }
         if let Some(target) = self.stop_at_success {
-            if self.task == "half-cheetah" {
+            if !self.task.has_goals() {
                 return Err("--stop-at-success applies to the goal tasks (the half-cheetah has no success rate)".into());
             }
             if !(target > 0.0 && target <= 1.0) {

@@ -28,7 +28,7 @@ pub mod replay;
 pub mod train;
 pub mod view;
 
-pub use config::TrainConfig;
+pub use config::{Task, TrainConfig};
 pub use error::{Error, Result};
 pub use learn::normalizer::Normalizer;
 pub use learn::td3::{Td3, Td3Config};

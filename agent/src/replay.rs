@@ -7,6 +7,11 @@
 //! recomputed by the task's `compute_reward`. In expectation this is the report's `k` extra transitions
 //! per real one, without storing them, so the buffer holds 1e6 transitions in ~200 MB and sampling is
 //! O(batch) whatever the buffer's size.
+//!
+//! Episodes are drawn uniformly, or, with a rarity exponent above 0, by the rank of how rare their
+//! achieved-goal trajectory is ([`HerBuffer::refresh_priorities`]): the rank-based trajectory
+//! prioritisation of Zhao, Sun and Tresp, "Maximum Entropy-Regularized Multi-Goal Reinforcement
+//! Learning" (ICML 2019), with a diagonal Gaussian as the density model.
 
 use rand::{Rng, RngExt};
 use sim::GoalEnv;
@@ -67,7 +72,14 @@ pub struct HerBuffer {
     actions: Vec<f32>,
     len: usize,
     next: usize,
+    /// Cumulative sampling weights of episodes `0..len`; empty while episodes are drawn uniformly.
+    cumulative_priority: Vec<f64>,
 }
+
+/// Points of an episode's achieved-goal trajectory that describe it for the rarity density: every
+/// `horizon / RARITY_POINTS` steps, as displacements from the episode's first achieved goal (so that
+/// where the object starts, drawn anew each episode, is not what makes an episode rare).
+pub const RARITY_POINTS: usize = 10;
 
 impl HerBuffer {
     /// A buffer for episodes of `horizon` steps, holding at least `capacity_transitions` transitions
@@ -85,6 +97,7 @@ impl HerBuffer {
             actions: Vec::new(),
             len: 0,
             next: 0,
+            cumulative_priority: Vec::new(),
         }
     }
 
@@ -125,8 +138,82 @@ impl HerBuffer {
     /// `1 - 1 / (1 + k)`.
     pub fn sample<E: GoalEnv>(&self, n: usize, k: usize, env: &E, rng: &mut impl Rng, out: &mut GoalBatch) {
         assert!(self.len > 0, "sampling an empty buffer");
-        let episodes: Vec<usize> = (0..n).map(|_| rng.random_range(0..self.len)).collect();
+        let episodes: Vec<usize> = match self.cumulative_priority.last() {
+            Some(&total) if self.cumulative_priority.len() == self.len => (0..n)
+                .map(|_| {
+                    let u = rng.random::<f64>() * total;
+                    self.cumulative_priority.partition_point(|&c| c <= u).min(self.len - 1)
+                })
+                .collect(),
+            _ => (0..n).map(|_| rng.random_range(0..self.len)).collect(),
+        };
         self.sample_from(&episodes, k, env, rng, out);
+    }
+
+    /// Re-ranks the stored episodes by how rare their achieved-goal trajectories are, for
+    /// [`HerBuffer::sample`]: MEP's rank-based prioritisation (Zhao, Sun and Tresp 2019). A density is
+    /// fitted to the trajectories ([`RARITY_POINTS`] displacements each; a diagonal Gaussian where MEP
+    /// fits a variational Gaussian mixture), the episodes are ranked from the most to the least likely
+    /// (rank 1 to `len`), and episode `i` is drawn with probability proportional to `rank_i^exponent`.
+    /// Exponent 1 is MEP's; 0 draws uniformly, and so does [`HerBuffer::sample`] after a store until
+    /// the next call.
+    pub fn refresh_priorities(&mut self, exponent: f32) {
+        self.cumulative_priority.clear();
+        if exponent <= 0.0 || self.len < 2 {
+            return;
+        }
+        let features = self.trajectory_features();
+        let dim = RARITY_POINTS * GOAL_DIM;
+        let n = self.len as f64;
+        let mut mean = vec![0.0f64; dim];
+        let mut var = vec![0.0f64; dim];
+        for row in features.chunks_exact(dim) {
+            for (m, &x) in mean.iter_mut().zip(row) {
+                *m += x as f64 / n;
+            }
+        }
+        for row in features.chunks_exact(dim) {
+            for ((v, &m), &x) in var.iter_mut().zip(&mean).zip(row) {
+                *v += (x as f64 - m).powi(2) / n;
+            }
+        }
+        // A floor keeps a feature that never varies (a goal axis nothing moves along) from dividing by 0.
+        let var: Vec<f64> = var.iter().map(|v| v.max(1e-8)).collect();
+        // The negative log-density up to a constant: larger is rarer.
+        let rarity: Vec<f64> = features
+            .chunks_exact(dim)
+            .map(|row| row.iter().zip(&mean).zip(&var).map(|((&x, m), v)| (x as f64 - m).powi(2) / v).sum())
+            .collect();
+        let mut order: Vec<usize> = (0..self.len).collect();
+        order.sort_by(|&a, &b| rarity[a].total_cmp(&rarity[b]).then(a.cmp(&b)));
+        let mut weight = vec![0.0f64; self.len];
+        for (rank, &episode) in order.iter().enumerate() {
+            weight[episode] = ((rank + 1) as f64).powf(exponent as f64);
+        }
+        let mut total = 0.0;
+        self.cumulative_priority = weight
+            .iter()
+            .map(|w| {
+                total += w;
+                total
+            })
+            .collect();
+    }
+
+    /// `[len, RARITY_POINTS * 3]`: each stored episode's achieved goals at `RARITY_POINTS` evenly spaced
+    /// steps after its start, minus its first achieved goal.
+    fn trajectory_features(&self) -> Vec<f32> {
+        let t_max = self.horizon;
+        let mut features = Vec::with_capacity(self.len * RARITY_POINTS * GOAL_DIM);
+        for ep in 0..self.len {
+            let at = |step: usize| &self.achieved[(ep * (t_max + 1) + step) * GOAL_DIM..][..GOAL_DIM];
+            let start = at(0);
+            for p in 1..=RARITY_POINTS {
+                let point = at((p * t_max).div_ceil(RARITY_POINTS));
+                features.extend(point.iter().zip(start).map(|(x, s)| x - s));
+            }
+        }
+        features
     }
 
     /// Every transition of the most recently stored episode, relabelled as in [`HerBuffer::sample`]:
@@ -404,6 +491,35 @@ mod tests {
         let rate = relabelled as f64 / 20_000.0;
         assert!((rate - 0.8).abs() < 0.02, "relabel rate {rate}");
         assert_eq!(env.action_dim(), 4);
+    }
+
+    #[test]
+    fn rarity_priority_draws_the_rare_trajectory_more_often() {
+        let env = FetchEnv::new(TaskKind::Push);
+        let mut buffer = HerBuffer::new(10, 4, 50, 100 * 50);
+        // 99 episodes whose achieved goal never moves and one whose goal moves along x.
+        let mut still = line_episode(50);
+        still.achieved.iter_mut().for_each(|x| *x = 1.0);
+        for _ in 0..99 {
+            buffer.store(&still);
+        }
+        buffer.store(&line_episode(50));
+        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(2);
+        let mut batch = GoalBatch::default();
+        let moving_share = |buffer: &HerBuffer, rng: &mut rand::rngs::Xoshiro256PlusPlus, batch: &mut GoalBatch| {
+            buffer.sample(20_000, 0, &env, rng, batch);
+            batch.achieved_next.chunks_exact(3).filter(|g| g[0] != 1.0).count() as f64 / 20_000.0
+        };
+        assert!((moving_share(&buffer, &mut rng, &mut batch) - 0.01).abs() < 0.005, "uniform before a refresh");
+        // Exponent 1: the rarest of 100 ranks has weight 100 of 5,050.
+        buffer.refresh_priorities(1.0);
+        let share = moving_share(&buffer, &mut rng, &mut batch);
+        assert!((share - 100.0 / 5050.0).abs() < 0.004, "share {share}");
+        buffer.refresh_priorities(3.0);
+        let share = moving_share(&buffer, &mut rng, &mut batch);
+        assert!(share > 0.03, "share {share} at exponent 3");
+        buffer.refresh_priorities(0.0);
+        assert!((moving_share(&buffer, &mut rng, &mut batch) - 0.01).abs() < 0.005, "uniform at exponent 0");
     }
 
     #[test]

@@ -759,15 +759,15 @@ impl Policy {
             let config = agent::io::run_dir::read_config(&run_dir).map_err(|e| e.to_string())?;
             let config_json = serde_json::to_string(&config).map_err(|e| e.to_string())?;
             // The agent crate's own run-folder loaders, as `agent eval` uses them.
-            if config.task == CHEETAH {
+            if config.task == agent::Task::HalfCheetah {
                 let td3 = agent::train::flat::policy_from_run(&run_dir, &config).map_err(|e| e.to_string())?;
                 let (obs_dim, action_dim) = (td3.obs_dim, td3.action_dim);
-                return Ok((config.task, obs_dim, action_dim, config_json, Actor::Flat(Box::new(td3))));
+                return Ok((config.task.to_string(), obs_dim, action_dim, config_json, Actor::Flat(Box::new(td3))));
             }
             let (goal_agent, kind) = agent::GoalAgent::from_run(&run_dir, &config).map_err(|e| e.to_string())?;
             let probe = FetchEnv::new(kind);
             let (obs_dim, action_dim) = (probe.observation_dim(), probe.action_dim());
-            Ok((config.task, obs_dim, action_dim, config_json, Actor::Goal(Box::new(goal_agent))))
+            Ok((config.task.to_string(), obs_dim, action_dim, config_json, Actor::Goal(Box::new(goal_agent))))
         });
         let (task, obs_dim, action_dim, config_json, actor) = loaded?;
         Ok(Policy { task, obs_dim, action_dim, config_json, actor: Mutex::new(actor) })

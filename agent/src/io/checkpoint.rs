@@ -248,7 +248,7 @@ mod tests {
 
     #[test]
     fn run_metadata_reads_back_and_names_what_is_missing() {
-        let config = crate::config::TrainConfig::preset("reach", crate::config::Preset::Fast);
+        let config = crate::config::TrainConfig::preset(crate::config::Task::Reach, crate::config::Preset::Fast);
         let counters = RunCounters { epoch: 3, env_steps: 24_000, episodes: 480, updates: 4_800 };
         let rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(7);
         let mut metadata = run_metadata(&config, counters, &rng);

@@ -95,7 +95,8 @@ impl GoalAgent {
         if !checkpoint.exists() {
             return Err(Error::file(run, None, "has no checkpoint yet (no epoch finished)"));
         }
-        let kind: TaskKind = config.task.parse().map_err(|e: String| Error::file(run, None, e))?;
+        let kind =
+            config.task.fetch().ok_or_else(|| Error::file(run, None, "is a half-cheetah run, not a goal task"))?;
         let probe = FetchEnv::new(kind);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
         let mut agent = GoalAgent::new(config, probe.observation_dim(), probe.action_dim(), &mut rng);
@@ -312,7 +313,10 @@ fn episode_seed(seed: u64, index: u64) -> u64 {
 impl HerTrainer {
     /// A fresh run.
     pub fn new(config: TrainConfig) -> Result<Self> {
-        let kind: TaskKind = config.task.parse().map_err(Error)?;
+        let kind = config
+            .task
+            .fetch()
+            .ok_or_else(|| Error("the HER trainer trains the goal tasks, not half-cheetah".into()))?;
         let physics = config.physics_model().map_err(Error)?;
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(config.seed);
         let probe = FetchEnv::with_model(kind, physics);
@@ -429,6 +433,7 @@ impl HerTrainer {
         }
         self.agent.obs_norm.recompute();
         self.agent.goal_norm.recompute();
+        self.buffer.refresh_priorities(self.config.rarity_priority);
         self.profile.storage += storage_start.elapsed().as_secs_f64();
         unstable
     }

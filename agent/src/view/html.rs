@@ -257,7 +257,11 @@ pub fn replay_from_fetch_trace(trace: &Table, source: &Path, task: TaskKind) -> 
     if object {
         bodies.push(block);
     }
-    bodies.extend(arm_tracks(&palm_link_positions(&bodies[0]))?);
+    // Traces of the simulated arm (and MuJoCo's) carry its joint angles; older ones only the gripper.
+    let joint_columns: Option<Vec<Vec<f64>>> = (0..7).map(|i| trace.column(&format!("q_{i}"))).collect();
+    let joint_angles =
+        joint_columns.map(|q| (0..n).map(|r| std::array::from_fn(|j| q[j][r] as f32)).collect::<Vec<_>>());
+    bodies.extend(arm_tracks(&palm_link_positions(&bodies[0]), joint_angles.as_deref())?);
     let name = source.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
     Ok(ReplayData {
         title: format!("{} ({}): {name}", task.gym_id(), task.name()),
@@ -281,10 +285,11 @@ fn palm_link_positions(palm: &BodyTrack) -> Vec<[f32; 3]> {
     palm.poses.iter().map(|(p, _)| [p[0], p[1], p[2] - PALM_ABOVE_LINK]).collect()
 }
 
-/// The arm's links (and the robot's base, torso and head) per frame: the tasks simulate only the
-/// gripper, so the arm pose is solved for each frame from the gripper's position
+/// The arm's links (and the robot's base, torso and head) per frame: placed by forward kinematics from
+/// the trace's joint angles where it has them (`q_0..q_6`: the simulated arm's and MuJoCo's traces),
+/// and otherwise (the single-body gripper model) solved for each frame from the gripper's position
 /// ([`sim::arm::FetchArm::solve`], warm-started from the previous frame).
-fn arm_tracks(gripper_link: &[[f32; 3]]) -> Result<Vec<BodyTrack>> {
+fn arm_tracks(gripper_link: &[[f32; 3]], joint_angles: Option<&[[f32; 7]]>) -> Result<Vec<BodyTrack>> {
     let arm = sim::arm::FetchArm::new().map_err(|e| Error(e.to_string()))?;
     let mut tracks: Vec<BodyTrack> = arm
         .arm_boxes()
@@ -297,8 +302,11 @@ fn arm_tracks(gripper_link: &[[f32; 3]]) -> Result<Vec<BodyTrack>> {
         })
         .collect();
     let mut angles = sim::arm::RESET_ARM_ANGLES;
-    for &position in gripper_link {
-        angles = arm.solve(position, &angles);
+    for (frame, &position) in gripper_link.iter().enumerate() {
+        angles = match joint_angles {
+            Some(q) => q[frame],
+            None => arm.solve(position, &angles),
+        };
         for (track, pose) in tracks.iter_mut().zip(arm.boxes(&angles)) {
             track.poses.push(pose);
         }
@@ -359,6 +367,29 @@ mod tests {
         assert!(!html.contains(PLACEHOLDER) && html.contains("\"palm\""));
         let e = replay_from_fetch_trace(&tiny_trace(), Path::new("x.csv"), TaskKind::Push).unwrap_err();
         assert!(e.0.contains("25 observations"), "{e}");
+    }
+
+    #[test]
+    fn joint_angles_in_a_trace_place_the_arm() {
+        let mut trace = tiny_trace();
+        trace.columns.extend((0..7).map(|i| format!("q_{i}")));
+        let mut q = sim::arm::RESET_ARM_ANGLES;
+        q[0] += 0.4;
+        q[3] -= 0.3;
+        for row in &mut trace.rows {
+            row.extend(q.iter().map(|&v| v as f64));
+        }
+        let data = replay_from_fetch_trace(&trace, Path::new("x.csv"), TaskKind::Reach).unwrap();
+        let expected = sim::arm::FetchArm::new().unwrap().boxes(&q);
+        let arm: Vec<&BodyTrack> = data.bodies.iter().filter(|b| b.arm).collect();
+        assert_eq!(arm.len(), expected.len());
+        for (track, pose) in arm.iter().zip(&expected) {
+            assert_eq!(track.poses[2], *pose, "{}", track.name);
+        }
+        // Without the columns the angles are solved from the gripper, which these do not match.
+        let solved = replay_from_fetch_trace(&tiny_trace(), Path::new("x.csv"), TaskKind::Reach).unwrap();
+        let elbow = |d: &ReplayData| d.bodies.iter().find(|b| b.name == "elbow_flex_link").unwrap().poses[2];
+        assert_ne!(elbow(&solved), elbow(&data));
     }
 
     #[test]
