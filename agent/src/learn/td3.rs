@@ -1,5 +1,6 @@
 //! TD3 (Algorithm 1 of the report; Fujimoto et al. 2018), structured like sfujim/TD3's `TD3.py`,
-//! with a DDPG mode for the report's comparison with the HER authors' DDPG.
+//! with DDPG (the HER authors' learner, the report's comparison) as the same update with TD3's three
+//! components off ([`Components`]).
 //!
 //! One [`Td3::update`] is Algorithm 1 lines 10-22 on a caller-sampled [`Batch`]:
 //! 1. target action `a' = clip(pi_t(s') + clip(N(0, policy_noise), -noise_clip, noise_clip), ±max_action)`,
@@ -117,13 +118,29 @@ impl Default for Td3Config {
 }
 
 impl Td3Config {
-    /// The policy delay actually used: 1 for DDPG.
-    pub fn effective_policy_delay(&self) -> u32 {
+    /// What this config's update applies of TD3's three changes to DDPG: all three for TD3, none for
+    /// DDPG.
+    pub fn components(&self) -> Components {
         match self.algo {
-            Algo::Td3 => self.policy_delay.max(1),
-            Algo::Ddpg => 1,
+            Algo::Td3 => {
+                Components { clipped_double_q: true, target_smoothing: true, policy_delay: self.policy_delay.max(1) }
+            }
+            Algo::Ddpg => Components { clipped_double_q: false, target_smoothing: false, policy_delay: 1 },
         }
     }
+}
+
+/// TD3's three changes to DDPG (Fujimoto et al. 2018, sections 4.2, 5.2 and 5.3). [`Td3::update`] is one
+/// iteration with these three switches, so DDPG is TD3 with its components off, as in the paper's
+/// ablation, and nothing else in the update depends on the algorithm.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Components {
+    /// Clipped double-Q learning: twin critics, and the smaller of their target values in `y`.
+    pub clipped_double_q: bool,
+    /// Target policy smoothing: clipped noise on the target action.
+    pub target_smoothing: bool,
+    /// Delayed policy updates: the actor and the targets step every this many critic steps.
+    pub policy_delay: u32,
 }
 
 /// A mini-batch of transitions as flat row-major buffers. Observations are already normalised
@@ -258,11 +275,11 @@ pub struct Td3 {
     pub actor_target: Mlp,
     /// Q1: (obs | action) -> Q; the one the actor ascends.
     pub critic1: Mlp,
-    /// Q2: (obs | action) -> Q (unused in DDPG mode).
+    /// Q2: (obs | action) -> Q (unused without clipped double-Q, as in DDPG).
     pub critic2: Mlp,
     /// Target of Q1.
     pub critic1_target: Mlp,
-    /// Target of Q2 (unused in DDPG mode).
+    /// Target of Q2 (unused without clipped double-Q).
     pub critic2_target: Mlp,
     /// Adam of the actor.
     pub actor_opt: Adam,
@@ -366,7 +383,7 @@ impl Td3 {
         self.critic1.predict(&rows, n)
     }
 
-    /// The networks by name, for checkpoints (DDPG mode leaves out the unused critic 2).
+    /// The networks by name, for checkpoints (DDPG's leave out the unused critic 2).
     pub fn networks(&self) -> Vec<(&'static str, &Mlp)> {
         let mut v = vec![
             ("actor", &self.actor),
@@ -374,7 +391,7 @@ impl Td3 {
             ("critic1", &self.critic1),
             ("critic1_target", &self.critic1_target),
         ];
-        if self.config.algo == Algo::Td3 {
+        if self.config.components().clipped_double_q {
             v.push(("critic2", &self.critic2));
             v.push(("critic2_target", &self.critic2_target));
         }
@@ -410,7 +427,7 @@ impl Td3 {
 
     /// One training iteration on `batch`: Algorithm 1 of Fujimoto et al. (2018), lines 11-17, as
     /// sfujim/TD3's `train`. `rng` draws the target policy smoothing noise. DDPG (`Algo::Ddpg`) is the
-    /// same iteration with one critic, no smoothing noise and no delay.
+    /// same iteration with TD3's [`Components`] off.
     pub fn update(&mut self, batch: &Batch, rng: &mut impl Rng) -> UpdateStats {
         batch.check(self.obs_dim, self.action_dim);
         self.total_it += 1;
@@ -418,19 +435,19 @@ impl Td3 {
         self.compute_targets(batch);
         let (critic_loss, mean_q) = self.critic_step(batch);
         let mut stats = UpdateStats { critic_loss, actor_loss: None, mean_q };
-        if self.total_it.is_multiple_of(self.config.effective_policy_delay() as u64) {
+        if self.total_it.is_multiple_of(self.config.components().policy_delay as u64) {
             stats.actor_loss = Some(self.actor_step_and_soft_updates(batch));
         }
         stats
     }
 
     /// Line 11's noise `eps = clip(N(0, sigma), -c, c)` for every target action, drawn on one thread so
-    /// that the stream of random numbers does not depend on threading (zero for DDPG).
+    /// that the stream of random numbers does not depend on threading (zero without target smoothing).
     fn sample_target_noise(&mut self, n: usize, rng: &mut impl Rng) {
         let cfg = &self.config;
         let noise = &mut self.scratch.noise;
         grow(noise, n * self.action_dim);
-        if cfg.algo == Algo::Ddpg {
+        if !cfg.components().target_smoothing {
             noise.fill(0.0);
             return;
         }
@@ -442,12 +459,12 @@ impl Td3 {
     }
 
     /// Lines 11-12: target actions `a' = clip(pi'(s') + eps)` and TD targets
-    /// `y = r + gamma (1 - done) min(Q1'(s', a'), Q2'(s', a'))` (DDPG: `Q1'` alone), clipped to the return
+    /// `y = r + gamma (1 - done) min(Q1'(s', a'), Q2'(s', a'))` (without clipped double-Q: `Q1'` alone), clipped to the return
     /// range of -1/0 rewards when `clip_target` is set.
     fn compute_targets(&mut self, batch: &Batch) {
         let (od, ad, cw) = (self.obs_dim, self.action_dim, self.obs_dim + self.action_dim);
         let cfg = &self.config;
-        let (max_a, discount, ddpg) = (cfg.max_action, cfg.discount, cfg.algo == Algo::Ddpg);
+        let (max_a, discount, twin) = (cfg.max_action, cfg.discount, cfg.components().clipped_double_q);
         let (y_min, y_max) =
             if cfg.clip_target { (-1.0 / (1.0 - discount), 0.0) } else { (f32::NEG_INFINITY, f32::INFINITY) };
         let (actor_t, c1t, c2t) = (&self.actor_target, &self.critic1_target, &self.critic2_target);
@@ -470,14 +487,14 @@ impl Td3 {
             }
             let q1 = c1t.forward(&h.crit_in_next, n, &mut h.ws_c1_t);
             let (r, nd) = (&batch.rewards[rows.clone()], &batch.not_done[rows]);
-            if ddpg {
-                for i in 0..n {
-                    h.y[i] = (r[i] + nd[i] * discount * q1[i]).clamp(y_min, y_max);
-                }
-            } else {
+            if twin {
                 let q2 = c2t.forward(&h.crit_in_next, n, &mut h.ws_c2_t);
                 for i in 0..n {
                     h.y[i] = (r[i] + nd[i] * discount * q1[i].min(q2[i])).clamp(y_min, y_max);
+                }
+            } else {
+                for i in 0..n {
+                    h.y[i] = (r[i] + nd[i] * discount * q1[i]).clamp(y_min, y_max);
                 }
             }
         });
@@ -511,9 +528,7 @@ impl Td3 {
             ((loss / n as f64) as f32, (sum_q / n as f64) as f32)
         };
         let (crit_in, y) = (&s.crit_in[..], &s.y[..]);
-        let ((loss1, mean_q), (loss2, _)) = if self.config.algo == Algo::Ddpg {
-            (critic_step(&mut self.critic1, &mut self.critic1_opt, &mut s.c1, crit_in, y), (0.0, 0.0))
-        } else {
+        let ((loss1, mean_q), (loss2, _)) = if self.config.components().clipped_double_q {
             let (c1, o1, s1) = (&mut self.critic1, &mut self.critic1_opt, &mut s.c1);
             let (c2, o2, s2) = (&mut self.critic2, &mut self.critic2_opt, &mut s.c2);
             parallel::join(
@@ -521,6 +536,8 @@ impl Td3 {
                 || critic_step(c1, o1, s1, crit_in, y),
                 || critic_step(c2, o2, s2, crit_in, y),
             )
+        } else {
+            (critic_step(&mut self.critic1, &mut self.critic1_opt, &mut s.c1, crit_in, y), (0.0, 0.0))
         };
         (loss1 + loss2, mean_q)
     }
@@ -575,7 +592,7 @@ impl Td3 {
 
         // The actor's step and target, and the critics' targets, touch disjoint networks: two jobs
         // (`agent bench updates --threads 2`: 134.7 and 134.1 updates/s against 133.0 and 132.7 serial).
-        let (tau, ddpg) = (cfg.tau, cfg.algo == Algo::Ddpg);
+        let (tau, twin) = (cfg.tau, cfg.components().clipped_double_q);
         let (actor, actor_opt, actor_target) = (&mut self.actor, &mut self.actor_opt, &mut self.actor_target);
         let (critic1, critic1_target) = (&self.critic1, &mut self.critic1_target);
         let (critic2, critic2_target) = (&self.critic2, &mut self.critic2_target);
@@ -593,7 +610,7 @@ impl Td3 {
             },
             || {
                 critic1_target.soft_update_from(critic1, tau);
-                if !ddpg {
+                if twin {
                     critic2_target.soft_update_from(critic2, tau);
                 }
             },
