@@ -43,6 +43,9 @@ pub const SHOULDER_LIFT_Z: f32 = 0.78726;
 pub const CONTROL_DT: f32 = 0.04;
 /// Steps per episode (Gymnasium's `max_episode_steps` for the Fetch tasks).
 pub const EPISODE_STEPS: usize = 50;
+/// Length of a Fetch action: the gripper's displacement x, y, z (each in [-1, 1], times
+/// [`MAX_DISPLACEMENT`]) and the finger command (-1 closed, 1 open), as gymnasium-robotics' `action_space`.
+pub const ACTION_DIM: usize = 4;
 /// Largest gripper displacement per action (m), as `pos_ctrl *= 0.05` in gymnasium-robotics.
 pub const MAX_DISPLACEMENT: f32 = 0.05;
 /// Where the gripper's position starts in a Fetch observation (gymnasium-robotics' layout).
@@ -1047,7 +1050,7 @@ impl Env for FetchEnv {
     type Observation = GoalObservation;
 
     fn action_dim(&self) -> usize {
-        4
+        ACTION_DIM
     }
 
     fn observation_dim(&self) -> usize {

@@ -2,10 +2,27 @@
 //! expert succeeds in 200 of 200 episodes (tools/mujoco_traces/record.py, `facts.json`); the same logic drives the
 //! MuJoCo recorder in `tools/mujoco_traces/record.py`, so both simulators see the same policy.
 
+use sim::fetch::{ACTION_DIM, OBS_GRIPPER_POS, OBS_OBJECT_POS};
 use sim::{Env, FetchEnv, GoalObservation};
 
 /// Proportional gain from position error (m) to action.
 const GAIN: f32 = 10.0;
+
+/// The pick-and-place expert's constants (the same as `tools/mujoco_traces/record.py`'s).
+mod pick {
+    /// Height above the block where the descent starts (m).
+    pub const HOVER: f32 = 0.1;
+    /// Horizontal distance from the block that counts as above it (m).
+    pub const XY_TOL: f32 = 0.01;
+    /// Height error at the hover point that counts as there (m).
+    pub const HOVER_Z_TOL: f32 = 0.02;
+    /// Distance from the block's centre that ends the descent (m).
+    pub const REACHED: f32 = 0.01;
+    /// Steps after which the descent ends anyway (the fingers may touch the table first).
+    pub const DESCEND_STEPS: usize = 15;
+    /// Steps the fingers close before carrying.
+    pub const CLOSE_STEPS: usize = 5;
+}
 
 fn toward(target: [f32; 3], grip: &[f32]) -> [f32; 3] {
     [0, 1, 2].map(|i| (GAIN * (target[i] - grip[i])).clamp(-1.0, 1.0))
@@ -45,27 +62,30 @@ impl PickPlaceExpert {
 }
 
 impl Expert for PickPlaceExpert {
-    fn act(&mut self, obs: &GoalObservation) -> [f32; 4] {
-        let grip = &obs.observation[0..3];
-        let object = [obs.observation[3], obs.observation[4], obs.observation[5]];
-        if self.phase == PickPhase::Above {
-            let above = [object[0], object[1], object[2] + 0.1];
-            if norm2(grip[0] - object[0], grip[1] - object[1]) < 0.01 && (grip[2] - above[2]).abs() < 0.02 {
-                self.advance(PickPhase::Descend);
-            }
+    fn act(&mut self, obs: &GoalObservation) -> [f32; ACTION_DIM] {
+        let grip = &obs.observation[OBS_GRIPPER_POS..OBS_GRIPPER_POS + 3];
+        let object: [f32; 3] = std::array::from_fn(|i| obs.observation[OBS_OBJECT_POS + i]);
+        let above = [object[0], object[1], object[2] + pick::HOVER];
+        if self.phase == PickPhase::Above
+            && norm2(grip[0] - object[0], grip[1] - object[1]) < pick::XY_TOL
+            && (grip[2] - above[2]).abs() < pick::HOVER_Z_TOL
+        {
+            self.advance(PickPhase::Descend);
         }
         if self.phase == PickPhase::Descend {
             let d = [0, 1, 2].map(|i| grip[i] - object[i]);
-            if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() < 0.01 || self.steps_in_phase >= 15 {
+            if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() < pick::REACHED
+                || self.steps_in_phase >= pick::DESCEND_STEPS
+            {
                 self.advance(PickPhase::Close);
             }
         }
-        if self.phase == PickPhase::Close && self.steps_in_phase >= 5 {
+        if self.phase == PickPhase::Close && self.steps_in_phase >= pick::CLOSE_STEPS {
             self.advance(PickPhase::Carry);
         }
         self.steps_in_phase += 1;
         let (target, fingers) = match self.phase {
-            PickPhase::Above => ([object[0], object[1], object[2] + 0.1], 1.0),
+            PickPhase::Above => (above, 1.0),
             PickPhase::Descend => (object, 1.0),
             PickPhase::Close => (object, -1.0),
             PickPhase::Carry => (obs.desired_goal, -1.0),
@@ -114,26 +134,37 @@ pub struct PushExpert {
     direction: Option<[f32; 2]>,
 }
 
-/// Constants of the push expert, as in the MuJoCo recorder.
+/// Constants of the push expert, as in the MuJoCo recorder (m unless said).
 mod push {
+    /// How far behind the block, along the push direction, the gripper lines up.
     pub const BACKOFF: f32 = 0.06;
+    /// Height above the block at which the gripper travels to that point.
     pub const LIFT: f32 = 0.08;
+    /// Height above the block below which the gripper first lifts straight up.
     pub const CLEAR: f32 = 0.05;
+    /// Horizontal error that counts as lined up.
     pub const XY_TOL: f32 = 0.01;
+    /// Height error that counts as lowered to the block.
     pub const Z_TOL: f32 = 0.01;
+    /// Largest horizontal action while pushing (of the action's 1).
     pub const PUSH_MAX: f32 = 0.6;
+    /// Gain on the sideways offset from the push line (per the position gain).
     pub const PERP_GAIN: f32 = 2.0;
+    /// Sideways offset from the push line that starts the approach over.
     pub const OFF_LINE: f32 = 0.03;
+    /// How far behind the block's centre the gripper must stay while pushing.
     pub const BEHIND: f32 = 0.01;
+    /// Block-to-goal distance at which pushing stops.
     pub const DONE: f32 = 0.015;
+    /// Block-to-goal distance below which the approach is never restarted.
     pub const REAPPROACH_MIN: f32 = 0.03;
 }
 
 impl Expert for PushExpert {
-    fn act(&mut self, obs: &GoalObservation) -> [f32; 4] {
+    fn act(&mut self, obs: &GoalObservation) -> [f32; ACTION_DIM] {
         use push::*;
-        let grip = &obs.observation[0..3];
-        let object = &obs.observation[3..6];
+        let grip = &obs.observation[OBS_GRIPPER_POS..OBS_GRIPPER_POS + 3];
+        let object = &obs.observation[OBS_OBJECT_POS..OBS_OBJECT_POS + 3];
         let goal = obs.desired_goal;
         let to_goal = [goal[0] - object[0], goal[1] - object[1]];
         let distance = norm2(to_goal[0], to_goal[1]);
@@ -191,12 +222,12 @@ impl Expert for PushExpert {
 /// A scripted policy over whole episodes.
 pub trait Expert: Default {
     /// The action for this observation (25-vector layout of the object tasks).
-    fn act(&mut self, obs: &GoalObservation) -> [f32; 4];
+    fn act(&mut self, obs: &GoalObservation) -> [f32; ACTION_DIM];
 }
 
 /// Runs a fresh expert for one episode from `seed`; returns the actions it took and whether the episode
 /// ended in success (success at the last step, as gymnasium-robotics evaluations count it).
-pub fn run_episode<E: Expert>(env: &mut FetchEnv, seed: u64) -> (Vec<[f32; 4]>, bool) {
+pub fn run_episode<E: Expert>(env: &mut FetchEnv, seed: u64) -> (Vec<[f32; ACTION_DIM]>, bool) {
     let mut expert = E::default();
     let mut obs = env.reset(Some(seed));
     let mut actions = Vec::with_capacity(env.max_episode_steps());

@@ -19,6 +19,7 @@ use crate::train::parallel;
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
+use sim::fetch::ACTION_DIM;
 use sim::{Env, FetchEnv, GoalObservation, PhysicsModel, TaskKind};
 use std::time::Instant;
 
@@ -221,7 +222,7 @@ pub fn evaluate(
             agent.act(&observations)
         };
         parallel::for_each_mut(&mut envs, threads > 1, |i, (env, obs, outcome)| {
-            let step = env.step(&actions[i * 4..(i + 1) * 4]);
+            let step = env.step(&actions[i * ACTION_DIM..(i + 1) * ACTION_DIM]);
             outcome.episode_return += step.reward as f64;
             outcome.success = step.info.is_success;
             *obs = step.observation;
@@ -396,12 +397,12 @@ impl HerTrainer {
                 // Algorithm 1 line 6 (a = clip(pi(s) + N(0, sigma))), or with probability
                 // `random_action_prob` a uniform action, as baselines' HER explores.
                 let uniform = random || (random_prob > 0.0 && w.rng.random::<f32>() < random_prob);
-                let action: [f32; 4] = std::array::from_fn(|j| {
+                let action: [f32; ACTION_DIM] = std::array::from_fn(|j| {
                     if uniform {
                         w.rng.random_range(-max_action..max_action)
                     } else {
                         let n: f32 = w.rng.sample(StandardNormal);
-                        (means[i * 4 + j] + noise * n).clamp(-max_action, max_action)
+                        (means[i * ACTION_DIM + j] + noise * n).clamp(-max_action, max_action)
                     }
                 });
                 let step = w.env.step(&action);
@@ -457,7 +458,7 @@ impl HerTrainer {
                 )
             });
             timed(&mut profile.normalisation, || {
-                batch.resize(self.config.batch_size, input_dim, 4);
+                batch.resize(self.config.batch_size, input_dim, ACTION_DIM);
                 self.agent.inputs(&sample.obs, &sample.goals, inputs);
                 batch.obs.copy_from_slice(inputs);
                 self.agent.inputs(&sample.next_obs, &sample.goals, inputs);
@@ -518,7 +519,7 @@ impl HerTrainer {
     /// Trains from the current position to `config.epochs`, logging to `run` after each epoch.
     pub fn train(&mut self, run: &RunDir, progress: &mut Progress, stop: &StopSignal) -> Result<()> {
         let mut sample = GoalBatch::default();
-        let mut batch = Batch::new(self.config.batch_size, self.agent.obs_dim + GOAL_DIM, 4);
+        let mut batch = Batch::new(self.config.batch_size, self.agent.obs_dim + GOAL_DIM, ACTION_DIM);
         let mut inputs = Vec::new();
         let started = Instant::now();
         let wall_before = self.wall_at_checkpoint.unwrap_or(run.elapsed_before());
