@@ -54,6 +54,10 @@ pub const OBS_DIM: usize = NQ - 1 + NV;
 pub const ACTION_DIM: usize = 6;
 /// Height of the torso origin at `rootz = 0` (MuJoCo `<body name="torso" pos="0 0 .7">`).
 pub const TORSO_HEIGHT: f32 = 0.7;
+/// The torso this far below the floor (m) means the physics blew up (the contacts let it through).
+const BLOW_UP_DEPTH: f32 = 0.5;
+/// A joint speed above this (m/s or rad/s) means the physics blew up: no motor produces it.
+const BLOW_UP_SPEED: f32 = 1000.0;
 /// Gravity (m/s²), as the model's `<option gravity>`.
 const GRAVITY: f32 = -9.81;
 
@@ -607,8 +611,7 @@ impl HalfCheetahEnv {
 
     fn is_unstable(qpos: &[f32; NQ], qvel: &[f32; NV]) -> bool {
         let finite = qpos.iter().chain(qvel).all(|v| v.is_finite());
-        // Through the floor, or speeds no motor can produce.
-        !finite || qpos[1] < -TORSO_HEIGHT - 0.5 || qvel.iter().any(|v| v.abs() > 1000.0)
+        !finite || qpos[1] < -TORSO_HEIGHT - BLOW_UP_DEPTH || qvel.iter().any(|v| v.abs() > BLOW_UP_SPEED)
     }
 
     fn apply_torques(&mut self, torques: &[f32; 6]) {

@@ -20,6 +20,23 @@
 //! are prismatic joints driven like MuJoCo's position actuators (`kp = 30000`, target = finger position +
 //! `action[3]`, clipped to `[0, 0.2]`), with MuJoCo's joint damping, and with the joint armature folded
 //! into each finger's mass.
+//!
+//! **The observation**, as gymnasium-robotics' `_get_obs` (velocities are per control step, that is times
+//! [`CONTROL_DT`]; positions in m, angles in rad):
+//!
+//! | index, with an object (25) | index, reach (10) | what |
+//! | --- | --- | --- |
+//! | 0-2 | 0-2 | `grip_pos`: the gripper's position ([`OBS_GRIPPER_POS`]) |
+//! | 3-5 | | `object_pos`: the object's position ([`OBS_OBJECT_POS`]) |
+//! | 6-8 | | `object_rel_pos`: object minus gripper |
+//! | 9-10 | 3-4 | `gripper_state`: the two finger joints' positions |
+//! | 11-13 | | `object_rot`: the object's orientation, Euler angles as MuJoCo's `mat2euler` |
+//! | 14-16 | | `object_velp`: the object's linear velocity minus the gripper's |
+//! | 17-19 | | `object_velr`: the object's angular velocity |
+//! | 20-22 | 5-7 | `grip_velp`: the gripper's linear velocity |
+//! | 23-24 | 8-9 | `gripper_vel`: the finger joints' velocities |
+//!
+//! `achieved_goal` is `object_pos` (reach: `grip_pos`); `desired_goal` is the goal.
 
 use crate::SimError;
 use crate::env::{Env, GoalEnv, GoalObservation, Info, Step};
@@ -56,6 +73,10 @@ pub const OBS_OBJECT_POS: usize = 3;
 const FINGER_CTRL_MAX: f32 = 0.2;
 /// Finger actuator gain (MuJoCo `kp="30000"`).
 const FINGER_KP: f32 = 30000.0;
+/// A body this far from the origin (m) means the physics blew up: the scene is about 2 m across.
+const BLOW_UP_DISTANCE: f32 = 20.0;
+/// A body this fast (m/s) means the physics blew up: the gripper moves at most 1.25 m/s.
+const BLOW_UP_SPEED: f32 = 50.0;
 /// Gravity (m/s²), as MuJoCo's default.
 const GRAVITY: f32 = -9.81;
 
@@ -769,7 +790,7 @@ impl FetchEnv {
         self.scene.world.bodies.iter().any(|(_, b)| {
             let p = b.translation();
             let v = b.linvel();
-            !(p.is_finite() && v.is_finite()) || p.length() > 20.0 || v.length() > 50.0
+            !(p.is_finite() && v.is_finite()) || p.length() > BLOW_UP_DISTANCE || v.length() > BLOW_UP_SPEED
         })
     }
 
