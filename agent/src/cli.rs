@@ -41,7 +41,7 @@ enum Command {
     Rollout(RolloutArgs),
     /// Run a scripted pick-and-place or push expert; the last line is `success_rate: X`.
     Expert(ExpertArgs),
-    /// Draw learning curves of run folders (SVG).
+    /// Draw learning curves of run folders (SVG), grouped by the settings in which the runs differ.
     Plot(PlotArgs),
     /// Write a 3D replay of a policy or a trace as one self-contained HTML page.
     Replay(ReplayArgs),

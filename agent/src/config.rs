@@ -145,7 +145,8 @@ pub struct TrainConfig {
     pub grasped_starts: f32,
     /// Goal tasks: draw replayed episodes by the rank of how rare their achieved-goal trajectory is,
     /// with weight `rank^X` (MEP's rank-based prioritisation, Zhao, Sun and Tresp 2019, is X = 1; 0
-    /// draws uniformly, as HER does). See `HerBuffer::refresh_priorities`.
+    /// draws uniformly, as HER does). The fast preset uses 1 for push and 0 for the other tasks. See
+    /// `HerBuffer::refresh_priorities`.
     #[serde(default)]
     #[arg(long, required = false, value_name = "X")]
     pub rarity_priority: f32,
@@ -240,6 +241,12 @@ impl TrainConfig {
                 // A 100-episode evaluation read 0.95 for a policy that placed 0.94 of 500 fresh goals,
                 // and `--stop-at-success` stops on one reading. 500 episodes cost 2.3 % of an epoch.
                 config.eval_episodes = 500;
+            }
+            if task == Task::Push {
+                // With uniform replay seed 0 sat near a still block's 0.03 for 9 epochs and read 0.36 at
+                // epoch 14; drawing the rare episodes (those in which the block moved) more often, seeds
+                // 0, 1 and 2 read 0.95 or more at epochs 8, 7 and 8 (docs/results.md, Push).
+                config.rarity_priority = 1.0;
             }
             config.batch_size = 256;
             config.updates_per_episode = 10;

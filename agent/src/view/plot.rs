@@ -1,9 +1,10 @@
 //! `agent plot`: learning curves of one or more run folders as an SVG file.
 //!
 //! Goal tasks are drawn as evaluation success rate against epoch; runs without a success rate (the
-//! half-cheetah) as mean evaluation return against environment steps. Every run is one thin line,
-//! labelled `<task> seed <seed>`; runs that share a task also get their mean (thick line) and a min-max
-//! band. Text is left to the SVG viewer's fonts (plotters' SVG backend without a font library), so no
+//! half-cheetah) as mean evaluation return against environment steps. Runs are grouped by their task and
+//! by every setting in `config.json` that differs between the runs given (say `--algo ddpg` against
+//! `--algo td3`), so that one plot can compare settings. Every run is one thin line, labelled `<group>
+//! seed <seed>`; a group of two or more runs also gets its mean (thick line) and a min-max band. Text is left to the SVG viewer's fonts (plotters' SVG backend without a font library), so no
 //! system font or C library is needed.
 
 use crate::error::{Error, Result};
@@ -17,6 +18,9 @@ use std::path::{Path, PathBuf};
 pub struct RunCurve {
     /// The run's task (`config.json`'s "task").
     pub task: String,
+    /// The run's group: its task, then the settings in which it differs from other runs of the plot
+    /// (`pick-place --rarity-priority 1`).
+    pub group: String,
     /// The run's seed (`config.json`'s "seed").
     pub seed: u64,
     /// `(x, y)` points with a value, in file order.
@@ -32,9 +36,19 @@ enum Metric {
     Return,
 }
 
-/// Reads `task` and `seed` from a run's `config.json` (only those two fields, so that a config written
-/// by another version of the program still plots).
-fn read_label(run: &Path) -> Result<(String, u64)> {
+/// A run's label: its task, its seed and its other settings as `(flag, value)` pairs.
+struct Label {
+    task: String,
+    seed: u64,
+    settings: BTreeMap<String, String>,
+}
+
+/// Settings that do not change what a run learns, so they never split runs into groups.
+const NOT_GROUPED: [&str; 5] = ["seed", "epochs", "threads", "save_buffer", "stop_at_success"];
+
+/// Reads a run's `config.json` loosely (as JSON, not as this version's `TrainConfig`), so that a config
+/// written by another version of the program still plots: only "task" is required.
+fn read_label(run: &Path) -> Result<Label> {
     let file = run.join("config.json");
     let text = std::fs::read_to_string(&file).map_err(|e| Error::file(&file, None, format!("cannot read: {e}")))?;
     let value: serde_json::Value = serde_json::from_str(&text)
@@ -45,7 +59,53 @@ fn read_label(run: &Path) -> Result<(String, u64)> {
         .ok_or_else(|| Error::file(&file, None, "no \"task\" field"))?
         .to_string();
     let seed = value.get("seed").and_then(|s| s.as_u64()).unwrap_or(0);
-    Ok((task, seed))
+    let mut settings = BTreeMap::new();
+    flatten_settings(&value, &mut settings);
+    Ok(Label { task, seed, settings })
+}
+
+/// The leaves of a config as `--flag value` pairs; nested objects (`td3`) are flattened, as the command
+/// line flattens them.
+fn flatten_settings(value: &serde_json::Value, out: &mut BTreeMap<String, String>) {
+    let Some(object) = value.as_object() else { return };
+    for (key, v) in object {
+        if key == "task" || NOT_GROUPED.contains(&key.as_str()) {
+            continue;
+        }
+        match v {
+            serde_json::Value::Object(_) => flatten_settings(v, out),
+            serde_json::Value::String(s) => {
+                out.insert(format!("--{}", key.replace('_', "-")), s.clone());
+            }
+            serde_json::Value::Array(items) => {
+                let items: Vec<String> = items.iter().map(|i| i.to_string()).collect();
+                out.insert(format!("--{}", key.replace('_', "-")), items.join(","));
+            }
+            other => {
+                out.insert(format!("--{}", key.replace('_', "-")), other.to_string());
+            }
+        }
+    }
+}
+
+/// Each run's group name: its task, then every setting whose value is not the same in all runs of that
+/// task (a setting missing from an older config counts as a value of its own, "?").
+fn group_names(labels: &[Label]) -> Vec<String> {
+    labels
+        .iter()
+        .map(|label| {
+            let same_task: Vec<&Label> = labels.iter().filter(|l| l.task == label.task).collect();
+            let mut name = label.task.clone();
+            let keys: std::collections::BTreeSet<&String> = same_task.iter().flat_map(|l| l.settings.keys()).collect();
+            for key in keys {
+                let value = |l: &Label| l.settings.get(key).cloned().unwrap_or_else(|| "?".into());
+                if same_task.iter().any(|l| value(l) != value(label)) {
+                    name.push_str(&format!(" {key} {}", value(label)));
+                }
+            }
+            name
+        })
+        .collect()
 }
 
 /// The finite `(x, y)` points of two columns.
@@ -59,11 +119,11 @@ fn points(table: &Table, file: &Path, x: &str, y: &str) -> Result<Vec<(f64, f64)
 type Curve = Vec<(f64, f64)>;
 
 /// Reads one run folder: its label and both candidate curves (success per epoch, return per step).
-fn read_run(run: &Path) -> Result<(String, u64, Curve, Curve)> {
+fn read_run(run: &Path) -> Result<(Label, Curve, Curve)> {
     if !run.is_dir() {
         return Err(Error::file(run, None, "no such run folder"));
     }
-    let (task, seed) = read_label(run)?;
+    let label = read_label(run)?;
     let file = run.join("progress.csv");
     if !file.is_file() {
         return Err(Error::file(&file, None, "missing: the run has not finished an epoch yet"));
@@ -77,7 +137,7 @@ fn read_run(run: &Path) -> Result<(String, u64, Curve, Curve)> {
     if success.is_empty() && returns.is_empty() {
         return Err(Error::file(&file, None, "no success_rate or mean_return values"));
     }
-    Ok((task, seed, success, returns))
+    Ok((label, success, returns))
 }
 
 /// Reads every run and picks the metric: success rate when every run has one, return when none has.
@@ -89,7 +149,7 @@ fn read_curves(runs: &[PathBuf]) -> Result<(Metric, Vec<RunCurve>)> {
     for run in runs {
         read.push(read_run(run)?);
     }
-    let with_success = read.iter().filter(|r| !r.2.is_empty()).count();
+    let with_success = read.iter().filter(|r| !r.1.is_empty()).count();
     let metric = if with_success == read.len() {
         Metric::Success
     } else if with_success == 0 {
@@ -100,11 +160,14 @@ fn read_curves(runs: &[PathBuf]) -> Result<(Metric, Vec<RunCurve>)> {
                 .into(),
         ));
     };
-    let curves = read
+    let (labels, curves): (Vec<Label>, Vec<(Curve, Curve)>) = read.into_iter().map(|(l, s, r)| (l, (s, r))).unzip();
+    let curves = group_names(&labels)
         .into_iter()
-        .map(|(task, seed, success, returns)| RunCurve {
-            task,
-            seed,
+        .zip(labels.iter().zip(curves))
+        .map(|(group, (label, (success, returns)))| RunCurve {
+            task: label.task.clone(),
+            group,
+            seed: label.seed,
             points: if metric == Metric::Success { success } else { returns },
         })
         .collect();
@@ -147,17 +210,20 @@ fn plot_error(out: &Path, e: impl std::fmt::Display) -> Error {
 
 /// Renders the curves as SVG text.
 fn render_svg(metric: Metric, curves: &[RunCurve], out: &Path) -> Result<String> {
-    let mut tasks: BTreeMap<&str, Vec<&RunCurve>> = BTreeMap::new();
+    let mut groups: BTreeMap<&str, Vec<&RunCurve>> = BTreeMap::new();
     for c in curves {
-        tasks.entry(c.task.as_str()).or_default().push(c);
+        groups.entry(c.group.as_str()).or_default().push(c);
     }
-    let task_names: Vec<&str> = tasks.keys().cloned().collect();
+    let group_names: Vec<&str> = groups.keys().cloned().collect();
     let (x_desc, y_desc, what) = match metric {
         Metric::Success => ("epoch", "evaluation success rate", "success rate"),
         Metric::Return => ("environment steps", "mean evaluation return", "return"),
     };
+    // The title names the tasks only: group names can be long, and the legend carries them.
+    let tasks: std::collections::BTreeSet<&str> = curves.iter().map(|c| c.task.as_str()).collect();
+    let tasks: Vec<&str> = tasks.into_iter().collect();
     let title =
-        format!("{}: {what} ({} run{})", task_names.join(", "), curves.len(), if curves.len() == 1 { "" } else { "s" });
+        format!("{}: {what} ({} run{})", tasks.join(", "), curves.len(), if curves.len() == 1 { "" } else { "s" });
 
     let all = curves.iter().flat_map(|c| c.points.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
@@ -198,7 +264,7 @@ fn render_svg(metric: Metric, curves: &[RunCurve], out: &Path) -> Result<String>
             .map_err(|e| plot_error(out, e))?;
 
         // Bands first, so every line stays visible on top of them.
-        for (t, group) in &tasks {
+        for (g, group) in &groups {
             if group.len() < 2 {
                 continue;
             }
@@ -206,13 +272,13 @@ fn render_svg(metric: Metric, curves: &[RunCurve], out: &Path) -> Result<String>
             if b.len() < 2 {
                 continue;
             }
-            let colour = group_colour(&task_names, t);
+            let colour = group_colour(&group_names, g);
             let mut outline: Vec<(f64, f64)> = b.iter().map(|p| (p.0, p.3)).collect();
             outline.extend(b.iter().rev().map(|p| (p.0, p.2)));
             chart
                 .draw_series(std::iter::once(Polygon::new(outline, colour.mix(0.18).filled())))
                 .map_err(|e| plot_error(out, e))?
-                .label(format!("{t} min-max ({} seeds)", group.len()))
+                .label(format!("{g} min-max ({} seeds)", group.len()))
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], colour.mix(0.18).filled()));
         }
         for (i, c) in curves.iter().enumerate() {
@@ -221,10 +287,10 @@ fn render_svg(metric: Metric, curves: &[RunCurve], out: &Path) -> Result<String>
             chart
                 .draw_series(LineSeries::new(c.points.iter().cloned(), colour.stroke_width(1)))
                 .map_err(|e| plot_error(out, e))?
-                .label(format!("{} seed {}", c.task, c.seed))
+                .label(format!("{} seed {}", c.group, c.seed))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
         }
-        for (t, group) in &tasks {
+        for (g, group) in &groups {
             if group.len() < 2 {
                 continue;
             }
@@ -232,11 +298,11 @@ fn render_svg(metric: Metric, curves: &[RunCurve], out: &Path) -> Result<String>
             if b.is_empty() {
                 continue;
             }
-            let colour = group_colour(&task_names, t);
+            let colour = group_colour(&group_names, g);
             chart
                 .draw_series(LineSeries::new(b.iter().map(|p| (p.0, p.1)), colour.stroke_width(3)))
                 .map_err(|e| plot_error(out, e))?
-                .label(format!("{t} mean of {} seeds", group.len()))
+                .label(format!("{g} mean of {} seeds", group.len()))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3)));
         }
         chart
@@ -256,10 +322,10 @@ fn render_svg(metric: Metric, curves: &[RunCurve], out: &Path) -> Result<String>
     Ok(svg)
 }
 
-/// The colour of a task's mean line and band: black for one task, a dark shade per task otherwise.
-fn group_colour(tasks: &[&str], task: &str) -> RGBColor {
+/// The colour of a group's mean line and band: black for one group, a dark shade per group otherwise.
+fn group_colour(groups: &[&str], group: &str) -> RGBColor {
     const DARK: [(u8, u8, u8); 5] = [(20, 20, 20), (150, 20, 20), (20, 90, 150), (20, 120, 40), (110, 40, 140)];
-    let i = tasks.iter().position(|t| *t == task).unwrap_or(0);
+    let i = groups.iter().position(|g| *g == group).unwrap_or(0);
     let (r, g, b) = DARK[i % DARK.len()];
     RGBColor(r, g, b)
 }
@@ -288,8 +354,13 @@ pub fn plot_runs(runs: &[PathBuf], out: &Path) -> Result<()> {
 mod tests {
     use super::*;
 
-    fn curve(task: &str, seed: u64, ys: &[f64]) -> RunCurve {
-        RunCurve { task: task.into(), seed, points: ys.iter().enumerate().map(|(i, y)| ((i + 1) as f64, *y)).collect() }
+    fn curve(group: &str, seed: u64, ys: &[f64]) -> RunCurve {
+        RunCurve {
+            task: group.split(' ').next().unwrap_or_default().into(),
+            group: group.into(),
+            seed,
+            points: ys.iter().enumerate().map(|(i, y)| ((i + 1) as f64, *y)).collect(),
+        }
     }
 
     #[test]
@@ -310,6 +381,41 @@ mod tests {
             assert!(svg.contains(text), "missing {text}");
         }
         assert!(svg.contains("<polygon"), "no band");
+    }
+
+    fn label(task: &str, seed: u64, settings: &[(&str, &str)]) -> Label {
+        Label {
+            task: task.into(),
+            seed,
+            settings: settings.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
+        }
+    }
+
+    #[test]
+    fn runs_are_grouped_by_the_settings_that_differ() {
+        let labels = [
+            label("push", 0, &[("--algo", "td3"), ("--tau", "0.005")]),
+            label("push", 1, &[("--algo", "td3"), ("--tau", "0.005")]),
+            label("push", 0, &[("--algo", "ddpg"), ("--tau", "0.005")]),
+            label("reach", 0, &[("--algo", "ddpg")]),
+            label("push", 2, &[("--tau", "0.005")]),
+        ];
+        assert_eq!(
+            group_names(&labels),
+            ["push --algo td3", "push --algo td3", "push --algo ddpg", "reach", "push --algo ?"]
+        );
+    }
+
+    #[test]
+    fn config_leaves_become_flags_and_seed_does_not() {
+        let config = serde_json::json!({
+            "task": "push", "seed": 4, "threads": 2, "rarity_priority": 1.0,
+            "td3": {"hidden": [256, 256], "algo": "ddpg"}
+        });
+        let mut settings = BTreeMap::new();
+        flatten_settings(&config, &mut settings);
+        let got: Vec<(&str, &str)> = settings.iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();
+        assert_eq!(got, [("--algo", "ddpg"), ("--hidden", "256,256"), ("--rarity-priority", "1.0")]);
     }
 
     #[test]
