@@ -88,24 +88,41 @@ fn flatten_settings(value: &serde_json::Value, out: &mut BTreeMap<String, String
     }
 }
 
+/// Settings named in a legend entry before the rest are counted ("+4 more"), so that runs of two presets
+/// still get a readable legend.
+const LEGEND_SETTINGS: usize = 3;
+
 /// Each run's group name: its task, then every setting whose value is not the same in all runs of that
-/// task (a setting missing from an older config counts as a value of its own, "?").
+/// task (a setting missing from an older config counts as a value of its own, "?"). Past
+/// [`LEGEND_SETTINGS`] settings the name is shortened, unless that would merge two groups.
 fn group_names(labels: &[Label]) -> Vec<String> {
-    labels
+    let differing: Vec<Vec<String>> = labels
         .iter()
         .map(|label| {
             let same_task: Vec<&Label> = labels.iter().filter(|l| l.task == label.task).collect();
-            let mut name = label.task.clone();
             let keys: std::collections::BTreeSet<&String> = same_task.iter().flat_map(|l| l.settings.keys()).collect();
-            for key in keys {
-                let value = |l: &Label| l.settings.get(key).cloned().unwrap_or_else(|| "?".into());
-                if same_task.iter().any(|l| value(l) != value(label)) {
-                    name.push_str(&format!(" {key} {}", value(label)));
-                }
-            }
-            name
+            let value = |l: &Label, key: &String| l.settings.get(key).cloned().unwrap_or_else(|| "?".into());
+            keys.into_iter()
+                .filter(|key| same_task.iter().any(|l| value(l, key) != value(label, key)))
+                .map(|key| format!("{key} {}", value(label, key)))
+                .collect()
         })
-        .collect()
+        .collect();
+    let name = |label: &Label, settings: &[String], limit: usize| {
+        let mut name = label.task.clone();
+        for setting in settings.iter().take(limit) {
+            name.push(' ');
+            name.push_str(setting);
+        }
+        if settings.len() > limit {
+            name.push_str(&format!(" +{} more", settings.len() - limit));
+        }
+        name
+    };
+    let full: Vec<String> = labels.iter().zip(&differing).map(|(l, d)| name(l, d, usize::MAX)).collect();
+    let short: Vec<String> = labels.iter().zip(&differing).map(|(l, d)| name(l, d, LEGEND_SETTINGS)).collect();
+    let merges = (0..labels.len()).any(|i| (0..labels.len()).any(|j| short[i] == short[j] && full[i] != full[j]));
+    if merges { full } else { short }
 }
 
 /// The finite `(x, y)` points of two columns.
@@ -403,6 +420,13 @@ mod tests {
         assert_eq!(
             group_names(&labels),
             ["push --algo td3", "push --algo td3", "push --algo ddpg", "reach", "push --algo ?"]
+        );
+        let many: Vec<(String, String)> = (0..5).map(|i| (format!("--s{i}"), "1".to_string())).collect();
+        let many: Vec<(&str, &str)> = many.iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();
+        let two_presets = [label("reach", 0, &many), label("reach", 1, &[])];
+        assert_eq!(
+            group_names(&two_presets),
+            ["reach --s0 1 --s1 1 --s2 1 +2 more", "reach --s0 ? --s1 ? --s2 ? +2 more"]
         );
     }
 
