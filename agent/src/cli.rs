@@ -4,6 +4,7 @@ use crate::check::expert::{PickPlaceExpert, PushExpert, run_episode};
 use crate::check::rollout::rollout_fetch;
 use crate::config::Task;
 use crate::config::TrainConfig;
+use crate::config::{flag_of, setting_args, setting_value};
 use crate::error::{Error, Result};
 use crate::io::csv::{Table, read_actions};
 use crate::io::run_dir::{Progress, RunDir, read_config};
@@ -294,30 +295,6 @@ impl TrainArgs {
     fn gives(&self, id: &str) -> bool {
         self.settings.value_source(id) == Some(clap::parser::ValueSource::CommandLine)
     }
-}
-
-/// The setting flags alone, as [`TrainConfig`] declares them.
-fn setting_args() -> clap::Command {
-    TrainConfig::augment_args(clap::Command::new("settings"))
-}
-
-/// The `--flag` of a setting's id.
-fn flag_of(id: &str) -> String {
-    let settings = setting_args();
-    let long = settings.get_arguments().find(|a| a.get_id() == id).and_then(|a| a.get_long());
-    format!("--{}", long.unwrap_or(id))
-}
-
-/// A setting's value in a config's JSON (top level or its `td3` part), as the user would type it.
-fn setting_value(config: &serde_json::Value, id: &str) -> Option<String> {
-    let v = config.get(id).or_else(|| config.get("td3").and_then(|t| t.get(id)))?;
-    Some(match v {
-        serde_json::Value::Number(n) if n.is_f64() => format!("{}", n.as_f64().unwrap_or(f64::NAN) as f32),
-        serde_json::Value::String(text) => text.clone(),
-        serde_json::Value::Null => "off".into(),
-        serde_json::Value::Array(items) => items.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(","),
-        other => other.to_string(),
-    })
 }
 
 /// Presets on the command line.

@@ -347,3 +347,27 @@ impl TrainConfig {
         Ok(())
     }
 }
+
+/// The setting flags alone, as [`TrainConfig`] declares them.
+pub fn setting_args() -> clap::Command {
+    <TrainConfig as clap::Args>::augment_args(clap::Command::new("settings"))
+}
+
+/// The `--flag` of a setting's id.
+pub fn flag_of(id: &str) -> String {
+    let settings = setting_args();
+    let long = settings.get_arguments().find(|a| a.get_id() == id).and_then(|a| a.get_long());
+    format!("--{}", long.unwrap_or(id))
+}
+
+/// A setting's value in a config's JSON (top level or its `td3` part), as the user would type it.
+pub fn setting_value(config: &serde_json::Value, id: &str) -> Option<String> {
+    let v = config.get(id).or_else(|| config.get("td3").and_then(|t| t.get(id)))?;
+    Some(match v {
+        serde_json::Value::Number(n) if n.is_f64() => format!("{}", n.as_f64().unwrap_or(f64::NAN) as f32),
+        serde_json::Value::String(text) => text.clone(),
+        serde_json::Value::Null => "off".into(),
+        serde_json::Value::Array(items) => items.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(","),
+        other => other.to_string(),
+    })
+}

@@ -4,8 +4,9 @@
 //! half-cheetah) as mean evaluation return against environment steps. Runs are grouped by their task and
 //! by every setting in `config.json` that differs between the runs given (say `--algo ddpg` against
 //! `--algo td3`), so that one plot can compare settings. Every run is one thin line, labelled `<group>
-//! seed <seed>`; a group of two or more runs also gets its mean (thick line) and a min-max band. Text is left to the SVG viewer's fonts (plotters' SVG backend without a font library), so no
-//! system font or C library is needed.
+//! seed <seed>`; a group of two or more runs also gets its mean (thick line) and a min-max band. Text is
+//! left to the SVG viewer's fonts (plotters' SVG backend without a font library), so no system font or C
+//! library is needed.
 
 use crate::error::{Error, Result};
 use crate::io::csv::{Table, write_atomic};
@@ -64,26 +65,16 @@ fn read_label(run: &Path) -> Result<Label> {
     Ok(Label { task, seed, settings })
 }
 
-/// The leaves of a config as `--flag value` pairs; nested objects (`td3`) are flattened, as the command
-/// line flattens them.
-fn flatten_settings(value: &serde_json::Value, out: &mut BTreeMap<String, String>) {
-    let Some(object) = value.as_object() else { return };
-    for (key, v) in object {
-        if key == "task" || NOT_GROUPED.contains(&key.as_str()) {
+/// The training settings a config records, as `--flag value` pairs written as the user would type them
+/// (the command line's own flags and formatting, [`crate::config::setting_value`]).
+fn flatten_settings(config: &serde_json::Value, out: &mut BTreeMap<String, String>) {
+    for arg in crate::config::setting_args().get_arguments() {
+        let id = arg.get_id().as_str();
+        if NOT_GROUPED.contains(&id) {
             continue;
         }
-        match v {
-            serde_json::Value::Object(_) => flatten_settings(v, out),
-            serde_json::Value::String(s) => {
-                out.insert(format!("--{}", key.replace('_', "-")), s.clone());
-            }
-            serde_json::Value::Array(items) => {
-                let items: Vec<String> = items.iter().map(|i| i.to_string()).collect();
-                out.insert(format!("--{}", key.replace('_', "-")), items.join(","));
-            }
-            other => {
-                out.insert(format!("--{}", key.replace('_', "-")), other.to_string());
-            }
+        if let Some(value) = crate::config::setting_value(config, id) {
+            out.insert(format!("--{}", arg.get_long().unwrap_or(id)), value);
         }
     }
 }
@@ -439,7 +430,7 @@ mod tests {
         let mut settings = BTreeMap::new();
         flatten_settings(&config, &mut settings);
         let got: Vec<(&str, &str)> = settings.iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();
-        assert_eq!(got, [("--algo", "ddpg"), ("--hidden", "256,256"), ("--rarity-priority", "1.0")]);
+        assert_eq!(got, [("--algo", "ddpg"), ("--hidden", "256,256"), ("--rarity-priority", "1")]);
     }
 
     #[test]
