@@ -706,11 +706,12 @@ impl Robot {
     /// documentation) at the start of the step, applied as the velocity change `h M⁻¹ Jᵀ f`. rapier's own
     /// step then adds gravity, Coriolis forces and the joint damping through `M + h D`, as MuJoCo's Euler
     /// integrator does, and the contacts.
+    ///
+    /// It reads the multibody's link poses and Jacobians as they are: rapier's step leaves them current
+    /// (its integration ends in `forward_kinematics`), as does [`Robot::insert`], so they are not recomputed.
     pub fn apply_constraints(&self, world: &mut PhysicsWorld, weld: &SoftConstraint, limits: &SoftConstraint, h: f32) {
         let gravity = world.gravity;
-        let (mb, _) = world.multibody_joints.get_mut(self.root_joint).expect("root joint exists");
-        mb.forward_kinematics(&world.bodies, false);
-        let mb = &*mb;
+        let mb = world.multibody_joints.get(self.root_joint).expect("root joint exists").0;
         let bodies = &world.bodies;
         let n = mb.ndofs();
         let v: Vec<f64> = mb.generalized_velocity().iter().map(|&x| x as f64).collect();
