@@ -1304,4 +1304,34 @@ mod tests {
         assert!(env.finger_positions().iter().all(|q| (q - 0.05).abs() < 0.003), "{:?}", env.finger_positions());
         assert!(FetchEnv::new(TaskKind::Reach).arm_joint_angles().is_none(), "the single-body model has no arm");
     }
+
+    /// The slide table's friction is Coulomb's: a puck launched at speed `v` stops after `v² / (2 mu g)`,
+    /// in every direction. MuJoCo's FetchSlide-v4 does the same with its multi-point convex collision
+    /// (`mjENBL_MULTICCD`) along the axes, but not with its default single-point one, and its pyramidal
+    /// friction cone is weaker along diagonals (`tools/mujoco_traces/puck_slide.py`, docs/physics.md).
+    #[test]
+    fn a_launched_puck_stops_where_coulomb_friction_says() {
+        for model in [PhysicsModel::Arm, PhysicsModel::Gripper] {
+            for (vx, vy) in [(0.5f32, 0.0f32), (0.0, 1.0), (0.7, 0.7)] {
+                let mut env = FetchEnv::with_model(TaskKind::Slide, model);
+                env.reset_to(Some(0), Some([1.1, 0.6]), None).unwrap();
+                for _ in 0..20 {
+                    env.step(&[0.0; 4]);
+                }
+                let start = env.object_pos().unwrap();
+                let puck = env.scene.object.unwrap();
+                env.scene.world.bodies[puck].set_linvel(Vector::new(vx, vy, 0.0), true);
+                for _ in 0..50 {
+                    env.step(&[0.0; 4]);
+                }
+                let end = env.object_pos().unwrap();
+                let travelled = ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt();
+                let coulomb = (vx * vx + vy * vy) / (2.0 * 0.1 * -GRAVITY);
+                assert!(
+                    (travelled - coulomb).abs() < 0.01 * coulomb.max(0.2),
+                    "{model:?} v = ({vx}, {vy}): travelled {travelled:.4} m, Coulomb {coulomb:.4} m"
+                );
+            }
+        }
+    }
 }

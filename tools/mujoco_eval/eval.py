@@ -1,6 +1,6 @@
 """Evaluates a policy trained by the `agent` binary in gymnasium-robotics' MuJoCo task.
 
-    python tools/mujoco_eval/eval.py --run RUN_DIR [--episodes 100] [--seed 0] [--rapier]
+    python tools/mujoco_eval/eval.py --run RUN_DIR [--episodes 100] [--seed 0] [--rapier] [--multiccd] [--elliptic]
 
 The run folder is loaded by `fetch_rapier.load_policy` (the package's one loader: the agent crate's own
 actor code), and the policy drives MuJoCo's env of the run's task (`FetchReach-v4`, `FetchPush-v4`,
@@ -10,6 +10,12 @@ with seed `seed + i` and runs the task's 50 steps; success is `info["is_success"
 (on the table, 0-0.15, 0.15-0.30, 0.30-0.45 m), as `agent eval` does. `--rapier` first runs the same
 episodes in `fetch_rapier`'s env, for a side-by-side line. The last line is `mujoco_success_rate: X`
 (`mujoco_mean_return: X` for the half-cheetah).
+
+`--multiccd` and `--elliptic` change two of MuJoCo's contact options for a diagnosis, never for a headline
+number: multi-point convex collision (`mjENBL_MULTICCD`; by default a convex pair such as FetchSlide's
+cylinder puck on its box table touches at one point, and the puck rests 6.5 mm deep and creeps) and the
+elliptic friction cone (the default pyramidal one is weaker along diagonals). With both, MuJoCo's puck
+slides as Coulomb friction says, as rapier's does (`tools/mujoco_traces/puck_slide.py`).
 """
 
 from __future__ import annotations
@@ -64,6 +70,8 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed + i")
     parser.add_argument("--rapier", action="store_true", help="also run the episodes in fetch_rapier's env")
+    parser.add_argument("--multiccd", action="store_true", help="MuJoCo: multi-point convex collision (diagnosis)")
+    parser.add_argument("--elliptic", action="store_true", help="MuJoCo: elliptic friction cones (diagnosis)")
     args = parser.parse_args()
     if args.episodes < 1:
         parser.error("--episodes must be at least 1")
@@ -80,7 +88,17 @@ def main() -> None:
     import gymnasium_robotics  # noqa: F401  (registers the MuJoCo Fetch tasks)
 
     gym.register_envs(gymnasium_robotics)
-    results["mujoco"] = run_episodes(gym.make(policy.gym_id), policy, args.episodes, args.seed, goal_task)
+    env = gym.make(policy.gym_id)
+    if args.multiccd or args.elliptic:
+        import mujoco
+
+        options = env.unwrapped.model.opt
+        if args.multiccd:
+            options.enableflags |= mujoco.mjtEnableBit.mjENBL_MULTICCD
+        if args.elliptic:
+            options.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+        print(f"mujoco contact options: multiccd {args.multiccd}, elliptic cones {args.elliptic}")
+    results["mujoco"] = run_episodes(env, policy, args.episodes, args.seed, goal_task)
 
     for name, (returns, successes, heights) in results.items():
         if goal_task and len(heights) and policy.task == "pick-place":
