@@ -16,7 +16,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2,
 use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use rayon::prelude::*;
-use sim::{Env, FetchEnv, GoalEnv, GoalObservation, HalfCheetahEnv, TaskKind};
+use sim::{Env, FetchEnv, GoalEnv, GoalObservation, HalfCheetahEnv, PhysicsModel, TaskKind};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::PathBuf;
 use std::sync::Mutex;
@@ -72,25 +72,31 @@ fn no_panic<T>(what: &str, f: impl FnOnce() -> Result<T, String>) -> Result<T, F
     }
 }
 
-/// A parsed task name.
+/// A parsed task name, with what moves the Fetch gripper.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Task {
-    Fetch(TaskKind),
+    Fetch(TaskKind, PhysicsModel),
     Cheetah,
 }
 
 impl Task {
-    /// Parses `reach`, `push`, `pick-place`, `slide` or `half-cheetah`.
-    fn parse(name: &str) -> PyResult<Task> {
+    /// Parses `reach`, `push`, `pick-place`, `slide` or `half-cheetah`, and the Fetch tasks' `physics`
+    /// (`gripper`, the default, or `arm`), which the half-cheetah does not take.
+    fn parse(name: &str, physics: Option<&str>) -> PyResult<Task> {
         if name == CHEETAH {
-            return Ok(Task::Cheetah);
+            return match physics {
+                None => Ok(Task::Cheetah),
+                Some(p) => Err(PyValueError::new_err(format!("physics={p:?}: the half-cheetah has one physics model"))),
+            };
         }
-        name.parse::<TaskKind>().map(Task::Fetch).map_err(|e| PyValueError::new_err(format!("{e}, or {CHEETAH}")))
+        let kind = name.parse::<TaskKind>().map_err(|e| PyValueError::new_err(format!("{e}, or {CHEETAH}")))?;
+        let model = physics.unwrap_or(PhysicsModel::Gripper.name()).parse::<PhysicsModel>();
+        Ok(Task::Fetch(kind, model.map_err(|e| PyValueError::new_err(format!("physics: {e}")))?))
     }
 
     fn build(self) -> Sim {
         match self {
-            Task::Fetch(kind) => Sim::Fetch(Box::new(FetchEnv::new(kind))),
+            Task::Fetch(kind, model) => Sim::Fetch(Box::new(FetchEnv::with_model(kind, model))),
             Task::Cheetah => Sim::Cheetah(Box::new(HalfCheetahEnv::new())),
         }
     }
@@ -354,7 +360,7 @@ impl SingleEnv {
     fn observed<'py>(&self, py: Python<'py>, out: &Outcome) -> Observed<'py> {
         let obs = to_f64(&out.observation).into_pyarray(py);
         match self.task {
-            Task::Fetch(_) => (
+            Task::Fetch(..) => (
                 obs,
                 Some(to_f64(&out.achieved_goal).into_pyarray(py)),
                 Some(to_f64(&out.desired_goal).into_pyarray(py)),
@@ -371,10 +377,12 @@ impl SingleEnv {
 
 #[pymethods]
 impl SingleEnv {
-    /// A new environment of `task`, reset with seed 0.
+    /// A new environment of `task`, reset with seed 0; `physics` is what moves the Fetch gripper
+    /// (`gripper`, the default, or `arm`: the simulated 7-joint arm).
     #[new]
-    fn new(task: &str) -> PyResult<Self> {
-        let parsed = Task::parse(task)?;
+    #[pyo3(signature = (task, physics=None))]
+    fn new(task: &str, physics: Option<&str>) -> PyResult<Self> {
+        let parsed = Task::parse(task, physics)?;
         let slot = Slot::new(parsed);
         let dims = dims_of(&slot.sim);
         Ok(SingleEnv { task: parsed, name: task.to_string(), dims, slot: Mutex::new(slot) })
@@ -534,7 +542,7 @@ impl VectorEnv {
         let obs: Vec<f64> = slots.iter().flat_map(|s| s.out.observation.iter().map(|&v| v as f64)).collect();
         let obs = matrix(py, n, self.dims.obs_dim, obs);
         match self.task {
-            Task::Fetch(_) => {
+            Task::Fetch(..) => {
                 let ag: Vec<f64> = slots.iter().flat_map(|s| s.out.achieved_goal.map(f64::from)).collect();
                 let dg: Vec<f64> = slots.iter().flat_map(|s| s.out.desired_goal.map(f64::from)).collect();
                 (obs, Some(matrix(py, n, 3, ag)), Some(matrix(py, n, 3, dg)))
@@ -560,11 +568,18 @@ impl VectorEnv {
 #[pymethods]
 impl VectorEnv {
     /// `num_envs` environments of `task`, episodes truncated after `max_episode_steps` steps (None: the
-    /// task's own), stepped on `threads` threads (None: all cores; 1: the calling thread).
+    /// task's own), stepped on `threads` threads (None: all cores; 1: the calling thread); `physics` as
+    /// [`SingleEnv`]'s.
     #[new]
-    #[pyo3(signature = (task, num_envs, max_episode_steps=None, threads=None))]
-    fn new(task: &str, num_envs: usize, max_episode_steps: Option<usize>, threads: Option<usize>) -> PyResult<Self> {
-        let parsed = Task::parse(task)?;
+    #[pyo3(signature = (task, num_envs, max_episode_steps=None, threads=None, physics=None))]
+    fn new(
+        task: &str,
+        num_envs: usize,
+        max_episode_steps: Option<usize>,
+        threads: Option<usize>,
+        physics: Option<&str>,
+    ) -> PyResult<Self> {
+        let parsed = Task::parse(task, physics)?;
         if num_envs == 0 {
             return Err(PyValueError::new_err("num_envs must be at least 1"));
         }

@@ -130,3 +130,12 @@ def test_policy_bad_input(tmp_path, reach_run):
         policy({"observation": np.full(10, np.nan), "desired_goal": np.zeros(3)})
     with pytest.raises(ValueError, match="observation has 2 rows but desired_goal 3"):
         policy({"observation": np.zeros((2, 10)), "desired_goal": np.zeros((3, 3))})
+
+
+def test_unknown_physics():
+    with pytest.raises(ValueError, match="physics: unknown physics model 'wheels' \\(expected arm or gripper\\)"):
+        gym.make("fetch_rapier/FetchPush-v4", physics="wheels")
+    with pytest.raises(ValueError, match="physics: unknown physics model"):
+        gym.make_vec("fetch_rapier/FetchReach-v4", num_envs=2, physics="Arm")
+    with pytest.raises(ValueError, match="the half-cheetah has one physics model"):
+        _core.SingleEnv("half-cheetah", "arm")

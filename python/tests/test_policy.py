@@ -151,3 +151,11 @@ def test_policy_runs_in_any_env_with_the_same_spaces(reach_run):
     assert policy(obs).tobytes() == policy(as32).tobytes()
     actions, state = policy.predict(obs)
     assert state is None and actions.shape == (4,)
+
+
+def test_policy_names_the_physics_it_was_trained_in(reach_run):
+    policy = fetch_rapier.load_policy(reach_run)
+    assert policy.physics == "gripper"
+    env = gym.make(f"fetch_rapier/{policy.gym_id}", physics=policy.physics)
+    obs, _ = env.reset(seed=0)
+    assert policy(obs).shape == (4,)

@@ -8,7 +8,7 @@ actor code), and the policy drives MuJoCo's env of the run's task (`FetchReach-v
 with seed `seed + i` and runs the task's 50 steps; success is `info["is_success"]` at the last step, as
 `agent eval` counts it. Pick-and-place also prints the success by the goal's height above the table
 (on the table, 0-0.15, 0.15-0.30, 0.30-0.45 m), as `agent eval` does. `--rapier` first runs the same
-episodes in `fetch_rapier`'s env, for a side-by-side line. The last line is `mujoco_success_rate: X`
+episodes in `fetch_rapier`'s env, with the physics the run trained in, for a side-by-side line. The last line is `mujoco_success_rate: X`
 (`mujoco_mean_return: X` for the half-cheetah).
 
 `--multiccd` and `--elliptic` change two of MuJoCo's contact options for a diagnosis, never for a headline
@@ -83,7 +83,9 @@ def main() -> None:
 
     results = {}
     if args.rapier:
-        results["rapier"] = run_episodes(gym.make(f"fetch_rapier/{policy.gym_id}"), policy, args.episodes, args.seed, goal_task)
+        physics = {} if policy.physics is None else {"physics": policy.physics}
+        rapier = gym.make(f"fetch_rapier/{policy.gym_id}", **physics)
+        results["rapier"] = run_episodes(rapier, policy, args.episodes, args.seed, goal_task)
 
     import gymnasium_robotics  # noqa: F401  (registers the MuJoCo Fetch tasks)
 

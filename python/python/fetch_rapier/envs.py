@@ -57,20 +57,27 @@ class FetchRapierEnv(gym.Env):
 
     ``render_mode="rgb_array"`` draws a schematic: a top view and a side view of the table, the block,
     the gripper with its fingers and the goal, as flat shapes (the arm is not drawn).
+
+    ``physics`` is what moves the gripper: ``"gripper"`` (the default, the single-body model with the
+    arm's effects fitted) or ``"arm"`` (the simulated 7-joint arm behind MuJoCo's weld, slower), as the
+    ``agent`` binary's ``--physics``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
 
-    def __init__(self, task: str = "reach", render_mode: str | None = None):
+    def __init__(self, task: str = "reach", render_mode: str | None = None, physics: str = "gripper"):
         """Makes the task ``task`` (``reach``, ``push``, ``pick-place``, ``slide`` or the Gymnasium id)."""
         task = FETCH_TASKS.get(task, task)
         if task not in GYM_IDS:
             raise ValueError(f"unknown Fetch task {task!r}; expected one of {sorted(GYM_IDS)} or {sorted(FETCH_TASKS)}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r} is not supported; the Fetch tasks render 'rgb_array' (or None)")
+        if not isinstance(physics, str):
+            raise ValueError(f"physics must be 'gripper' or 'arm', got {physics!r}")
         self.task = task
+        self.physics = physics
         self.render_mode = render_mode
-        self._core = _core.SingleEnv(task)
+        self._core = _core.SingleEnv(task, physics)
         has_object, block_gripper, threshold, table_center, table_urdf, object_urdf = self._core.fetch_task()
         self.has_object = has_object
         self.block_gripper = block_gripper

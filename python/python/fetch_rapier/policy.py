@@ -42,6 +42,12 @@ class Policy:
         return GYM_IDS.get(self.task, "HalfCheetah-v5")
 
     @property
+    def physics(self) -> str | None:
+        """What moved the Fetch gripper in training (``gripper`` or ``arm``; ``None`` for the half-cheetah):
+        pass it to ``gym.make(..., physics=...)`` to run the policy in the physics it learned in."""
+        return None if self.task == "half-cheetah" else self.config.get("physics", "gripper")
+
+    @property
     def obs_dim(self) -> int:
         """Length of the observation (without the goal)."""
         return self._core.obs_dim

@@ -39,9 +39,11 @@ class FetchRapierVectorEnv(VectorEnv):
         max_episode_steps: int | None = None,
         threads: int | None = None,
         render_mode: str | None = None,
+        physics: str = "gripper",
     ):
         """``num_envs`` environments of ``task`` (a simulator name or Gymnasium id), truncated after
-        ``max_episode_steps`` steps (default: the task's own)."""
+        ``max_episode_steps`` steps (default: the task's own), the Fetch gripper moved by ``physics``
+        (``"gripper"`` or ``"arm"``, as :class:`FetchRapierEnv`'s)."""
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         task = FETCH_TASKS.get(task, "half-cheetah" if task == "HalfCheetah-v5" else task)
@@ -53,14 +55,14 @@ class FetchRapierVectorEnv(VectorEnv):
             self.env_id = "HalfCheetah-v5"
             self.metadata = {**self.metadata, "render_modes": []}
         elif task in GYM_IDS:
-            single = FetchRapierEnv(task, render_mode=render_mode)
+            single = FetchRapierEnv(task, render_mode=render_mode, physics=physics)
             self.env_id = GYM_IDS[task]
         else:
             raise ValueError(f"unknown task {task!r}; expected one of {sorted(GYM_IDS) + ['half-cheetah']}")
         self.task = task
         self.render_mode = render_mode
         self._single = single
-        self._core = _core.VectorEnv(task, int(num_envs), max_episode_steps, threads)
+        self._core = _core.VectorEnv(task, int(num_envs), max_episode_steps, threads, None if task == "half-cheetah" else physics)
         self.num_envs = int(num_envs)
         self.single_observation_space = single.observation_space
         self.single_action_space = single.action_space
