@@ -55,7 +55,8 @@ fn rollout_writes_a_trace_with_one_row_per_step_plus_the_reset() {
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 4);
     assert!(lines[0].starts_with("t,obs_0,obs_1,"));
-    assert!(lines[0].ends_with("obs_24,ag_0,ag_1,ag_2,dg_0,dg_1,dg_2,reward,success"));
+    // The simulated arm (the default) adds its joint angles after the existing columns.
+    assert!(lines[0].ends_with("obs_24,ag_0,ag_1,ag_2,dg_0,dg_1,dg_2,reward,success,q_0,q_1,q_2,q_3,q_4,q_5,q_6"));
     let reset: Vec<f64> = lines[1].split(',').map(|v| v.parse().unwrap()).collect();
     let as_f32 = |v: &[f64]| v.iter().map(|x| *x as f32).collect::<Vec<_>>();
     assert_eq!(as_f32(&reset[4..6]), vec![1.25, 0.7]);

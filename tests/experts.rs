@@ -3,21 +3,26 @@
 
 use agent::check::expert::{PickPlaceExpert, PushExpert, grasp_start, run_episode};
 use sim::fetch::{OBS_GRIPPER_POS, OBS_OBJECT_POS};
-use sim::{Env, FetchEnv, TaskKind};
+use sim::{Env, FetchEnv, PhysicsModel, TaskKind};
 
 #[test]
 fn pick_and_place_expert_succeeds() {
-    let mut env = FetchEnv::new(TaskKind::PickAndPlace);
-    let successes = (0..60).filter(|&seed| run_episode::<PickPlaceExpert>(&mut env, seed).1).count();
-    assert!(successes >= 57, "pick-and-place expert: {successes} / 60");
+    for model in [PhysicsModel::Arm, PhysicsModel::Gripper] {
+        let mut env = FetchEnv::with_model(TaskKind::PickAndPlace, model);
+        let successes = (0..60).filter(|&seed| run_episode::<PickPlaceExpert>(&mut env, seed).1).count();
+        assert!(successes >= 57, "pick-and-place expert, {model:?}: {successes} / 60");
+    }
 }
 
 #[test]
 fn push_expert_succeeds() {
-    let mut env = FetchEnv::new(TaskKind::Push);
-    let successes = (0..60).filter(|&seed| run_episode::<PushExpert>(&mut env, seed).1).count();
-    // Measured 55 of 60 (0.930 over 200 episodes); 0.90 is the target.
-    assert!(successes >= 52, "push expert: {successes} / 60");
+    // Measured 53 of 60 on the arm (0.875 over 200 episodes) and 55 on the single-body model (0.910);
+    // the target is 0.90, which the arm misses (docs/arm-physics.md).
+    for model in [PhysicsModel::Arm, PhysicsModel::Gripper] {
+        let mut env = FetchEnv::with_model(TaskKind::Push, model);
+        let successes = (0..60).filter(|&seed| run_episode::<PushExpert>(&mut env, seed).1).count();
+        assert!(successes >= 52, "push expert, {model:?}: {successes} / 60");
+    }
 }
 
 #[test]

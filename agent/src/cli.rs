@@ -94,9 +94,9 @@ struct RolloutArgs {
     /// Half-cheetah: start exactly at MuJoCo's init_qpos / init_qvel.
     #[arg(long)]
     no_reset_noise: bool,
-    /// What moves the Fetch gripper: `gripper` (the single-body approximation, the default) or `arm`
-    /// (the simulated 7-joint arm behind MuJoCo's weld).
-    #[arg(long, default_value = "gripper", value_parser = parse_physics)]
+    /// What moves the Fetch gripper: `arm` (the simulated 7-joint arm behind MuJoCo's weld, the
+    /// default) or `gripper` (the single-body approximation, faster).
+    #[arg(long, default_value = "arm", value_parser = parse_physics)]
     physics: sim::PhysicsModel,
     /// Actions CSV: header a0,a1,a2,a3 (a0..a5 for the cheetah), one row per step.
     #[arg(long)]
@@ -118,9 +118,9 @@ struct ExpertArgs {
     /// Seed of the first episode; episode i uses seed + i.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// What moves the Fetch gripper: `gripper` (the single-body approximation, the default) or `arm`
-    /// (the simulated 7-joint arm behind MuJoCo's weld).
-    #[arg(long, default_value = "gripper", value_parser = parse_physics)]
+    /// What moves the Fetch gripper: `arm` (the simulated 7-joint arm behind MuJoCo's weld, the
+    /// default) or `gripper` (the single-body approximation, faster).
+    #[arg(long, default_value = "arm", value_parser = parse_physics)]
     physics: sim::PhysicsModel,
 }
 
@@ -168,9 +168,9 @@ struct CrosscheckArgs {
     /// Also print one line per trace.
     #[arg(long)]
     details: bool,
-    /// What moves the Fetch gripper: `gripper` (the single-body approximation, the default) or `arm`
-    /// (the simulated 7-joint arm behind MuJoCo's weld).
-    #[arg(long, default_value = "gripper", value_parser = parse_physics)]
+    /// What moves the Fetch gripper: `arm` (the simulated 7-joint arm behind MuJoCo's weld, the
+    /// default) or `gripper` (the single-body approximation, faster).
+    #[arg(long, default_value = "arm", value_parser = parse_physics)]
     physics: sim::PhysicsModel,
 }
 
@@ -197,9 +197,9 @@ struct BenchEnvArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// What moves the Fetch gripper: `gripper` (the single-body approximation, the default) or `arm`
-    /// (the simulated 7-joint arm behind MuJoCo's weld).
-    #[arg(long, default_value = "gripper", value_parser = parse_physics)]
+    /// What moves the Fetch gripper: `arm` (the simulated 7-joint arm behind MuJoCo's weld, the
+    /// default) or `gripper` (the single-body approximation, faster).
+    #[arg(long, default_value = "arm", value_parser = parse_physics)]
     physics: sim::PhysicsModel,
 }
 

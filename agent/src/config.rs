@@ -150,17 +150,19 @@ pub struct TrainConfig {
     #[serde(default)]
     #[arg(long, required = false, value_name = "X")]
     pub rarity_priority: f32,
-    /// Goal tasks: what moves the gripper, `gripper` (the single-body model, the default) or `arm` (the
-    /// simulated 7-joint arm, `sim::fetch_robot`). Training, evaluation and replay use the run's.
-    #[serde(default = "default_physics")]
-    #[arg(long, required = false, value_parser = ["gripper", "arm"])]
+    /// Goal tasks: what moves the gripper, `arm` (the simulated 7-joint arm, `sim::fetch_robot`, the
+    /// default) or `gripper` (the single-body approximation, faster). Training, evaluation and replay
+    /// use the run's; a `config.json` without it is a run from before the arm, on `gripper`.
+    #[serde(default = "physics_before_the_arm")]
+    #[arg(long, required = false, value_parser = ["arm", "gripper"])]
     pub physics: String,
     /// TD3 (or DDPG) hyper-parameters.
     #[command(flatten)]
     pub td3: Td3Config,
 }
 
-fn default_physics() -> String {
+/// The physics of runs saved before `physics` existed, which all trained on the single-body model.
+fn physics_before_the_arm() -> String {
     sim::PhysicsModel::Gripper.name().to_string()
 }
 
@@ -214,7 +216,7 @@ impl TrainConfig {
             stop_at_success: None,
             grasped_starts: 0.0,
             rarity_priority: 0.0,
-            physics: default_physics(),
+            physics: sim::PhysicsModel::Arm.name().to_string(),
             td3: Td3Config::default(),
         };
         if preset == Preset::Fast && task == Task::Reach {

@@ -81,7 +81,7 @@ enum Task {
 
 impl Task {
     /// Parses `reach`, `push`, `pick-place`, `slide` or `half-cheetah`, and the Fetch tasks' `physics`
-    /// (`gripper`, the default, or `arm`), which the half-cheetah does not take.
+    /// (`arm`, the default, or `gripper`), which the half-cheetah does not take.
     fn parse(name: &str, physics: Option<&str>) -> PyResult<Task> {
         if name == CHEETAH {
             return match physics {
@@ -90,7 +90,7 @@ impl Task {
             };
         }
         let kind = name.parse::<TaskKind>().map_err(|e| PyValueError::new_err(format!("{e}, or {CHEETAH}")))?;
-        let model = physics.unwrap_or(PhysicsModel::Gripper.name()).parse::<PhysicsModel>();
+        let model = physics.unwrap_or(PhysicsModel::Arm.name()).parse::<PhysicsModel>();
         Ok(Task::Fetch(kind, model.map_err(|e| PyValueError::new_err(format!("physics: {e}")))?))
     }
 
@@ -378,7 +378,7 @@ impl SingleEnv {
 #[pymethods]
 impl SingleEnv {
     /// A new environment of `task`, reset with seed 0; `physics` is what moves the Fetch gripper
-    /// (`gripper`, the default, or `arm`: the simulated 7-joint arm).
+    /// (`arm`, the simulated 7-joint arm and the default, or `gripper`: the single-body approximation).
     #[new]
     #[pyo3(signature = (task, physics=None))]
     fn new(task: &str, physics: Option<&str>) -> PyResult<Self> {

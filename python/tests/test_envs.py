@@ -160,8 +160,9 @@ def test_render_without_mode_raises_and_cheetah_has_no_renderer():
 
 
 def test_arm_physics_steps_as_agent_rollout_does(tmp_path):
-    # physics="arm" is the simulated 7-joint arm, the agent binary's `--physics arm`: the same actions
-    # from the same reset give the same trace, to the float32 digits `agent rollout` writes.
+    # physics="arm" (the default) is the simulated 7-joint arm, the agent binary's `--physics arm`: the
+    # same actions from the same reset give the same trace, to the float32 digits `agent rollout` writes;
+    # physics="gripper" is the single-body model.
     rng = np.random.default_rng(5)
     actions = rng.uniform(-1, 1, (15, 4)).astype(np.float32)
     actions_file, trace_file = tmp_path / "actions.csv", tmp_path / "trace.csv"
@@ -170,21 +171,21 @@ def test_arm_physics_steps_as_agent_rollout_does(tmp_path):
     names = trace_file.read_text().splitlines()[0].split(",")
     trace = np.loadtxt(trace_file, delimiter=",", skiprows=1)
     columns = [names.index(f"obs_{i}") for i in range(25)]
-    env = gym.make("fetch_rapier/FetchPush-v4", physics="arm")
+    env = gym.make("fetch_rapier/FetchPush-v4")
     obs, _ = env.reset(seed=3)
     rows = [obs["observation"]]
     for a in actions:
         obs, *_ = env.step(a)
         rows.append(obs["observation"])
     np.testing.assert_allclose(np.array(rows, dtype=np.float32), trace[:, columns].astype(np.float32), rtol=1e-6, atol=1e-7)
-    gripper, _ = gym.make("fetch_rapier/FetchPush-v4").reset(seed=3)
+    gripper, _ = gym.make("fetch_rapier/FetchPush-v4", physics="gripper").reset(seed=3)
     assert np.allclose(gripper["observation"][:3], rows[0][:3], atol=1e-4), "both start at MuJoCo's gripper position"
-    single = gym.make("fetch_rapier/FetchPush-v4")
+    single = gym.make("fetch_rapier/FetchPush-v4", physics="gripper")
     single.reset(seed=3)
     for a in actions:
         moved, *_ = single.step(a)
     assert not np.allclose(moved["observation"][:3], rows[-1][:3], atol=1e-4), "the two models are different physics"
-    vector = gym.make_vec("fetch_rapier/FetchPush-v4", num_envs=2, physics="arm")
+    vector = gym.make_vec("fetch_rapier/FetchPush-v4", num_envs=2)
     obs, _ = vector.reset(seed=[3, 4])
     obs, *_ = vector.step(np.stack([actions[0], actions[0]]))
     np.testing.assert_array_equal(obs["observation"][0], rows[1])

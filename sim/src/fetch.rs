@@ -6,11 +6,10 @@
 //!
 //! **The controller.** MuJoCo's tasks move a mocap body to `gripper + 0.05 * action[:3]` at the start of
 //! each 40 ms control period and let a soft weld pull the gripper link (and the 7-joint arm behind it)
-//! toward it. Two models of that are here ([`PhysicsModel`]). The simulated arm
+//! toward it. Two models of that are here ([`PhysicsModel`]). The default, the simulated arm
 //! ([`PhysicsModel::Arm`], [`crate::fetch_robot`]): the 7-joint chain as a multibody behind MuJoCo's
-//! weld, nothing fitted; not yet the default, because it does not yet follow MuJoCo's traces as closely
-//! (`docs/arm-physics.md`). And the default, [`PhysicsModel::Gripper`], described next, where the arm is
-//! not simulated: the gripper link is one rotation-locked rigid body and the
+//! weld, nothing fitted (`docs/arm-physics.md`). And a faster approximation, [`PhysicsModel::Gripper`],
+//! described next, where the arm is not simulated: the gripper link is one rotation-locked rigid body and the
 //! weld is the spring-damper `accel = k (target - x) - c (v - v_drift)`, integrated implicitly in each
 //! physics substep, where `v_drift` stands for what the arm does to the gripper: its gravity drift at a
 //! pose, its recoil after fast moves (a decaying velocity state), and its reach (a pull back toward the
@@ -384,10 +383,9 @@ pub struct FetchPhysics {
 }
 
 impl Default for FetchPhysics {
-    /// The single-body approximation, for now: the simulated arm does not yet follow MuJoCo's traces as
-    /// closely (`docs/arm-physics.md`).
+    /// The simulated arm ([`FetchPhysics::arm`]).
     fn default() -> Self {
-        FetchPhysics::gripper()
+        FetchPhysics::arm()
     }
 }
 
@@ -548,7 +546,7 @@ fn collider_for(shape: &PlacedShape) -> ColliderBuilder {
 }
 
 impl FetchEnv {
-    /// The task with default physics.
+    /// The task with the default physics, the simulated arm ([`FetchPhysics::default`]).
     pub fn new(kind: TaskKind) -> Self {
         Self::with_physics(FetchTask::new(kind), FetchPhysics::default())
     }
@@ -1302,7 +1300,9 @@ mod tests {
             env.step(&[0.0, 0.0, 0.0, 1.0]);
         }
         assert!(env.finger_positions().iter().all(|q| (q - 0.05).abs() < 0.003), "{:?}", env.finger_positions());
-        assert!(FetchEnv::new(TaskKind::Reach).arm_joint_angles().is_none(), "the single-body model has no arm");
+        assert!(FetchEnv::new(TaskKind::Reach).arm_joint_angles().is_some(), "the default physics is the arm");
+        let single = FetchEnv::with_model(TaskKind::Reach, PhysicsModel::Gripper);
+        assert!(single.arm_joint_angles().is_none(), "the single-body model has no arm");
     }
 
     /// The slide table's friction is Coulomb's: a puck launched at speed `v` stops after `v² / (2 mu g)`,

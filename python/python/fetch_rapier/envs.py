@@ -58,14 +58,14 @@ class FetchRapierEnv(gym.Env):
     ``render_mode="rgb_array"`` draws a schematic: a top view and a side view of the table, the block,
     the gripper with its fingers and the goal, as flat shapes (the arm is not drawn).
 
-    ``physics`` is what moves the gripper: ``"gripper"`` (the default, the single-body model with the
-    arm's effects fitted) or ``"arm"`` (the simulated 7-joint arm behind MuJoCo's weld, slower), as the
-    ``agent`` binary's ``--physics``.
+    ``physics`` is what moves the gripper: ``"arm"`` (the default, the simulated 7-joint arm behind
+    MuJoCo's weld) or ``"gripper"`` (the single-body model with the arm's effects fitted, about ten times
+    faster), as the ``agent`` binary's ``--physics``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
 
-    def __init__(self, task: str = "reach", render_mode: str | None = None, physics: str = "gripper"):
+    def __init__(self, task: str = "reach", render_mode: str | None = None, physics: str = "arm"):
         """Makes the task ``task`` (``reach``, ``push``, ``pick-place``, ``slide`` or the Gymnasium id)."""
         task = FETCH_TASKS.get(task, task)
         if task not in GYM_IDS:

@@ -43,7 +43,7 @@ class Policy:
 
     @property
     def physics(self) -> str | None:
-        """What moved the Fetch gripper in training (``gripper`` or ``arm``; ``None`` for the half-cheetah):
+        """What moved the Fetch gripper in training (``arm`` or ``gripper``; ``None`` for the half-cheetah):
         pass it to ``gym.make(..., physics=...)`` to run the policy in the physics it learned in."""
         return None if self.task == "half-cheetah" else self.config.get("physics", "gripper")
 

@@ -39,11 +39,11 @@ class FetchRapierVectorEnv(VectorEnv):
         max_episode_steps: int | None = None,
         threads: int | None = None,
         render_mode: str | None = None,
-        physics: str = "gripper",
+        physics: str = "arm",
     ):
         """``num_envs`` environments of ``task`` (a simulator name or Gymnasium id), truncated after
         ``max_episode_steps`` steps (default: the task's own), the Fetch gripper moved by ``physics``
-        (``"gripper"`` or ``"arm"``, as :class:`FetchRapierEnv`'s)."""
+        (``"arm"`` or ``"gripper"``, as :class:`FetchRapierEnv`'s)."""
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         task = FETCH_TASKS.get(task, "half-cheetah" if task == "HalfCheetah-v5" else task)
