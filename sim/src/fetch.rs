@@ -1308,7 +1308,7 @@ mod tests {
     /// The slide table's friction is Coulomb's: a puck launched at speed `v` stops after `v² / (2 mu g)`,
     /// in every direction. MuJoCo's FetchSlide-v4 does the same with its multi-point convex collision
     /// (`mjENBL_MULTICCD`) along the axes, but not with its default single-point one, and its pyramidal
-    /// friction cone is weaker along diagonals (`tools/mujoco_traces/puck_slide.py`, docs/physics.md).
+    /// friction cone is weaker along diagonals (`tools/mujoco_traces/object_slide.py`, docs/physics.md).
     #[test]
     fn a_launched_puck_stops_where_coulomb_friction_says() {
         for model in [PhysicsModel::Arm, PhysicsModel::Gripper] {

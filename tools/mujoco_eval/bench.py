@@ -1,7 +1,7 @@
 """Environment steps per second from Python: fetch_rapier's single env, its native vector env of 16, and
 gymnasium-robotics' MuJoCo env, side by side on this machine.
 
-    python tools/mujoco_eval/bench.py [--env FetchPickAndPlace-v4] [--steps 20000] [--vector-steps 4000]
+    python tools/mujoco_eval/bench.py [--env FetchPickAndPlace-v4] [--physics arm] [--steps 20000] [--vector-steps 4000]
 
 Each env is made with gym.make / gym.make_vec (so with Gymnasium's wrappers), stepped with uniformly
 random actions drawn beforehand, and reset when an episode ends (the vector env autoresets). A vector
@@ -52,11 +52,12 @@ def main() -> None:
     parser.add_argument("--vector-steps", type=int, default=4000, help="steps of the vector env (x 16 env steps)")
     parser.add_argument("--num-envs", type=int, default=16)
     parser.add_argument("--threads", type=int, default=None, help="threads of the vector env [all cores]")
+    parser.add_argument("--physics", default="arm", choices=["arm", "gripper"], help="fetch_rapier's physics model [arm]")
     args = parser.parse_args()
 
-    print(f"cores: {os.cpu_count()}")
-    single = time_single(gym.make(f"fetch_rapier/{args.env}"), args.steps, 0)
-    vector_env = gym.make_vec(f"fetch_rapier/{args.env}", num_envs=args.num_envs, threads=args.threads)
+    print(f"cores: {os.cpu_count()}, fetch_rapier physics: {args.physics}")
+    single = time_single(gym.make(f"fetch_rapier/{args.env}", physics=args.physics), args.steps, 0)
+    vector_env = gym.make_vec(f"fetch_rapier/{args.env}", num_envs=args.num_envs, threads=args.threads, physics=args.physics)
     vector = time_vector(vector_env, args.vector_steps, 0)
 
     import gymnasium_robotics  # noqa: F401  (registers the MuJoCo Fetch tasks)

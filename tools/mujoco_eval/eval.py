@@ -15,7 +15,7 @@ episodes in `fetch_rapier`'s env, with the physics the run trained in, for a sid
 number: multi-point convex collision (`mjENBL_MULTICCD`; by default a convex pair such as FetchSlide's
 cylinder puck on its box table touches at one point, and the puck rests 6.5 mm deep and creeps) and the
 elliptic friction cone (the default pyramidal one is weaker along diagonals). With both, MuJoCo's puck
-slides as Coulomb friction says, as rapier's does (`tools/mujoco_traces/puck_slide.py`).
+slides as Coulomb friction says, as rapier's does (`tools/mujoco_traces/object_slide.py`).
 """
 
 from __future__ import annotations
