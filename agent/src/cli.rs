@@ -94,10 +94,8 @@ struct RolloutArgs {
     /// Half-cheetah: start exactly at MuJoCo's init_qpos / init_qvel.
     #[arg(long)]
     no_reset_noise: bool,
-    /// What moves the Fetch gripper: `arm` (the simulated 7-joint arm behind MuJoCo's weld, the
-    /// default) or `gripper` (the single-body approximation, faster).
-    #[arg(long, default_value = "arm", value_parser = parse_physics)]
-    physics: sim::PhysicsModel,
+    #[command(flatten)]
+    physics: PhysicsArg,
     /// Actions CSV: header a0,a1,a2,a3 (a0..a5 for the cheetah), one row per step.
     #[arg(long)]
     actions: PathBuf,
@@ -118,10 +116,8 @@ struct ExpertArgs {
     /// Seed of the first episode; episode i uses seed + i.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// What moves the Fetch gripper: `arm` (the simulated 7-joint arm behind MuJoCo's weld, the
-    /// default) or `gripper` (the single-body approximation, faster).
-    #[arg(long, default_value = "arm", value_parser = parse_physics)]
-    physics: sim::PhysicsModel,
+    #[command(flatten)]
+    physics: PhysicsArg,
 }
 
 #[derive(Args, Debug)]
@@ -168,10 +164,17 @@ struct CrosscheckArgs {
     /// Also print one line per trace.
     #[arg(long)]
     details: bool,
+    #[command(flatten)]
+    physics: PhysicsArg,
+}
+
+/// `--physics`, shared by the commands that step a Fetch task outside training.
+#[derive(Args, Debug)]
+struct PhysicsArg {
     /// What moves the Fetch gripper: `arm` (the simulated 7-joint arm behind MuJoCo's weld, the
     /// default) or `gripper` (the single-body approximation, faster).
-    #[arg(long, default_value = "arm", value_parser = parse_physics)]
-    physics: sim::PhysicsModel,
+    #[arg(long = "physics", value_name = "PHYSICS", default_value = "arm", value_parser = parse_physics)]
+    model: sim::PhysicsModel,
 }
 
 fn parse_physics(s: &str) -> Result<sim::PhysicsModel, String> {
@@ -197,10 +200,8 @@ struct BenchEnvArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// What moves the Fetch gripper: `arm` (the simulated 7-joint arm behind MuJoCo's weld, the
-    /// default) or `gripper` (the single-body approximation, faster).
-    #[arg(long, default_value = "arm", value_parser = parse_physics)]
-    physics: sim::PhysicsModel,
+    #[command(flatten)]
+    physics: PhysicsArg,
 }
 
 #[derive(Args, Debug)]
@@ -670,7 +671,7 @@ fn rollout(args: RolloutArgs) -> Result<()> {
             if args.no_reset_noise {
                 return Err(Error("--no-reset-noise applies to --env half-cheetah only".into()));
             }
-            let mut env = FetchEnv::with_model(kind, args.physics);
+            let mut env = FetchEnv::with_model(kind, args.physics.model);
             let actions = read_actions(&args.actions, env.action_dim())?;
             rollout_fetch(&mut env, args.seed, args.object, args.goal, &actions)?
         }
@@ -690,7 +691,7 @@ fn rollout(args: RolloutArgs) -> Result<()> {
 
 fn expert(args: ExpertArgs) -> Result<()> {
     let kind = args.env.fetch().ok_or_else(|| Error("--env half-cheetah has no scripted expert".into()))?;
-    let mut env = FetchEnv::with_model(kind, args.physics);
+    let mut env = FetchEnv::with_model(kind, args.physics.model);
     let mut successes = 0u64;
     for i in 0..args.episodes {
         let seed = args.seed + i;
@@ -758,7 +759,7 @@ fn peak_memory_mib() -> Option<f64> {
 fn bench_env(args: BenchEnvArgs) -> Result<()> {
     let (run, name) = match args.env.fetch() {
         Some(kind) => (
-            random_steps(&mut FetchEnv::with_model(kind, args.physics), args.steps, args.seed, |o| {
+            random_steps(&mut FetchEnv::with_model(kind, args.physics.model), args.steps, args.seed, |o| {
                 o.observation.iter().all(|v| v.is_finite())
             }),
             kind.gym_id(),
@@ -800,7 +801,7 @@ fn bench_updates(args: BenchUpdatesArgs) -> Result<()> {
 }
 
 fn crosscheck(args: CrosscheckArgs) -> Result<()> {
-    let comparisons = crate::check::crosscheck::compare_all_fetch(&args.data, args.physics)?;
+    let comparisons = crate::check::crosscheck::compare_all_fetch(&args.data, args.physics.model)?;
     if args.details {
         print!("{}", crate::check::crosscheck::fetch_details(&comparisons));
     }

@@ -1326,7 +1326,8 @@ mod tests {
                 }
                 let end = env.object_pos().unwrap();
                 let travelled = ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt();
-                let coulomb = (vx * vx + vy * vy) / (2.0 * 0.1 * -GRAVITY);
+                let mu = env.task().table_friction.max(env.task().object_friction);
+                let coulomb = (vx * vx + vy * vy) / (2.0 * mu * -GRAVITY);
                 assert!(
                     (travelled - coulomb).abs() < 0.01 * coulomb.max(0.2),
                     "{model:?} v = ({vx}, {vy}): travelled {travelled:.4} m, Coulomb {coulomb:.4} m"

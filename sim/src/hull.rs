@@ -37,12 +37,12 @@ pub fn simplified_hull(points: &[Vector], tolerance: f32) -> Option<ConvexPolyhe
         let chosen: Vec<Vector> = subset.iter().map(|&i| points[i]).collect();
         ConvexPolyhedron::from_convex_hull(&chosen)
     };
+    let mut hull = hull_of(&subset)?;
     // Points added to a hull with volume keep it so: the seed's volume is the only one to check.
-    if hull_of(&subset)?.mass_properties(1.0).mass() <= 0.0 {
+    if hull.mass_properties(1.0).mass() <= 0.0 {
         return None;
     }
     loop {
-        let hull = hull_of(&subset)?;
         let (farthest, distance) = points
             .iter()
             .enumerate()
@@ -52,6 +52,7 @@ pub fn simplified_hull(points: &[Vector], tolerance: f32) -> Option<ConvexPolyhe
             return Some(hull);
         }
         subset.push(farthest);
+        hull = hull_of(&subset)?;
     }
 }
 
