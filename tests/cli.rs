@@ -151,6 +151,8 @@ fn training_flags_and_run_folders_are_checked() {
         "--grasped-starts applies to pick-place only (the gripper is blocked or absent in push)"
     );
     assert!(usage_error(&["push", "--preset", "slow"]).contains("invalid value 'slow' for '--preset"));
+    let physics = usage_error(&["push", "--physics", "wheels", "--out", o]);
+    assert!(physics.contains("invalid value 'wheels' for '--physics <PHYSICS>': unknown physics model"), "{physics}");
     assert!(!out.exists(), "no run folder for rejected flags");
     let no_run = failure(&["eval", "--run", "/no/such/run"]);
     assert_eq!(no_run, "/no/such/run: no such run folder");
@@ -163,7 +165,12 @@ fn eval_rejects_corrupt_run_folders() {
     let message = failure(&["eval", "--run", dir.to_str().unwrap()]);
     assert!(message.starts_with(&format!("{}/config.json:1: bad config", dir.display())), "{message}");
     let config = agent::config::TrainConfig::for_task(agent::Task::Reach);
-    fs::write(dir.join("config.json"), serde_json::to_string(&config).unwrap()).unwrap();
+    let json = serde_json::to_string(&config).unwrap();
+    fs::write(dir.join("config.json"), json.replace(r#""physics":"arm""#, r#""physics":"wheels""#)).unwrap();
+    let message = failure(&["eval", "--run", dir.to_str().unwrap()]);
+    assert!(message.starts_with(&format!("{}/config.json:1: bad config", dir.display())), "{message}");
+    assert!(message.contains("unknown physics model 'wheels' (expected arm or gripper)"), "{message}");
+    fs::write(dir.join("config.json"), json).unwrap();
     assert_eq!(
         failure(&["eval", "--run", dir.to_str().unwrap()]),
         format!("{}: has no checkpoint yet (no epoch finished)", dir.display())

@@ -16,7 +16,7 @@ fn comparisons() -> Vec<FetchComparison> {
 
 #[test]
 fn the_simulated_arm_stays_at_its_measured_distance_from_mujoco() {
-    // The simulated arm (docs/arm-physics.md), not yet the default, with MuJoCo's constraint solve in
+    // The simulated arm (docs/arm-physics.md), the default, with MuJoCo's constraint solve in
     // joint space and no fitted term: measured 1.6 / 4.3 mm (reach) and 4.2 / 9.2 mm (pick-and-place)
     // free-space mean / max, joint angles 0.006 and 0.011 rad RMS; the edges 9.7 / 15.6 mm; the arm-limit
     // traces 14.0 / 136.5 mm (13.9 / 134.6 with MuJoCo's full hulls on the moving links; the simplified

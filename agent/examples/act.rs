@@ -10,7 +10,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let config = agent::io::run_dir::read_config(run.as_ref())?;
     let (agent, kind) = GoalAgent::from_run(run.as_ref(), &config)?;
     // The physics the run trained in (the simulated arm unless it says `gripper`).
-    let mut env = FetchEnv::with_model(kind, config.physics_model()?);
+    let mut env = FetchEnv::with_model(kind, config.physics);
     let mut successes = 0;
     let episodes = 10;
     for seed in 0..episodes {

@@ -173,12 +173,8 @@ struct CrosscheckArgs {
 struct PhysicsArg {
     /// What moves the Fetch gripper: `arm` (the simulated 7-joint arm behind MuJoCo's weld, the
     /// default) or `gripper` (the single-body approximation, faster).
-    #[arg(long = "physics", value_name = "PHYSICS", default_value = "arm", value_parser = parse_physics)]
+    #[arg(long = "physics", value_name = "PHYSICS", default_value = "arm", value_parser = crate::config::parse_physics)]
     model: sim::PhysicsModel,
-}
-
-fn parse_physics(s: &str) -> Result<sim::PhysicsModel, String> {
-    s.parse()
 }
 
 #[derive(Subcommand, Debug)]
@@ -547,7 +543,7 @@ fn eval(args: EvalArgs) -> Result<()> {
         return Ok(());
     }
     let (agent, kind) = crate::train::goal::GoalAgent::from_run(&args.run, &config)?;
-    let physics = config.physics_model().map_err(|e| Error::file(&args.run, None, e))?;
+    let physics = config.physics;
     let probe = FetchEnv::with_model(kind, physics);
     let threads = all_cores();
     let evaluation = crate::train::parallel::install(threads, || {
@@ -827,8 +823,7 @@ fn replay(args: ReplayArgs) -> Result<()> {
             {
                 return Err(Error::file(run, None, format!("is a {} run, not --env {env}", kind.name())));
             }
-            let physics = config.physics_model().map_err(|e| Error::file(run, None, e))?;
-            let mut env = FetchEnv::with_model(kind, physics);
+            let mut env = FetchEnv::with_model(kind, config.physics);
             let seeds: Vec<u64> = (0..args.episodes).map(|i| args.seed + i).collect();
             let table =
                 crate::check::rollout::rollout_policy(&mut env, &seeds, |obs| agent.act(std::slice::from_ref(obs)));

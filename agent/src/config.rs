@@ -153,17 +153,35 @@ pub struct TrainConfig {
     /// Goal tasks: what moves the gripper, `arm` (the simulated 7-joint arm, `sim::fetch_robot`, the
     /// default) or `gripper` (the single-body approximation, faster). Training, evaluation and replay
     /// use the run's; a `config.json` without it is a run from before the arm, on `gripper`.
-    #[serde(default = "physics_before_the_arm")]
-    #[arg(long, required = false, value_parser = ["arm", "gripper"])]
-    pub physics: String,
+    #[serde(default = "physics_before_the_arm", with = "physics_name")]
+    #[arg(long, required = false, value_name = "PHYSICS", value_parser = parse_physics)]
+    pub physics: sim::PhysicsModel,
     /// TD3 (or DDPG) hyper-parameters.
     #[command(flatten)]
     pub td3: Td3Config,
 }
 
 /// The physics of runs saved before `physics` existed, which all trained on the single-body model.
-fn physics_before_the_arm() -> String {
-    sim::PhysicsModel::Gripper.name().to_string()
+fn physics_before_the_arm() -> sim::PhysicsModel {
+    sim::PhysicsModel::Gripper
+}
+
+/// Parses `--physics` (`arm` or `gripper`), for every command that takes it.
+pub(crate) fn parse_physics(s: &str) -> Result<sim::PhysicsModel, String> {
+    s.parse()
+}
+
+/// `config.json` stores the physics model by its command-line name.
+mod physics_name {
+    use serde::{Deserialize, Deserializer, Serializer, de::Error};
+
+    pub fn serialize<S: Serializer>(model: &sim::PhysicsModel, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(model.name())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<sim::PhysicsModel, D::Error> {
+        String::deserialize(deserializer)?.parse().map_err(D::Error::custom)
+    }
 }
 
 /// A named set of defaults that a new run starts from (`--preset`); single flags then override it.
@@ -216,7 +234,7 @@ impl TrainConfig {
             stop_at_success: None,
             grasped_starts: 0.0,
             rarity_priority: 0.0,
-            physics: sim::PhysicsModel::Arm.name().to_string(),
+            physics: sim::PhysicsModel::Arm,
             td3: Td3Config::default(),
         };
         if preset == Preset::Fast && task == Task::Reach {
@@ -262,11 +280,6 @@ impl TrainConfig {
             td3.exploration_noise = 0.2;
         }
         config
-    }
-
-    /// The physics model the run trains on (`physics`).
-    pub fn physics_model(&self) -> Result<sim::PhysicsModel, String> {
-        self.physics.parse().map_err(|e| format!("--physics: {e}"))
     }
 
     /// Checks ranges; the message names the offending flag.
@@ -339,7 +352,6 @@ impl TrainConfig {
                 return Err(format!("--stop-at-success must be in (0, 1], got {target}"));
             }
         }
-        self.physics_model()?;
         if self.td3.policy_delay == 0 {
             return Err("--policy-delay must be at least 1".into());
         }

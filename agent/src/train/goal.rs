@@ -318,7 +318,7 @@ impl HerTrainer {
             .task
             .fetch()
             .ok_or_else(|| Error("the HER trainer trains the goal tasks, not half-cheetah".into()))?;
-        let physics = config.physics_model().map_err(Error)?;
+        let physics = config.physics;
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(config.seed);
         let probe = FetchEnv::with_model(kind, physics);
         let (obs_dim, action_dim, horizon) = (probe.observation_dim(), probe.action_dim(), probe.max_episode_steps());
