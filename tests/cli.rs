@@ -226,3 +226,13 @@ fn several_seeds_run_one_after_another_each_in_its_own_folder() {
     }
     assert!(usage_error(&["reach", "--seeds", "0,1", "--seed", "2"]).contains("cannot be used with"));
 }
+
+#[test]
+fn contacts_with_the_weld_need_the_arm() {
+    assert_eq!(
+        failure(&["expert", "--env", "push", "--episodes", "1", "--physics", "gripper", "--contacts", "with-weld"]),
+        "--contacts with-weld applies to --physics arm"
+    );
+    let message = usage_error(&["crosscheck", "--contacts", "glue"]);
+    assert!(message.contains("unknown contact solve 'glue' (expected rapier or with-weld)"), "{message}");
+}

@@ -3,7 +3,7 @@
 
 use agent::check::expert::{PickPlaceExpert, PushExpert, grasp_start, run_episode};
 use sim::fetch::{OBS_GRIPPER_POS, OBS_OBJECT_POS};
-use sim::{Env, FetchEnv, PhysicsModel, TaskKind};
+use sim::{ContactSolve, Env, FetchEnv, FetchPhysics, FetchTask, PhysicsModel, TaskKind};
 
 #[test]
 fn pick_and_place_expert_succeeds() {
@@ -12,6 +12,19 @@ fn pick_and_place_expert_succeeds() {
         let successes = (0..60).filter(|&seed| run_episode::<PickPlaceExpert>(&mut env, seed).1).count();
         assert!(successes >= 57, "pick-and-place expert, {model:?}: {successes} / 60");
     }
+}
+
+#[test]
+fn experts_with_contacts_solved_with_the_weld() {
+    // Measured over 200 episodes: pick-and-place 1.000, push 0.750 (rapier's contacts: 0.875); the
+    // first 60 seeds: 60 and 45 of 60 (docs/arm-physics.md, "Contacts solved with the weld").
+    let physics = FetchPhysics { contacts: ContactSolve::WithWeld, ..FetchPhysics::arm() };
+    let mut env = FetchEnv::with_physics(FetchTask::new(TaskKind::PickAndPlace), physics.clone());
+    let picks = (0..60).filter(|&seed| run_episode::<PickPlaceExpert>(&mut env, seed).1).count();
+    assert!(picks >= 58, "pick-and-place expert, contacts with the weld: {picks} / 60");
+    let mut env = FetchEnv::with_physics(FetchTask::new(TaskKind::Push), physics);
+    let pushes = (0..60).filter(|&seed| run_episode::<PushExpert>(&mut env, seed).1).count();
+    assert!(pushes >= 44, "push expert, contacts with the weld: {pushes} / 60");
 }
 
 #[test]

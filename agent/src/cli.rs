@@ -175,6 +175,33 @@ struct PhysicsArg {
     /// default) or `gripper` (the single-body approximation, faster).
     #[arg(long = "physics", value_name = "PHYSICS", default_value = "arm", value_parser = crate::config::parse_physics)]
     model: sim::PhysicsModel,
+    /// How the simulated arm's contacts are solved: `rapier` (rapier's solver after the weld's, the
+    /// default) or `with-weld` (in one problem with the weld, MuJoCo's way; see docs/arm-physics.md).
+    #[arg(long, value_name = "SOLVE", default_value = "rapier", value_parser = parse_contacts)]
+    contacts: sim::ContactSolve,
+}
+
+fn parse_contacts(s: &str) -> Result<sim::ContactSolve, String> {
+    s.parse()
+}
+
+impl PhysicsArg {
+    /// The physics these flags name; `--contacts with-weld` needs the arm.
+    fn physics(&self) -> Result<sim::FetchPhysics, Error> {
+        if self.contacts != sim::ContactSolve::Rapier && self.model != sim::PhysicsModel::Arm {
+            return Err(Error(format!("--contacts {} applies to --physics arm", self.contacts.name())));
+        }
+        let physics = match self.model {
+            sim::PhysicsModel::Arm => sim::FetchPhysics::arm(),
+            sim::PhysicsModel::Gripper => sim::FetchPhysics::gripper(),
+        };
+        Ok(sim::FetchPhysics { contacts: self.contacts, ..physics })
+    }
+
+    /// A Fetch task with this physics.
+    fn env(&self, kind: TaskKind) -> Result<FetchEnv, Error> {
+        Ok(FetchEnv::with_physics(sim::FetchTask::new(kind), self.physics()?))
+    }
 }
 
 #[derive(Subcommand, Debug)]
@@ -667,7 +694,7 @@ fn rollout(args: RolloutArgs) -> Result<()> {
             if args.no_reset_noise {
                 return Err(Error("--no-reset-noise applies to --env half-cheetah only".into()));
             }
-            let mut env = FetchEnv::with_model(kind, args.physics.model);
+            let mut env = args.physics.env(kind)?;
             let actions = read_actions(&args.actions, env.action_dim())?;
             rollout_fetch(&mut env, args.seed, args.object, args.goal, &actions)?
         }
@@ -687,7 +714,7 @@ fn rollout(args: RolloutArgs) -> Result<()> {
 
 fn expert(args: ExpertArgs) -> Result<()> {
     let kind = args.env.fetch().ok_or_else(|| Error("--env half-cheetah has no scripted expert".into()))?;
-    let mut env = FetchEnv::with_model(kind, args.physics.model);
+    let mut env = args.physics.env(kind)?;
     let mut successes = 0u64;
     for i in 0..args.episodes {
         let seed = args.seed + i;
@@ -755,7 +782,7 @@ fn peak_memory_mib() -> Option<f64> {
 fn bench_env(args: BenchEnvArgs) -> Result<()> {
     let (run, name) = match args.env.fetch() {
         Some(kind) => (
-            random_steps(&mut FetchEnv::with_model(kind, args.physics.model), args.steps, args.seed, |o| {
+            random_steps(&mut args.physics.env(kind)?, args.steps, args.seed, |o| {
                 o.observation.iter().all(|v| v.is_finite())
             }),
             kind.gym_id(),
@@ -797,7 +824,7 @@ fn bench_updates(args: BenchUpdatesArgs) -> Result<()> {
 }
 
 fn crosscheck(args: CrosscheckArgs) -> Result<()> {
-    let comparisons = crate::check::crosscheck::compare_all_fetch(&args.data, args.physics.model)?;
+    let comparisons = crate::check::crosscheck::compare_all_fetch(&args.data, &args.physics.physics()?)?;
     if args.details {
         print!("{}", crate::check::crosscheck::fetch_details(&comparisons));
     }

@@ -39,7 +39,7 @@
 
 use crate::SimError;
 use crate::env::{Env, GoalEnv, GoalObservation, Info, Step};
-use crate::fetch_robot::{JointState, Robot, RobotModel, RobotOptions, SoftConstraint};
+use crate::fetch_robot::{ContactSolve, JointState, Robot, RobotModel, RobotOptions, SoftConstraint};
 use crate::model::{self, FINGER_ARMATURE, GripperModel, PlacedShape, RigidModel, Shape};
 use crate::rotations::{mat2euler, quat_to_mat};
 use rand::rngs::Xoshiro256PlusPlus;
@@ -380,6 +380,10 @@ pub struct FetchPhysics {
     pub robot_contact_hz: f32,
     /// See [`FetchPhysics::robot_contact_hz`].
     pub robot_contact_damping: f32,
+    /// How the simulated arm's contacts are solved ([`PhysicsModel::Arm`]): by rapier (the default) or
+    /// with the weld, MuJoCo's way (`docs/arm-physics.md`, "Contacts solved with the weld"). With the
+    /// latter the contact softness above and `table_sink` do not apply: the contacts are MuJoCo's.
+    pub contacts: ContactSolve,
 }
 
 impl Default for FetchPhysics {
@@ -448,6 +452,7 @@ impl FetchPhysics {
             table_sink: 0.0036,
             robot_contact_hz: 30.0,
             robot_contact_damping: 10.0,
+            contacts: ContactSolve::Rapier,
         }
     }
 }
@@ -827,7 +832,15 @@ impl FetchEnv {
         }
         let h = scene.world.integration_parameters.dt / scene.world.integration_parameters.num_solver_iterations as f32;
         for _ in 0..self.physics.substeps {
-            robot.apply_constraints(&mut scene.world, &self.physics.weld, &self.physics.joint_limits, h);
+            let physics = &self.physics;
+            robot.apply_constraints(
+                &mut scene.world,
+                &physics.weld,
+                &physics.joint_limits,
+                h,
+                scene.object,
+                physics.contacts,
+            );
             scene.world.step();
         }
     }
@@ -927,7 +940,10 @@ fn build_scene(
             .friction_combine_rule(CoefficientCombineRule::Max)
     };
     let table_at = |sink: f32| Vector::new(task.table_center[0], task.table_center[1], task.table_center[2] + sink);
-    let table = world.bodies.insert(RigidBodyBuilder::fixed().translation(table_at(physics.table_sink)));
+    // MuJoCo's own contact model (the coupled solve) sinks the object as MuJoCo's does.
+    let coupled = physics.model == PhysicsModel::Arm && physics.contacts == ContactSolve::WithWeld;
+    let sink = if coupled { 0.0 } else { physics.table_sink };
+    let table = world.bodies.insert(RigidBodyBuilder::fixed().translation(table_at(sink)));
     let table_groups = match physics.model {
         // The object alone touches the fixed table; the robot touches its kinematic copy below.
         PhysicsModel::Arm => InteractionGroups::new(SCENE_GROUP, OBJECT_GROUP, InteractionTestMode::And),
@@ -981,6 +997,12 @@ fn build_scene(
         body
     });
 
+    if coupled {
+        // Every contact is solved with the weld (`Robot::apply_constraints`), none by rapier's solver.
+        for (_, co) in world.colliders.iter_mut() {
+            co.set_solver_groups(InteractionGroups::none());
+        }
+    }
     Scene { world, gripper, fingers, object, drive }
 }
 
@@ -1309,6 +1331,33 @@ mod tests {
     /// in every direction. MuJoCo's FetchSlide-v4 does the same with its multi-point convex collision
     /// (`mjENBL_MULTICCD`) along the axes, but not with its default single-point one, and its pyramidal
     /// friction cone is weaker along diagonals (`tools/mujoco_traces/object_slide.py`, docs/physics.md).
+    #[test]
+    fn a_launched_block_slides_as_mujocos_when_contacts_are_solved_with_the_weld() {
+        // MuJoCo's FetchPush-v4 block launched at 1 m/s (`tools/mujoco_traces/object_slide.py --env
+        // FetchPush-v4`): 0.045 m along an axis, 0.071 m along a diagonal, where its pyramidal cone is
+        // weaker; it stays upright. With rapier's contacts the block tips over its front edge.
+        use std::f32::consts::FRAC_1_SQRT_2;
+        let physics = FetchPhysics { contacts: ContactSolve::WithWeld, ..FetchPhysics::arm() };
+        for ((vx, vy), mujoco) in [((1.0f32, 0.0f32), 0.045f32), ((FRAC_1_SQRT_2, FRAC_1_SQRT_2), 0.071)] {
+            let mut env = FetchEnv::with_physics(FetchTask::new(TaskKind::Push), physics.clone());
+            env.reset_to(Some(0), Some([1.1, 0.6]), None).unwrap();
+            for _ in 0..20 {
+                env.step(&[0.0; 4]);
+            }
+            let start = env.object_pos().unwrap();
+            let block = env.scene.object.unwrap();
+            env.scene.world.bodies[block].set_linvel(Vector::new(vx, vy, 0.0), true);
+            for _ in 0..25 {
+                env.step(&[0.0; 4]);
+            }
+            let end = env.object_pos().unwrap();
+            let travelled = ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt();
+            let tilt = env.scene.world.bodies[block].rotation().to_axis_angle().1;
+            assert!((travelled - mujoco).abs() < 0.1 * mujoco, "v = ({vx}, {vy}): {travelled:.4} m, MuJoCo {mujoco} m");
+            assert!(tilt < 0.05, "v = ({vx}, {vy}): the block turned {tilt:.3} rad");
+        }
+    }
+
     #[test]
     fn a_launched_puck_stops_where_coulomb_friction_says() {
         for model in [PhysicsModel::Arm, PhysicsModel::Gripper] {

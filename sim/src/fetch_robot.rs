@@ -345,6 +345,8 @@ pub struct Robot {
     dyn_links: Vec<DynLink>,
     /// `gripper_link`'s multibody link id.
     gripper_link_id: usize,
+    /// Every robot body with colliders, for the coupled contact solve.
+    contact_bodies: Vec<ContactBody>,
     /// The arm joints' limits (none for the continuous rolls).
     arm_limits: [Option<[f32; 2]>; 7],
     /// The fingers' limits, `None` when they are held shut (`block_gripper`).
@@ -404,6 +406,97 @@ pub const MUJOCO_FINGER_DOF_INVWEIGHT0: f32 = 0.00972635;
 /// The finger joints' limit softness, `solreflimit` and `solimplimit` of gymnasium-robotics'
 /// `fetch/robot.xml` (as MuJoCo compiles them).
 pub const FINGER_LIMITS: SoftConstraint = SoftConstraint { solref: [0.01, 1.0], solimp: [0.99, 0.999, 0.01, 0.5, 2.0] };
+
+/// MuJoCo's `body_invweight0` (translation, rotation) of the robot's bodies, a contact's `diagApprox`
+/// (its two bodies' sum). The fixed body's translation term is its base's slides, which MuJoCo keeps as
+/// DoFs. Read off FetchPush-v4's compiled model.
+const MUJOCO_BODY_INVWEIGHT0: [(&str, [f32; 2]); 17] = [
+    ("base_link", [0.0099526, 0.0]),
+    ("torso_lift_link", [0.0208904, 0.0]),
+    ("head_pan_link", [0.0212561, 0.318188]),
+    ("head_tilt_link", [0.0279764, 0.650997]),
+    ("shoulder_pan_link", [0.0204915, 0.0245546]),
+    ("shoulder_lift_link", [0.0181363, 0.138007]),
+    ("upperarm_roll_link", [0.0239231, 0.423471]),
+    ("elbow_flex_link", [0.0253707, 0.431075]),
+    ("forearm_roll_link", [0.034217, 0.512106]),
+    ("wrist_flex_link", [0.0369736, 0.594985]),
+    ("wrist_roll_link", [0.0402616, 0.75854]),
+    ("gripper_link", [0.045879, 0.75854]),
+    ("r_gripper_finger_link", [0.0567499, 0.75854]),
+    ("l_gripper_finger_link", [0.0567246, 0.75854]),
+    ("estop_link", [0.0099526, 0.0]),
+    ("laser_link", [0.0099526, 0.0]),
+    ("torso_fixed_link", [0.0099526, 0.0]),
+];
+
+/// A MuJoCo geom's contact parameters, the ones the coupled contact solve mixes per pair.
+#[derive(Debug, Clone, Copy)]
+struct GeomContact {
+    solref: [f32; 2],
+    solimp: [f32; 5],
+    margin: f32,
+    /// Torsional friction where the geom's `condim` is 4 (the fingers).
+    torsion: Option<f32>,
+}
+
+/// `fetch/shared.xml`'s robot geoms: `solref="0.01 1"`, `solimp="0.99 0.99 0.01"`, `margin="0.001"`.
+const ROBOT_GEOM: GeomContact =
+    GeomContact { solref: [0.01, 1.0], solimp: [0.99, 0.99, 0.01, 0.5, 2.0], margin: 0.001, torsion: None };
+/// The fingers: as [`ROBOT_GEOM`], `condim="4"`, friction `1 0.05 0.01`.
+const FINGER_GEOM: GeomContact = GeomContact { torsion: Some(0.01), ..ROBOT_GEOM };
+/// The table's and the object's: MuJoCo's defaults.
+const DEFAULT_GEOM: GeomContact = GeomContact {
+    solref: SoftConstraint::MUJOCO_DEFAULT.solref,
+    solimp: SoftConstraint::MUJOCO_DEFAULT.solimp,
+    margin: 0.0,
+    torsion: None,
+};
+
+/// A robot body as the coupled contact solve sees it.
+#[derive(Debug, Clone, Copy)]
+struct ContactBody {
+    body: RigidBodyHandle,
+    /// The multibody link id of a moving link; `None` for the fixed body.
+    link_id: Option<usize>,
+    invweight: [f32; 2],
+    geom: GeomContact,
+}
+
+/// How the robot's and the object's contacts are solved ([`Robot::apply_constraints`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ContactSolve {
+    /// By rapier's contact solver, after the weld's joint-space solve, with the weld held by motors.
+    #[default]
+    Rapier,
+    /// With the weld and the joint limits in one joint-space problem, MuJoCo's way: its pyramidal
+    /// friction cones, contact softness and margins, the object's six DoFs beside the arm's.
+    WithWeld,
+}
+
+impl ContactSolve {
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            ContactSolve::Rapier => "rapier",
+            ContactSolve::WithWeld => "with-weld",
+        }
+    }
+}
+
+impl std::str::FromStr for ContactSolve {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "rapier" => Ok(ContactSolve::Rapier),
+            "with-weld" => Ok(ContactSolve::WithWeld),
+            _ => Err(format!("unknown contact solve '{s}' (expected rapier or with-weld)")),
+        }
+    }
+}
+
+/// Projected Gauss-Seidel sweeps after the coupled solve's active set, in case it cycles.
+const PGS_SWEEPS: usize = 10;
 
 /// One row of MuJoCo's constraint problem.
 struct Row {
@@ -504,6 +597,7 @@ impl Robot {
         let mut root_joint = None;
         // (model link index, body, parent body) of each moving link, for `dyn_links`.
         let mut moving = Vec::new();
+        let mut contact_bodies = Vec::new();
         for (i, l) in model.links.iter().enumerate() {
             if l.shapes.is_empty() && l.mass.mass() == 0.0 {
                 continue; // A site such as `grip`.
@@ -534,6 +628,11 @@ impl Robot {
                 );
             }
             handles[i] = Some(handle);
+            if !l.shapes.is_empty() {
+                let invweight = MUJOCO_BODY_INVWEIGHT0.iter().find(|(n, _)| *n == l.name).map_or([0.0; 2], |(_, w)| *w);
+                let geom = if finger_links.contains(&i) { FINGER_GEOM } else { ROBOT_GEOM };
+                contact_bodies.push((i, handle, invweight, geom));
+            }
             if moves {
                 let parent = handles[l.parent.expect("moving links have parents")].expect("parents come first");
                 moving.push((i, handle, parent));
@@ -625,6 +724,15 @@ impl Robot {
             })
             .collect();
         let gripper_link_id = world.multibody_joints.rigid_body_link(gripper).expect("gripper is a link").id;
+        let contact_bodies = contact_bodies
+            .into_iter()
+            .map(|(i, body, invweight, geom)| ContactBody {
+                body,
+                link_id: model.moves(i).then(|| world.multibody_joints.rigid_body_link(body).expect("a link").id),
+                invweight,
+                geom,
+            })
+            .collect();
         let mocap = *world.bodies[gripper].position();
         // The weld's hold on the contacts: a 6-DoF joint from a fixed anchor (frame: the mocap pose) to
         // gripper_link, every axis a velocity motor toward the velocity MuJoCo's solve gives the step
@@ -643,6 +751,7 @@ impl Robot {
             weld_hold,
             dyn_links,
             gripper_link_id,
+            contact_bodies,
             arm_limits,
             finger_limits: (!options.block_gripper)
                 .then(|| model.links[model.dof_links[7]].limits.unwrap_or([0.0, 0.05])),
@@ -709,7 +818,15 @@ impl Robot {
     ///
     /// It reads the multibody's link poses and Jacobians as they are: rapier's step leaves them current
     /// (its integration ends in `forward_kinematics`), as does [`Robot::insert`], so they are not recomputed.
-    pub fn apply_constraints(&self, world: &mut PhysicsWorld, weld: &SoftConstraint, limits: &SoftConstraint, h: f32) {
+    pub fn apply_constraints(
+        &self,
+        world: &mut PhysicsWorld,
+        weld: &SoftConstraint,
+        limits: &SoftConstraint,
+        h: f32,
+        object: Option<RigidBodyHandle>,
+        contacts: ContactSolve,
+    ) {
         let gravity = world.gravity;
         let mb = world.multibody_joints.get(self.root_joint).expect("root joint exists").0;
         let bodies = &world.bodies;
@@ -845,6 +962,26 @@ impl Robot {
             }
         }
 
+        if contacts == ContactSolve::WithWeld {
+            let (dv, dv_object) = self.coupled_solve(world, mb, rows, &chol, &a0, &v, h, object);
+            let mut mact = actuator;
+            chol.solve(&mut mact);
+            let (mb, _) = world.multibody_joints.get_mut(self.root_joint).expect("root joint exists");
+            let mut vel = mb.generalized_velocity_mut();
+            for c in 0..n {
+                vel[c] += ((dv[c] + mact[c]) * h as f64) as f32;
+            }
+            if let Some(o) = object {
+                let rb = &mut world.bodies[o];
+                let lin = Vector::new(dv_object[0], dv_object[1], dv_object[2]) * h;
+                let ang = Vector::new(dv_object[3], dv_object[4], dv_object[5]) * h;
+                rb.set_linvel(rb.linvel() + lin, true);
+                rb.set_angvel(rb.angvel() + ang, true);
+            }
+            let joint = &mut world.impulse_joints.get_mut(self.weld_hold, false).expect("weld exists").data;
+            joint.set_enabled(false);
+            return;
+        }
         // X = M⁻¹ Jᵀ, A = J X; solve (A + R) f = aref - J a0 over the active rows (MuJoCo's soft
         // constraints are exact there: equality rows always, a limit while it pushes).
         let nr = rows.len();
@@ -933,6 +1070,247 @@ impl Robot {
             let damping = (share / (h as f64 * (1.0 - share))) as f32;
             joint.set_motor(axis, 0.0, targets[k], 0.0, damping);
         }
+    }
+
+    /// MuJoCo's constraint solve with the contacts in it ([`ContactSolve::WithWeld`]): the weld
+    /// and limit `rows` (over the arm's `n` DoFs) and one row per edge of each contact's friction
+    /// pyramid (MuJoCo's default cone, `condim` 3, or 4 with the fingers' torsional friction), over the
+    /// arm's DoFs and the object's six (linear, angular velocity, world frame). Contacts are rapier's
+    /// manifolds, re-measured at the current poses; their `solref`/`solimp` are the two geoms' mean,
+    /// their margin the larger, their `diagApprox` and regulariser MuJoCo's (`mj_diagApprox`,
+    /// `mj_makeImpedance`). Solved by projected Gauss-Seidel. Returns the constraint acceleration of
+    /// the arm's DoFs and of the object.
+    #[allow(clippy::too_many_arguments)]
+    fn coupled_solve(
+        &self,
+        world: &PhysicsWorld,
+        mb: &Multibody,
+        mut rows: Vec<Row>,
+        chol: &Cholesky,
+        a0: &[f64],
+        v_arm: &[f64],
+        h: f32,
+        object: Option<RigidBodyHandle>,
+    ) -> (Vec<f64>, [f32; 6]) {
+        let bodies = &world.bodies;
+        let n = v_arm.len();
+        let no = if object.is_some() { 6 } else { 0 };
+        let nt = n + no;
+        for r in &mut rows {
+            r.j.resize(nt, 0.0);
+        }
+        let mut v = v_arm.to_vec();
+        // The object's inverse mass and world inverse inertia.
+        let mut inv_mass = 0.0f32;
+        let mut inv_inertia = [[0.0f32; 3]; 3];
+        let mut object_invweight = [0.0f32; 2];
+        if let Some(o) = object {
+            let rb = &bodies[o];
+            v.extend([rb.linvel().x, rb.linvel().y, rb.linvel().z].map(f64::from));
+            v.extend([rb.angvel().x, rb.angvel().y, rb.angvel().z].map(f64::from));
+            inv_mass = 1.0 / rb.mass();
+            let w = rb.mass_properties().effective_world_inv_inertia;
+            inv_inertia = [[w.m11, w.m12, w.m13], [w.m12, w.m22, w.m23], [w.m13, w.m23, w.m33]];
+            let i = rb.mass_properties().effective_angular_inertia();
+            let diag = [i.m11, i.m22, i.m33];
+            object_invweight = [inv_mass, diag.iter().map(|d| 1.0 / d).sum::<f32>() / 3.0];
+        }
+        #[derive(Clone, Copy)]
+        enum Side {
+            Fixed,
+            Link(usize, RigidBodyHandle),
+            Object(RigidBodyHandle),
+        }
+        let side_of = |handle: Option<RigidBodyHandle>| -> (Side, [f32; 2], GeomContact) {
+            let Some(hd) = handle else { return (Side::Fixed, [0.0; 2], DEFAULT_GEOM) };
+            if Some(hd) == object {
+                return (Side::Object(hd), object_invweight, DEFAULT_GEOM);
+            }
+            match self.contact_bodies.iter().find(|c| c.body == hd) {
+                Some(c) => (c.link_id.map_or(Side::Fixed, |id| Side::Link(id, hd)), c.invweight, c.geom),
+                None => (Side::Fixed, [0.0; 2], DEFAULT_GEOM),
+            }
+        };
+        // Adds `sign` times the Jacobian of (linear velocity along `lin` at `p` + angular velocity along `ang`).
+        let add = |j: &mut [f64], side: Side, sign: f32, lin: Vector, ang: Vector, p: Vector| match side {
+            Side::Fixed => {}
+            Side::Link(id, body) => {
+                let jac = mb.body_jacobian(id);
+                let r = p - bodies[body].center_of_mass();
+                for (c, out) in j.iter_mut().enumerate().take(n) {
+                    let jl = Vector::new(jac[(0, c)], jac[(1, c)], jac[(2, c)]);
+                    let ja = Vector::new(jac[(3, c)], jac[(4, c)], jac[(5, c)]);
+                    *out += (sign * (lin.dot(jl + ja.cross(r)) + ang.dot(ja))) as f64;
+                }
+            }
+            Side::Object(body) => {
+                let r = p - bodies[body].center_of_mass();
+                let rl = r.cross(lin) + ang;
+                for k in 0..3 {
+                    j[n + k] += (sign * lin[k]) as f64;
+                    j[n + 3 + k] += (sign * rl[k]) as f64;
+                }
+            }
+        };
+        let collider_pose = |co: &Collider| match co.parent() {
+            Some(p) => bodies[p].position() * co.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY),
+            None => *co.position(),
+        };
+        for pair in world.narrow_phase.contact_pairs() {
+            let (c1, c2) = (&world.colliders[pair.collider1], &world.colliders[pair.collider2]);
+            let (s1, w1, g1) = side_of(c1.parent());
+            let (s2, w2, g2) = side_of(c2.parent());
+            if matches!((s1, s2), (Side::Fixed, Side::Fixed)) {
+                continue;
+            }
+            let solref = [(g1.solref[0] + g2.solref[0]) / 2.0, (g1.solref[1] + g2.solref[1]) / 2.0];
+            let solimp: [f32; 5] = std::array::from_fn(|k| (g1.solimp[k] + g2.solimp[k]) / 2.0);
+            let soft = SoftConstraint { solref, solimp };
+            let margin = g1.margin.max(g2.margin);
+            let torsion = match (g1.torsion, g2.torsion) {
+                (None, None) => None,
+                (a, b) => Some(a.unwrap_or(0.005).max(b.unwrap_or(0.005))),
+            };
+            // MuJoCo's pyramid rows all take the regulariser of the first, whose diagApprox is
+            // translational: the rotation weights do not enter.
+            let tran = w1[0] + w2[0];
+            let (pose1, pose2) = (collider_pose(c1), collider_pose(c2));
+            let tc = solref[0].max(2.0 * h);
+            let dmax = solimp[1];
+            let k_spring = 1.0 / (dmax * dmax * tc * tc * solref[1] * solref[1]);
+            let b_damp = 2.0 / (dmax * tc);
+            for manifold in pair.manifolds() {
+                let pose1 = manifold.subshape_pos1().map_or(pose1, |s| pose1 * *s);
+                let pose2 = manifold.subshape_pos2().map_or(pose2, |s| pose2 * *s);
+                let normal = (pose1.rotation * manifold.local_n1).normalize();
+                let mu = manifold.data.friction;
+                // MuJoCo's contact frame (`mju_makeFrame`): the first tangent is y (or z) made normal.
+                let seed = if normal.y.abs() < 0.5 { Vector::Y } else { Vector::Z };
+                let t1 = (seed - normal * normal.dot(seed)).normalize();
+                let t2 = normal.cross(t1);
+                for point in &manifold.points {
+                    let (p1, p2) = (pose1 * point.local_p1, pose2 * point.local_p2);
+                    let dist = (p2 - p1).dot(normal);
+                    if dist >= margin {
+                        continue;
+                    }
+                    // The manifold is from the start of the previous step: the point on a fixed side
+                    // stayed where the moving side was then, so the contact is where the moving side's
+                    // point is now (half the depth inside), MuJoCo's midpoint.
+                    let p = match (s1, s2) {
+                        (Side::Fixed, _) => p2 - normal * (dist * 0.5),
+                        (_, Side::Fixed) => p1 + normal * (dist * 0.5),
+                        _ => (p1 + p2) * 0.5,
+                    };
+                    let jrow = |lin: Vector, ang: Vector| {
+                        let mut j = vec![0.0f64; nt];
+                        add(&mut j, s2, 1.0, lin, ang, p);
+                        add(&mut j, s1, -1.0, lin, ang, p);
+                        j
+                    };
+                    let jn = jrow(normal, Vector::ZERO);
+                    let mut tangents = vec![(jrow(t1, Vector::ZERO), mu), (jrow(t2, Vector::ZERO), mu)];
+                    if let Some(tor) = torsion {
+                        tangents.push((jrow(Vector::ZERO, normal), tor));
+                    }
+                    let imp = soft.impedance(dist - margin).clamp(1e-4, 0.9999);
+                    let r0 = (1.0 - imp) / imp * tran * (1.0 + mu * mu);
+                    let rpy = (2.0 * mu * mu * r0).max(1e-12) as f64;
+                    for (jt, m) in &tangents {
+                        for sign in [1.0f64, -1.0] {
+                            let j: Vec<f64> = jn.iter().zip(jt).map(|(a, b)| a + sign * *m as f64 * b).collect();
+                            let vel: f64 = j.iter().zip(&v).map(|(a, b)| a * b).sum();
+                            let aref = -(b_damp as f64) * vel - (k_spring * imp * (dist - margin)) as f64;
+                            rows.push(Row { j, aref, r: rpy, inequality: true });
+                        }
+                    }
+                }
+            }
+        }
+        // X = M⁻¹ Jᵀ (block-diagonal M: the arm's, the object's), A = J X, b = aref - J a0.
+        let nr = rows.len();
+        let solve_m = |j: &[f64]| {
+            let mut x = j.to_vec();
+            chol.solve(&mut x[..n]);
+            if no > 0 {
+                for k in 0..3 {
+                    x[n + k] = j[n + k] * inv_mass as f64;
+                }
+                for r in 0..3 {
+                    x[n + 3 + r] = (0..3).map(|c| inv_inertia[r][c] as f64 * j[n + 3 + c]).sum();
+                }
+            }
+            x
+        };
+        let x: Vec<Vec<f64>> = rows.iter().map(|r| solve_m(&r.j)).collect();
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+        let mut a0t = a0.to_vec();
+        if no > 0 {
+            a0t.extend([0.0, 0.0, world.gravity.z as f64, 0.0, 0.0, 0.0]);
+        }
+        let amat: Vec<f64> = (0..nr * nr).map(|ij| dot(&rows[ij / nr].j, &x[ij % nr])).collect();
+        let b: Vec<f64> = rows.iter().map(|r| r.aref - dot(&r.j, &a0t)).collect();
+        // Active set (as the weld's solve above): solve (A + R) f = b over the active rows, drop the
+        // inequality rows that pull, add those that would push, until none changes; then projected
+        // Gauss-Seidel sweeps from there, which keep the solution feasible if the active set cycles.
+        let mut active = vec![true; nr];
+        let mut f = vec![0.0f64; nr];
+        for _ in 0..20 {
+            let idx: Vec<usize> = (0..nr).filter(|&i| active[i]).collect();
+            let k = idx.len();
+            let mut sys = vec![0.0f64; k * k];
+            let mut rhs: Vec<f64> = idx.iter().map(|&i| b[i]).collect();
+            for (p, &i) in idx.iter().enumerate() {
+                for (q, &jj) in idx.iter().enumerate() {
+                    sys[p * k + q] = amat[i * nr + jj];
+                }
+                sys[p * k + p] += rows[i].r;
+            }
+            Cholesky::new(sys, k).expect("A + R is positive definite").solve(&mut rhs);
+            f.iter_mut().for_each(|x| *x = 0.0);
+            for (p, &i) in idx.iter().enumerate() {
+                f[i] = rhs[p];
+            }
+            let mut changed = false;
+            for i in 0..nr {
+                if !rows[i].inequality {
+                    continue;
+                }
+                let jar = (0..nr).map(|q| amat[i * nr + q] * f[q]).sum::<f64>() + rows[i].r * f[i] - b[i];
+                let want = if active[i] { f[i] > 0.0 } else { jar < 0.0 };
+                if want != active[i] {
+                    active[i] = want;
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        for fi in f.iter_mut().zip(&rows).filter(|(_, r)| r.inequality).map(|(fi, _)| fi) {
+            *fi = fi.max(0.0);
+        }
+        for _ in 0..PGS_SWEEPS {
+            for i in 0..nr {
+                let g = b[i] - (0..nr).map(|q| amat[i * nr + q] * f[q]).sum::<f64>() - rows[i].r * f[i];
+                f[i] += g / (amat[i * nr + i] + rows[i].r);
+                if rows[i].inequality {
+                    f[i] = f[i].max(0.0);
+                }
+            }
+        }
+        let mut acc = vec![0.0f64; nt];
+        for (xi, &fi) in x.iter().zip(&f) {
+            for (a, &xc) in acc.iter_mut().zip(xi) {
+                *a += xc * fi;
+            }
+        }
+        let mut object_acc = [0.0f32; 6];
+        for k in 0..no {
+            object_acc[k] = acc[n + k] as f32;
+        }
+        acc.truncate(n);
+        (acc, object_acc)
     }
 
     /// Drives the fingers like MuJoCo's position actuators: force `kp (target - q)`.

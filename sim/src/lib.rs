@@ -23,3 +23,4 @@ pub use cheetah::{CheetahConfig, HalfCheetahEnv};
 pub use env::{Env, GoalEnv, GoalObservation, Info, Step};
 pub use error::SimError;
 pub use fetch::{FetchEnv, FetchPhysics, FetchTask, PhysicsModel, TaskKind};
+pub use fetch_robot::ContactSolve;

@@ -6,7 +6,7 @@ use crate::check::rollout::{rollout_cheetah, rollout_fetch};
 use crate::error::{Error, Result};
 use crate::io::csv::{Table, read_actions};
 use serde::Deserialize;
-use sim::{CheetahConfig, Env, FetchEnv, HalfCheetahEnv, PhysicsModel, TaskKind};
+use sim::{CheetahConfig, Env, FetchEnv, FetchPhysics, FetchTask, HalfCheetahEnv, TaskKind};
 use std::path::Path;
 
 /// One recorded trace, as listed in `manifest.json`.
@@ -68,9 +68,9 @@ fn columns(table: &Table, row: usize, names: &[String]) -> Vec<f64> {
 }
 
 /// Replays one Fetch trace and compares it.
-pub fn compare_fetch(dir: &Path, case: &TraceCase, physics: PhysicsModel) -> Result<FetchComparison> {
+pub fn compare_fetch(dir: &Path, case: &TraceCase, physics: &FetchPhysics) -> Result<FetchComparison> {
     let kind: TaskKind = case.env.parse().map_err(Error)?;
-    let mut env = FetchEnv::with_model(kind, physics);
+    let mut env = FetchEnv::with_physics(FetchTask::new(kind), physics.clone());
     let actions = read_actions(&dir.join(format!("{}.actions.csv", case.name)), env.action_dim())?;
     let reference_path = dir.join(format!("{}.trace.csv", case.name));
     let reference = Table::read(&reference_path, false)?;
@@ -124,7 +124,7 @@ pub fn compare_fetch(dir: &Path, case: &TraceCase, physics: PhysicsModel) -> Res
 }
 
 /// Replays every Fetch trace of the manifest.
-pub fn compare_all_fetch(dir: &Path, physics: PhysicsModel) -> Result<Vec<FetchComparison>> {
+pub fn compare_all_fetch(dir: &Path, physics: &FetchPhysics) -> Result<Vec<FetchComparison>> {
     load_manifest(dir)?.iter().filter(|c| c.env != "half-cheetah").map(|c| compare_fetch(dir, c, physics)).collect()
 }
 
