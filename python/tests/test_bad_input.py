@@ -139,3 +139,7 @@ def test_unknown_physics():
         gym.make_vec("fetch_rapier/FetchReach-v4", num_envs=2, physics="Arm")
     with pytest.raises(ValueError, match="the half-cheetah has one physics model"):
         _core.SingleEnv("half-cheetah", "arm")
+    with pytest.raises(ValueError, match="physics='gripper': the half-cheetah has one physics model"):
+        fetch_rapier.vector.FetchRapierVectorEnv(2, "half-cheetah", physics="gripper")
+    with pytest.raises(TypeError, match="physics"):
+        gym.make_vec("fetch_rapier/HalfCheetah-v5", num_envs=2, physics="gripper")

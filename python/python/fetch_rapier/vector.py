@@ -39,11 +39,12 @@ class FetchRapierVectorEnv(VectorEnv):
         max_episode_steps: int | None = None,
         threads: int | None = None,
         render_mode: str | None = None,
-        physics: str = "arm",
+        physics: str | None = None,
     ):
         """``num_envs`` environments of ``task`` (a simulator name or Gymnasium id), truncated after
         ``max_episode_steps`` steps (default: the task's own), the Fetch gripper moved by ``physics``
-        (``"arm"`` or ``"gripper"``, as :class:`FetchRapierEnv`'s)."""
+        (``"arm"``, the default, or ``"gripper"``, as :class:`FetchRapierEnv`'s; the half-cheetah has one
+        physics model and takes none)."""
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         task = FETCH_TASKS.get(task, "half-cheetah" if task == "HalfCheetah-v5" else task)
@@ -51,10 +52,13 @@ class FetchRapierVectorEnv(VectorEnv):
             if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1):
                 raise ValueError(f"{name} must be None or a positive integer, got {value!r}")
         if task == "half-cheetah":
+            if physics is not None:
+                raise ValueError(f"physics={physics!r}: the half-cheetah has one physics model")
             single = HalfCheetahRapierEnv(render_mode=render_mode)
             self.env_id = "HalfCheetah-v5"
             self.metadata = {**self.metadata, "render_modes": []}
         elif task in GYM_IDS:
+            physics = "arm" if physics is None else physics
             single = FetchRapierEnv(task, render_mode=render_mode, physics=physics)
             self.env_id = GYM_IDS[task]
         else:
@@ -62,7 +66,7 @@ class FetchRapierVectorEnv(VectorEnv):
         self.task = task
         self.render_mode = render_mode
         self._single = single
-        self._core = _core.VectorEnv(task, int(num_envs), max_episode_steps, threads, None if task == "half-cheetah" else physics)
+        self._core = _core.VectorEnv(task, int(num_envs), max_episode_steps, threads, physics)
         self.num_envs = int(num_envs)
         self.single_observation_space = single.observation_space
         self.single_action_space = single.action_space
