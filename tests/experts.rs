@@ -16,15 +16,15 @@ fn pick_and_place_expert_succeeds() {
 
 #[test]
 fn experts_with_contacts_solved_with_the_weld() {
-    // Measured over 200 episodes: pick-and-place 1.000, push 0.750 (rapier's contacts: 0.875); the
-    // first 60 seeds: 60 and 45 of 60 (docs/arm-physics.md, "Contacts solved with the weld").
+    // Measured over 200 episodes: pick-and-place 1.000, push 0.795 (rapier's contacts: 0.875); the
+    // first 60 seeds: 60 and 50 of 60 (docs/arm-physics.md, "Contacts solved with the weld").
     let physics = FetchPhysics { contacts: ContactSolve::WithWeld, ..FetchPhysics::arm() };
     let mut env = FetchEnv::with_physics(FetchTask::new(TaskKind::PickAndPlace), physics.clone());
     let picks = (0..60).filter(|&seed| run_episode::<PickPlaceExpert>(&mut env, seed).1).count();
     assert!(picks >= 58, "pick-and-place expert, contacts with the weld: {picks} / 60");
     let mut env = FetchEnv::with_physics(FetchTask::new(TaskKind::Push), physics);
     let pushes = (0..60).filter(|&seed| run_episode::<PushExpert>(&mut env, seed).1).count();
-    assert!(pushes >= 44, "push expert, contacts with the weld: {pushes} / 60");
+    assert!(pushes >= 49, "push expert, contacts with the weld: {pushes} / 60");
 }
 
 #[test]

@@ -495,8 +495,8 @@ impl std::str::FromStr for ContactSolve {
     }
 }
 
-/// Projected Gauss-Seidel sweeps after the coupled solve's active set, in case it cycles.
-const PGS_SWEEPS: usize = 10;
+/// Newton iterations of the coupled solve at most (it usually ends in a few).
+const NEWTON_ITERATIONS: usize = 30;
 
 /// One row of MuJoCo's constraint problem.
 struct Row {
@@ -963,7 +963,7 @@ impl Robot {
         }
 
         if contacts == ContactSolve::WithWeld {
-            let (dv, dv_object) = self.coupled_solve(world, mb, rows, &chol, &a0, &v, h, object);
+            let (dv, dv_object) = self.coupled_solve(world, mb, rows, &m, &a0, &v, h, object);
             let mut mact = actuator;
             chol.solve(&mut mact);
             let (mb, _) = world.multibody_joints.get_mut(self.root_joint).expect("root joint exists");
@@ -1078,15 +1078,15 @@ impl Robot {
     /// arm's DoFs and the object's six (linear, angular velocity, world frame). Contacts are rapier's
     /// manifolds, re-measured at the current poses; their `solref`/`solimp` are the two geoms' mean,
     /// their margin the larger, their `diagApprox` and regulariser MuJoCo's (`mj_diagApprox`,
-    /// `mj_makeImpedance`). Solved by projected Gauss-Seidel. Returns the constraint acceleration of
-    /// the arm's DoFs and of the object.
+    /// `mj_makeImpedance`). Solved in MuJoCo's primal form by Newton's method. Returns the constraint
+    /// acceleration of the arm's DoFs and of the object.
     #[allow(clippy::too_many_arguments)]
     fn coupled_solve(
         &self,
         world: &PhysicsWorld,
         mb: &Multibody,
         mut rows: Vec<Row>,
-        chol: &Cholesky,
+        m_arm: &[f64],
         a0: &[f64],
         v_arm: &[f64],
         h: f32,
@@ -1100,20 +1100,19 @@ impl Robot {
             r.j.resize(nt, 0.0);
         }
         let mut v = v_arm.to_vec();
-        // The object's inverse mass and world inverse inertia.
-        let mut inv_mass = 0.0f32;
-        let mut inv_inertia = [[0.0f32; 3]; 3];
+        // The object's mass and world inertia.
+        let mut mass = 0.0f32;
+        let mut inertia = [[0.0f32; 3]; 3];
         let mut object_invweight = [0.0f32; 2];
         if let Some(o) = object {
             let rb = &bodies[o];
             v.extend([rb.linvel().x, rb.linvel().y, rb.linvel().z].map(f64::from));
             v.extend([rb.angvel().x, rb.angvel().y, rb.angvel().z].map(f64::from));
-            inv_mass = 1.0 / rb.mass();
-            let w = rb.mass_properties().effective_world_inv_inertia;
-            inv_inertia = [[w.m11, w.m12, w.m13], [w.m12, w.m22, w.m23], [w.m13, w.m23, w.m33]];
+            mass = rb.mass();
             let i = rb.mass_properties().effective_angular_inertia();
+            inertia = [[i.m11, i.m12, i.m13], [i.m12, i.m22, i.m23], [i.m13, i.m23, i.m33]];
             let diag = [i.m11, i.m22, i.m33];
-            object_invweight = [inv_mass, diag.iter().map(|d| 1.0 / d).sum::<f32>() / 3.0];
+            object_invweight = [1.0 / mass, diag.iter().map(|d| 1.0 / d).sum::<f32>() / 3.0];
         }
         #[derive(Clone, Copy)]
         enum Side {
@@ -1227,84 +1226,84 @@ impl Robot {
                 }
             }
         }
-        // X = M⁻¹ Jᵀ (block-diagonal M: the arm's, the object's), A = J X, b = aref - J a0.
-        let nr = rows.len();
-        let solve_m = |j: &[f64]| {
-            let mut x = j.to_vec();
-            chol.solve(&mut x[..n]);
-            if no > 0 {
-                for k in 0..3 {
-                    x[n + k] = j[n + k] * inv_mass as f64;
-                }
-                for r in 0..3 {
-                    x[n + 3 + r] = (0..3).map(|c| inv_inertia[r][c] as f64 * j[n + 3 + c]).sum();
+        // MuJoCo's primal problem (its Newton solver): the acceleration `a` minimising
+        // `0.5 (a - a0)ᵀ M (a - a0) + sum 0.5 D (J a - aref)²` over the equality rows and the inequality
+        // rows with `J a < aref`, `D = 1 / R`; the force of a row is `-D (J a - aref)`. `M` is
+        // block-diagonal (the arm's, the object's); the cost is piecewise quadratic and convex, so Newton
+        // steps with an exact line search end on the minimum.
+        let mut mt = vec![0.0f64; nt * nt];
+        for r in 0..n {
+            mt[r * nt..r * nt + n].copy_from_slice(&m_arm[r * n..r * n + n]);
+        }
+        if no > 0 {
+            for k in 0..3 {
+                mt[(n + k) * nt + n + k] = mass as f64;
+                for c in 0..3 {
+                    mt[(n + 3 + k) * nt + n + 3 + c] = inertia[k][c] as f64;
                 }
             }
-            x
-        };
-        let x: Vec<Vec<f64>> = rows.iter().map(|r| solve_m(&r.j)).collect();
+        }
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
         let mut a0t = a0.to_vec();
         if no > 0 {
             a0t.extend([0.0, 0.0, world.gravity.z as f64, 0.0, 0.0, 0.0]);
         }
-        let amat: Vec<f64> = (0..nr * nr).map(|ij| dot(&rows[ij / nr].j, &x[ij % nr])).collect();
-        let b: Vec<f64> = rows.iter().map(|r| r.aref - dot(&r.j, &a0t)).collect();
-        // Active set (as the weld's solve above): solve (A + R) f = b over the active rows, drop the
-        // inequality rows that pull, add those that would push, until none changes; then projected
-        // Gauss-Seidel sweeps from there, which keep the solution feasible if the active set cycles.
-        let mut active = vec![true; nr];
-        let mut f = vec![0.0f64; nr];
-        for _ in 0..20 {
-            let idx: Vec<usize> = (0..nr).filter(|&i| active[i]).collect();
-            let k = idx.len();
-            let mut sys = vec![0.0f64; k * k];
-            let mut rhs: Vec<f64> = idx.iter().map(|&i| b[i]).collect();
-            for (p, &i) in idx.iter().enumerate() {
-                for (q, &jj) in idx.iter().enumerate() {
-                    sys[p * k + q] = amat[i * nr + jj];
-                }
-                sys[p * k + p] += rows[i].r;
-            }
-            Cholesky::new(sys, k).expect("A + R is positive definite").solve(&mut rhs);
-            f.iter_mut().for_each(|x| *x = 0.0);
-            for (p, &i) in idx.iter().enumerate() {
-                f[i] = rhs[p];
-            }
-            let mut changed = false;
-            for i in 0..nr {
-                if !rows[i].inequality {
+        let d: Vec<f64> = rows.iter().map(|r| 1.0 / r.r).collect();
+        let mul_m = |x: &[f64]| -> Vec<f64> { (0..nt).map(|r| dot(&mt[r * nt..(r + 1) * nt], x)).collect() };
+        let is_active = |i: usize, e: f64| !rows[i].inequality || e < 0.0;
+        let mut a = a0t.clone();
+        for _ in 0..NEWTON_ITERATIONS {
+            let e: Vec<f64> = rows.iter().map(|r| dot(&r.j, &a) - r.aref).collect();
+            let da: Vec<f64> = a.iter().zip(&a0t).map(|(x, y)| x - y).collect();
+            let mut grad = mul_m(&da);
+            let mut hess = mt.clone();
+            for (i, row) in rows.iter().enumerate() {
+                if !is_active(i, e[i]) {
                     continue;
                 }
-                let jar = (0..nr).map(|q| amat[i * nr + q] * f[q]).sum::<f64>() + rows[i].r * f[i] - b[i];
-                let want = if active[i] { f[i] > 0.0 } else { jar < 0.0 };
-                if want != active[i] {
-                    active[i] = want;
-                    changed = true;
+                for (p, &jp) in row.j.iter().enumerate() {
+                    if jp == 0.0 {
+                        continue;
+                    }
+                    grad[p] += d[i] * e[i] * jp;
+                    for (q, &jq) in row.j.iter().enumerate() {
+                        hess[p * nt + q] += d[i] * jp * jq;
+                    }
                 }
             }
-            if !changed {
+            let mut step: Vec<f64> = grad.iter().map(|g| -g).collect();
+            Cholesky::new(hess, nt).expect("M + Jᵀ D J is positive definite").solve(&mut step);
+            // Exact line search on the piecewise quadratic: 1-D Newton from alpha = 1.
+            let js: Vec<f64> = rows.iter().map(|r| dot(&r.j, &step)).collect();
+            let ms = mul_m(&step);
+            let (sms, das) = (dot(&step, &ms), dot(&da, &ms));
+            let mut alpha = 1.0f64;
+            for _ in 0..20 {
+                let (mut d1, mut d2) = (das + alpha * sms, sms);
+                for i in 0..rows.len() {
+                    let ei = e[i] + alpha * js[i];
+                    if is_active(i, ei) {
+                        d1 += d[i] * ei * js[i];
+                        d2 += d[i] * js[i] * js[i];
+                    }
+                }
+                let next = alpha - d1 / d2;
+                if (next - alpha).abs() <= 1e-12 * alpha.abs().max(1.0) {
+                    alpha = next;
+                    break;
+                }
+                alpha = next;
+            }
+            let mut moved = 0.0f64;
+            for (x, s) in a.iter_mut().zip(&step) {
+                *x += alpha * s;
+                moved = moved.max((alpha * s).abs());
+            }
+            if moved <= 1e-10 * (1.0 + a.iter().fold(0.0f64, |m, x| m.max(x.abs()))) {
                 break;
             }
         }
-        for fi in f.iter_mut().zip(&rows).filter(|(_, r)| r.inequality).map(|(fi, _)| fi) {
-            *fi = fi.max(0.0);
-        }
-        for _ in 0..PGS_SWEEPS {
-            for i in 0..nr {
-                let g = b[i] - (0..nr).map(|q| amat[i * nr + q] * f[q]).sum::<f64>() - rows[i].r * f[i];
-                f[i] += g / (amat[i * nr + i] + rows[i].r);
-                if rows[i].inequality {
-                    f[i] = f[i].max(0.0);
-                }
-            }
-        }
-        let mut acc = vec![0.0f64; nt];
-        for (xi, &fi) in x.iter().zip(&f) {
-            for (a, &xc) in acc.iter_mut().zip(xi) {
-                *a += xc * fi;
-            }
-        }
+        let mut acc: Vec<f64> = a.iter().zip(&a0t).map(|(x, y)| x - y).collect();
         let mut object_acc = [0.0f32; 6];
         for k in 0..no {
             object_acc[k] = acc[n + k] as f32;
