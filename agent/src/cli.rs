@@ -191,11 +191,7 @@ impl PhysicsArg {
         if self.contacts != sim::ContactSolve::Rapier && self.model != sim::PhysicsModel::Arm {
             return Err(Error(format!("--contacts {} applies to --physics arm", self.contacts.name())));
         }
-        let physics = match self.model {
-            sim::PhysicsModel::Arm => sim::FetchPhysics::arm(),
-            sim::PhysicsModel::Gripper => sim::FetchPhysics::gripper(),
-        };
-        Ok(sim::FetchPhysics { contacts: self.contacts, ..physics })
+        Ok(sim::FetchPhysics { contacts: self.contacts, ..sim::FetchPhysics::of_model(self.model) })
     }
 
     /// A Fetch task with this physics.

@@ -394,6 +394,14 @@ impl Default for FetchPhysics {
 }
 
 impl FetchPhysics {
+    /// The physics of `model`: [`FetchPhysics::arm`] or [`FetchPhysics::gripper`].
+    pub fn of_model(model: PhysicsModel) -> Self {
+        match model {
+            PhysicsModel::Arm => FetchPhysics::arm(),
+            PhysicsModel::Gripper => FetchPhysics::gripper(),
+        }
+    }
+
     /// The simulated arm ([`PhysicsModel::Arm`]): steps of 4 ms with one solver iteration each; before
     /// each, MuJoCo's weld and joint limits are solved in joint space ([`Robot::apply_constraints`]);
     /// 4 Gauss-Seidel passes for the contacts and the weld's hold on them. 2 ms steps (MuJoCo's) are
@@ -556,13 +564,9 @@ impl FetchEnv {
         Self::with_physics(FetchTask::new(kind), FetchPhysics::default())
     }
 
-    /// The task with the physics of `model` ([`FetchPhysics::arm`] or [`FetchPhysics::gripper`]).
+    /// The task with the physics of `model` ([`FetchPhysics::of_model`]).
     pub fn with_model(kind: TaskKind, model: PhysicsModel) -> Self {
-        let physics = match model {
-            PhysicsModel::Arm => FetchPhysics::arm(),
-            PhysicsModel::Gripper => FetchPhysics::gripper(),
-        };
-        Self::with_physics(FetchTask::new(kind), physics)
+        Self::with_physics(FetchTask::new(kind), FetchPhysics::of_model(model))
     }
 
     /// A task with explicit physics settings.
