@@ -233,6 +233,13 @@ fn contacts_with_the_weld_need_the_arm() {
         failure(&["expert", "--env", "push", "--episodes", "1", "--physics", "gripper", "--contacts", "with-weld"]),
         "--contacts with-weld applies to --physics arm"
     );
+    let dir = scratch("contacts");
+    let out = dir.join("run");
+    assert_eq!(
+        failure(&["pick-place", "--physics", "gripper", "--contacts", "with-weld", "--out", out.to_str().unwrap()]),
+        "--contacts with-weld applies to --physics arm"
+    );
+    assert!(!out.exists(), "no run folder for rejected flags");
     let message = usage_error(&["crosscheck", "--contacts", "glue"]);
     assert!(message.contains("unknown contact solve 'glue' (expected rapier or with-weld)"), "{message}");
 }

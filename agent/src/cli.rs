@@ -177,21 +177,14 @@ struct PhysicsArg {
     model: sim::PhysicsModel,
     /// How the simulated arm's contacts are solved: `rapier` (rapier's solver after the weld's, the
     /// default) or `with-weld` (in one problem with the weld, MuJoCo's way; see docs/arm-physics.md).
-    #[arg(long, value_name = "SOLVE", default_value = "rapier", value_parser = parse_contacts)]
+    #[arg(long, value_name = "SOLVE", default_value = "rapier", value_parser = crate::config::parse_contacts)]
     contacts: sim::ContactSolve,
-}
-
-fn parse_contacts(s: &str) -> Result<sim::ContactSolve, String> {
-    s.parse()
 }
 
 impl PhysicsArg {
     /// The physics these flags name; `--contacts with-weld` needs the arm.
     fn physics(&self) -> Result<sim::FetchPhysics, Error> {
-        if self.contacts != sim::ContactSolve::Rapier && self.model != sim::PhysicsModel::Arm {
-            return Err(Error(format!("--contacts {} applies to --physics arm", self.contacts.name())));
-        }
-        Ok(sim::FetchPhysics { contacts: self.contacts, ..sim::FetchPhysics::of_model(self.model) })
+        crate::config::fetch_physics(self.model, self.contacts).map_err(Error)
     }
 
     /// A Fetch task with this physics.
@@ -355,6 +348,7 @@ fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> Resu
         "random_action_prob",
         "rarity_priority",
         "physics",
+        "contacts",
     ];
     // (--stop-at-success and --grasped-starts have their own, more specific messages in validate.)
     let cheetah_only = ["steps", "eval_every"];
@@ -566,11 +560,11 @@ fn eval(args: EvalArgs) -> Result<()> {
         return Ok(());
     }
     let (agent, kind) = crate::train::goal::GoalAgent::from_run(&args.run, &config)?;
-    let physics = config.physics;
-    let probe = FetchEnv::with_model(kind, physics);
+    let physics = config.fetch_physics();
+    let probe = FetchEnv::with_physics(sim::FetchTask::new(kind), physics.clone());
     let threads = all_cores();
     let evaluation = crate::train::parallel::install(threads, || {
-        crate::train::goal::evaluate(&agent, kind, physics, args.episodes as usize, threads, args.seed)
+        crate::train::goal::evaluate(&agent, kind, &physics, args.episodes as usize, threads, args.seed)
     });
     println!("episodes: {}", args.episodes);
     if probe.task().has_object && probe.task().target_in_the_air {
@@ -846,7 +840,7 @@ fn replay(args: ReplayArgs) -> Result<()> {
             {
                 return Err(Error::file(run, None, format!("is a {} run, not --env {env}", kind.name())));
             }
-            let mut env = FetchEnv::with_model(kind, config.physics);
+            let mut env = FetchEnv::with_physics(sim::FetchTask::new(kind), config.fetch_physics());
             let seeds: Vec<u64> = (0..args.episodes).map(|i| args.seed + i).collect();
             let table =
                 crate::check::rollout::rollout_policy(&mut env, &seeds, |obs| agent.act(std::slice::from_ref(obs)));

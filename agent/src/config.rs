@@ -153,9 +153,15 @@ pub struct TrainConfig {
     /// Goal tasks: what moves the gripper, `arm` (the simulated 7-joint arm, `sim::fetch_robot`, the
     /// default) or `gripper` (the single-body approximation, faster). Training, evaluation and replay
     /// use the run's; a `config.json` without it is a run from before the arm, on `gripper`.
-    #[serde(default = "physics_before_the_arm", with = "physics_name")]
+    #[serde(default = "physics_before_the_arm", with = "by_name")]
     #[arg(long, required = false, value_name = "PHYSICS", value_parser = parse_physics)]
     pub physics: sim::PhysicsModel,
+    /// Goal tasks on the arm: how its contacts are solved, `rapier` (rapier's solver after the weld's,
+    /// the default) or `with-weld` (in one joint-space problem with the weld, MuJoCo's way; see
+    /// docs/arm-physics.md). A `config.json` without it is a run on `rapier`.
+    #[serde(default, with = "by_name")]
+    #[arg(long, required = false, value_name = "SOLVE", value_parser = parse_contacts)]
+    pub contacts: sim::ContactSolve,
     /// TD3 (or DDPG) hyper-parameters.
     #[command(flatten)]
     pub td3: Td3Config,
@@ -171,15 +177,46 @@ pub(crate) fn parse_physics(s: &str) -> Result<sim::PhysicsModel, String> {
     s.parse()
 }
 
-/// `config.json` stores the physics model by its command-line name.
-mod physics_name {
+/// Parses `--contacts` (`rapier` or `with-weld`), for every command that takes it.
+pub(crate) fn parse_contacts(s: &str) -> Result<sim::ContactSolve, String> {
+    s.parse()
+}
+
+/// The physics that `--physics` and `--contacts` name, or the line that says why they do not go together.
+pub(crate) fn fetch_physics(
+    model: sim::PhysicsModel,
+    contacts: sim::ContactSolve,
+) -> Result<sim::FetchPhysics, String> {
+    sim::FetchPhysics::of_model_with(model, contacts)
+        .map_err(|_| format!("--contacts {} applies to --physics arm", contacts.name()))
+}
+
+/// A setting that `config.json` stores by its command-line name.
+trait ByName: std::str::FromStr<Err = String> {
+    fn name(&self) -> &'static str;
+}
+
+impl ByName for sim::PhysicsModel {
+    fn name(&self) -> &'static str {
+        sim::PhysicsModel::name(*self)
+    }
+}
+
+impl ByName for sim::ContactSolve {
+    fn name(&self) -> &'static str {
+        sim::ContactSolve::name(*self)
+    }
+}
+
+/// Serde for [`ByName`] settings.
+mod by_name {
     use serde::{Deserialize, Deserializer, Serializer, de::Error};
 
-    pub fn serialize<S: Serializer>(model: &sim::PhysicsModel, serializer: S) -> Result<S::Ok, S::Error> {
-        serializer.serialize_str(model.name())
+    pub fn serialize<T: super::ByName, S: Serializer>(value: &T, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(value.name())
     }
 
-    pub fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<sim::PhysicsModel, D::Error> {
+    pub fn deserialize<'de, T: super::ByName, D: Deserializer<'de>>(deserializer: D) -> Result<T, D::Error> {
         String::deserialize(deserializer)?.parse().map_err(D::Error::custom)
     }
 }
@@ -235,6 +272,7 @@ impl TrainConfig {
             grasped_starts: 0.0,
             rarity_priority: 0.0,
             physics: sim::PhysicsModel::Arm,
+            contacts: sim::ContactSolve::Rapier,
             td3: Td3Config::default(),
         };
         if preset == Preset::Fast && task == Task::Reach {
@@ -280,6 +318,11 @@ impl TrainConfig {
             td3.exploration_noise = 0.2;
         }
         config
+    }
+
+    /// The Fetch physics this run trains and is evaluated on (goal tasks).
+    pub fn fetch_physics(&self) -> sim::FetchPhysics {
+        sim::FetchPhysics { contacts: self.contacts, ..sim::FetchPhysics::of_model(self.physics) }
     }
 
     /// Checks ranges; the message names the offending flag.
@@ -352,6 +395,7 @@ impl TrainConfig {
                 return Err(format!("--stop-at-success must be in (0, 1], got {target}"));
             }
         }
+        fetch_physics(self.physics, self.contacts)?;
         if self.td3.policy_delay == 0 {
             return Err("--policy-delay must be at least 1".into());
         }
@@ -384,4 +428,34 @@ pub fn setting_value(config: &serde_json::Value, id: &str) -> Option<String> {
         serde_json::Value::Array(items) => items.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(","),
         other => other.to_string(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn physics_and_contacts_are_saved_by_name_and_older_configs_load_as_they_trained() {
+        let mut config = TrainConfig::for_task(Task::Push);
+        config.contacts = sim::ContactSolve::WithWeld;
+        let mut json = serde_json::to_value(&config).unwrap();
+        assert_eq!(json["physics"], "arm");
+        assert_eq!(json["contacts"], "with-weld");
+        assert_eq!(serde_json::from_value::<TrainConfig>(json.clone()).unwrap().contacts, sim::ContactSolve::WithWeld);
+        let fields = json.as_object_mut().unwrap();
+        fields.remove("physics");
+        fields.remove("contacts");
+        let old: TrainConfig = serde_json::from_value(json).unwrap();
+        assert_eq!((old.physics, old.contacts), (sim::PhysicsModel::Gripper, sim::ContactSolve::Rapier));
+    }
+
+    #[test]
+    fn contacts_with_the_weld_need_the_arm() {
+        let mut config = TrainConfig::for_task(Task::PickPlace);
+        config.contacts = sim::ContactSolve::WithWeld;
+        assert_eq!(config.validate(), Ok(()));
+        assert_eq!(config.fetch_physics().contacts, sim::ContactSolve::WithWeld);
+        config.physics = sim::PhysicsModel::Gripper;
+        assert_eq!(config.validate(), Err("--contacts with-weld applies to --physics arm".to_string()));
+    }
 }

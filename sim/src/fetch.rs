@@ -402,6 +402,15 @@ impl FetchPhysics {
         }
     }
 
+    /// The physics of `model` with its contacts solved by `contacts`; [`ContactSolve::WithWeld`] needs
+    /// the arm (the single-body model has no weld to solve them with).
+    pub fn of_model_with(model: PhysicsModel, contacts: ContactSolve) -> Result<Self, String> {
+        if contacts != ContactSolve::Rapier && model != PhysicsModel::Arm {
+            return Err(format!("contacts {} apply to the arm physics only, not {}", contacts.name(), model.name()));
+        }
+        Ok(FetchPhysics { contacts, ..FetchPhysics::of_model(model) })
+    }
+
     /// The simulated arm ([`PhysicsModel::Arm`]): steps of 4 ms with one solver iteration each; before
     /// each, MuJoCo's weld and joint limits are solved in joint space ([`Robot::apply_constraints`]);
     /// 4 Gauss-Seidel passes for the contacts and the weld's hold on them. 2 ms steps (MuJoCo's) are
@@ -837,14 +846,7 @@ impl FetchEnv {
         let h = scene.world.integration_parameters.dt / scene.world.integration_parameters.num_solver_iterations as f32;
         for _ in 0..self.physics.substeps {
             let physics = &self.physics;
-            robot.apply_constraints(
-                &mut scene.world,
-                &physics.weld,
-                &physics.joint_limits,
-                h,
-                scene.object,
-                physics.contacts,
-            );
+            robot.apply_constraints(&mut scene.world, &physics.weld, &physics.joint_limits, h, scene.object);
             scene.world.step();
         }
     }
@@ -924,7 +926,7 @@ fn build_scene(
     let (gripper, fingers, drive) = match physics.model {
         PhysicsModel::Arm => {
             let b = task.base_position;
-            let options = RobotOptions { block_gripper: task.block_gripper, friction: 1.0 };
+            let options = RobotOptions { block_gripper: task.block_gripper, friction: 1.0, contacts: physics.contacts };
             let robot = Robot::insert(
                 &mut world,
                 &models().robot,
@@ -1331,10 +1333,24 @@ mod tests {
         assert!(single.arm_joint_angles().is_none(), "the single-body model has no arm");
     }
 
-    /// The slide table's friction is Coulomb's: a puck launched at speed `v` stops after `v² / (2 mu g)`,
-    /// in every direction. MuJoCo's FetchSlide-v4 does the same with its multi-point convex collision
-    /// (`mjENBL_MULTICCD`) along the axes, but not with its default single-point one, and its pyramidal
-    /// friction cone is weaker along diagonals (`tools/mujoco_traces/object_slide.py`, docs/physics.md).
+    /// Settles `env`'s object at `[1.1, 0.6]` for 20 steps, launches it at `(vx, vy)` m/s and steps
+    /// `steps` times with zero actions: how far it went on the table (m) and how far it turned (rad).
+    fn launch(mut env: FetchEnv, (vx, vy): (f32, f32), steps: usize) -> (f32, f32) {
+        env.reset_to(Some(0), Some([1.1, 0.6]), None).unwrap();
+        for _ in 0..20 {
+            env.step(&[0.0; 4]);
+        }
+        let start = env.object_pos().unwrap();
+        let object = env.scene.object.unwrap();
+        env.scene.world.bodies[object].set_linvel(Vector::new(vx, vy, 0.0), true);
+        for _ in 0..steps {
+            env.step(&[0.0; 4]);
+        }
+        let end = env.object_pos().unwrap();
+        let travelled = ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt();
+        (travelled, env.scene.world.bodies[object].rotation().to_axis_angle().1)
+    }
+
     #[test]
     fn a_launched_block_slides_as_mujocos_when_contacts_are_solved_with_the_weld() {
         // MuJoCo's FetchPush-v4 block launched at 1 m/s (`tools/mujoco_traces/object_slide.py --env
@@ -1342,44 +1358,25 @@ mod tests {
         // weaker; it stays upright. With rapier's contacts the block tips over its front edge.
         use std::f32::consts::FRAC_1_SQRT_2;
         let physics = FetchPhysics { contacts: ContactSolve::WithWeld, ..FetchPhysics::arm() };
-        for ((vx, vy), mujoco) in [((1.0f32, 0.0f32), 0.045f32), ((FRAC_1_SQRT_2, FRAC_1_SQRT_2), 0.071)] {
-            let mut env = FetchEnv::with_physics(FetchTask::new(TaskKind::Push), physics.clone());
-            env.reset_to(Some(0), Some([1.1, 0.6]), None).unwrap();
-            for _ in 0..20 {
-                env.step(&[0.0; 4]);
-            }
-            let start = env.object_pos().unwrap();
-            let block = env.scene.object.unwrap();
-            env.scene.world.bodies[block].set_linvel(Vector::new(vx, vy, 0.0), true);
-            for _ in 0..25 {
-                env.step(&[0.0; 4]);
-            }
-            let end = env.object_pos().unwrap();
-            let travelled = ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt();
-            let tilt = env.scene.world.bodies[block].rotation().to_axis_angle().1;
-            assert!((travelled - mujoco).abs() < 0.1 * mujoco, "v = ({vx}, {vy}): {travelled:.4} m, MuJoCo {mujoco} m");
-            assert!(tilt < 0.05, "v = ({vx}, {vy}): the block turned {tilt:.3} rad");
+        for (v, mujoco) in [((1.0f32, 0.0f32), 0.045f32), ((FRAC_1_SQRT_2, FRAC_1_SQRT_2), 0.071)] {
+            let env = FetchEnv::with_physics(FetchTask::new(TaskKind::Push), physics.clone());
+            let (travelled, tilt) = launch(env, v, 25);
+            assert!((travelled - mujoco).abs() < 0.1 * mujoco, "v = {v:?}: {travelled:.4} m, MuJoCo {mujoco} m");
+            assert!(tilt < 0.05, "v = {v:?}: the block turned {tilt:.3} rad");
         }
     }
 
+    /// The slide table's friction is Coulomb's: a puck launched at speed `v` stops after `v² / (2 mu g)`,
+    /// in every direction. MuJoCo's FetchSlide-v4 does the same with its multi-point convex collision
+    /// (`mjENBL_MULTICCD`) along the axes, but not with its default single-point one, and its pyramidal
+    /// friction cone is weaker along diagonals (`tools/mujoco_traces/object_slide.py`, docs/physics.md).
     #[test]
     fn a_launched_puck_stops_where_coulomb_friction_says() {
         for model in [PhysicsModel::Arm, PhysicsModel::Gripper] {
             for (vx, vy) in [(0.5f32, 0.0f32), (0.0, 1.0), (0.7, 0.7)] {
-                let mut env = FetchEnv::with_model(TaskKind::Slide, model);
-                env.reset_to(Some(0), Some([1.1, 0.6]), None).unwrap();
-                for _ in 0..20 {
-                    env.step(&[0.0; 4]);
-                }
-                let start = env.object_pos().unwrap();
-                let puck = env.scene.object.unwrap();
-                env.scene.world.bodies[puck].set_linvel(Vector::new(vx, vy, 0.0), true);
-                for _ in 0..50 {
-                    env.step(&[0.0; 4]);
-                }
-                let end = env.object_pos().unwrap();
-                let travelled = ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt();
+                let env = FetchEnv::with_model(TaskKind::Slide, model);
                 let mu = env.task().table_friction.max(env.task().object_friction);
+                let (travelled, _) = launch(env, (vx, vy), 50);
                 let coulomb = (vx * vx + vy * vy) / (2.0 * mu * -GRAVITY);
                 assert!(
                     (travelled - coulomb).abs() < 0.01 * coulomb.max(0.2),

@@ -87,6 +87,15 @@ impl SoftConstraint {
     pub const MUJOCO_DEFAULT: SoftConstraint =
         SoftConstraint { solref: [0.02, 1.0], solimp: [0.9, 0.95, 0.001, 0.5, 2.0] };
 
+    /// MuJoCo's reference-acceleration gains `(k, b)` in steps of `h` seconds, for `aref = -b J v - k d r`
+    /// (`mj_makeImpedance`: the time constant no shorter than `2 h`, its `refsafe`).
+    fn gains(&self, h: f32) -> (f32, f32) {
+        let [timeconst, dampratio] = self.solref;
+        let tau = timeconst.max(2.0 * h);
+        let dmax = self.solimp[1];
+        (1.0 / (dmax * dmax * tau * tau * dampratio * dampratio), 2.0 / (dmax * tau))
+    }
+
     /// MuJoCo's impedance `d` at error `r` (`mju_impedance` in `engine_core_constraint.c`).
     pub fn impedance(&self, r: f32) -> f32 {
         let [dmin, dmax, width, mid, power] = self.solimp;
@@ -339,8 +348,11 @@ pub struct Robot {
     pub fingers: [RigidBodyHandle; 2],
     /// The mocap body's pose, which the weld pulls `gripper_link` toward.
     mocap: Pose,
-    /// The weld's hold against the contacts within a step ([`Robot::apply_constraints`]).
+    /// The weld's hold against the contacts within a step ([`Robot::apply_constraints`]); disabled
+    /// when the contacts are solved with the weld.
     weld_hold: ImpulseJointHandle,
+    /// How the contacts are solved ([`RobotOptions::contacts`]).
+    contacts: ContactSolve,
     /// The moving links, parents first, for the joint-space dynamics ([`Robot::apply_constraints`]).
     dyn_links: Vec<DynLink>,
     /// `gripper_link`'s multibody link id.
@@ -509,15 +521,18 @@ struct Row {
 }
 
 impl Row {
-    fn new(j: Vec<f64>, err: f32, imp: f32, invweight: f32, c: &SoftConstraint, v: &[f64], inequality: bool) -> Row {
-        let [tau, zeta] = c.solref;
-        let dmax = c.solimp[1];
-        let k = 1.0 / (dmax * dmax * tau * tau * zeta * zeta);
-        let b = 2.0 / (dmax * tau);
+    /// The row of Jacobian `j` at velocities `v`: error `err` at impedance `imp`, regulariser `r`, and
+    /// its softness's [`SoftConstraint::gains`] `(k, b)`.
+    fn new(j: Vec<f64>, err: f32, imp: f32, r: f64, (k, b): (f32, f32), v: &[f64], inequality: bool) -> Row {
         let vel: f64 = j.iter().zip(v).map(|(a, b)| a * b).sum();
         let aref = -(b as f64) * vel - (k * imp * err) as f64;
-        Row { j, aref, r: ((1.0 - imp) / imp * invweight) as f64, inequality }
+        Row { j, aref, r, inequality }
     }
+}
+
+/// MuJoCo's regulariser `(1 - d) / d diagApprox` of a row at impedance `imp`.
+fn regulariser(imp: f32, diag_approx: f32) -> f64 {
+    ((1.0 - imp) / imp * diag_approx) as f64
 }
 
 /// A dense Cholesky factorisation `L Lᵀ` of a small symmetric positive definite matrix (row-major).
@@ -575,6 +590,8 @@ pub struct RobotOptions {
     pub block_gripper: bool,
     /// Friction of the robot's colliders (MuJoCo's 1, combined by maximum).
     pub friction: f32,
+    /// How the robot's and the object's contacts are solved.
+    pub contacts: ContactSolve,
 }
 
 impl Robot {
@@ -744,11 +761,14 @@ impl Robot {
         for axis in WELD_AXES {
             hold.set_motor_model(axis, MotorModel::AccelerationBased);
         }
+        // Solved with the weld, the contacts need no hold: rapier computes no contact impulse then.
+        hold.set_enabled(options.contacts == ContactSolve::Rapier);
         let weld_hold = world.impulse_joints.insert(anchor, gripper, hold, true);
         let arm_limits = std::array::from_fn(|k| model.links[model.dof_links[k]].limits);
         Robot {
             mocap,
             weld_hold,
+            contacts: options.contacts,
             dyn_links,
             gripper_link_id,
             contact_bodies,
@@ -825,7 +845,6 @@ impl Robot {
         limits: &SoftConstraint,
         h: f32,
         object: Option<RigidBodyHandle>,
-        contacts: ContactSolve,
     ) {
         let gravity = world.gravity;
         let mb = world.multibody_joints.get(self.root_joint).expect("root joint exists").0;
@@ -935,7 +954,7 @@ impl Robot {
                 };
             }
             let invweight = MUJOCO_GRIPPER_INVWEIGHT0[usize::from(k >= 3)];
-            rows.push(Row::new(j, r6[k], imp, invweight, weld, &v, false));
+            rows.push(Row::new(j, r6[k], imp, regulariser(imp, invweight), weld.gains(h), &v, false));
         }
         // A joint past a limit gets one inequality row on its own DoF.
         let state = self.joint_state_of(mb);
@@ -947,7 +966,7 @@ impl Robot {
                     let mut j = vec![0.0f64; n];
                     j[dof] = sign;
                     let imp = softness.impedance(dist).clamp(1e-4, 0.9999);
-                    rows.push(Row::new(j, dist, imp, invweight, softness, &v, true));
+                    rows.push(Row::new(j, dist, imp, regulariser(imp, invweight), softness.gains(h), &v, true));
                 }
             }
         };
@@ -962,7 +981,7 @@ impl Robot {
             }
         }
 
-        if contacts == ContactSolve::WithWeld {
+        if self.contacts == ContactSolve::WithWeld {
             let (dv, dv_object) = self.coupled_solve(world, mb, rows, &m, &a0, &v, h, object);
             let mut mact = actuator;
             chol.solve(&mut mact);
@@ -978,8 +997,6 @@ impl Robot {
                 rb.set_linvel(rb.linvel() + lin, true);
                 rb.set_angvel(rb.angvel() + ang, true);
             }
-            let joint = &mut world.impulse_joints.get_mut(self.weld_hold, false).expect("weld exists").data;
-            joint.set_enabled(false);
             return;
         }
         // X = M⁻¹ Jᵀ, A = J X; solve (A + R) f = aref - J a0 over the active rows (MuJoCo's soft
@@ -1174,10 +1191,7 @@ impl Robot {
             // translational: the rotation weights do not enter.
             let tran = w1[0] + w2[0];
             let (pose1, pose2) = (collider_pose(c1), collider_pose(c2));
-            let tc = solref[0].max(2.0 * h);
-            let dmax = solimp[1];
-            let k_spring = 1.0 / (dmax * dmax * tc * tc * solref[1] * solref[1]);
-            let b_damp = 2.0 / (dmax * tc);
+            let gains = soft.gains(h);
             for manifold in pair.manifolds() {
                 let pose1 = manifold.subshape_pos1().map_or(pose1, |s| pose1 * *s);
                 let pose2 = manifold.subshape_pos2().map_or(pose2, |s| pose2 * *s);
@@ -1218,9 +1232,7 @@ impl Robot {
                     for (jt, m) in &tangents {
                         for sign in [1.0f64, -1.0] {
                             let j: Vec<f64> = jn.iter().zip(jt).map(|(a, b)| a + sign * *m as f64 * b).collect();
-                            let vel: f64 = j.iter().zip(&v).map(|(a, b)| a * b).sum();
-                            let aref = -(b_damp as f64) * vel - (k_spring * imp * (dist - margin)) as f64;
-                            rows.push(Row { j, aref, r: rpy, inequality: true });
+                            rows.push(Row::new(j, dist - margin, imp, rpy, gains, &v, true));
                         }
                     }
                 }

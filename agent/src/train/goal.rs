@@ -20,7 +20,7 @@ use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use sim::fetch::ACTION_DIM;
-use sim::{Env, FetchEnv, GoalObservation, PhysicsModel, TaskKind};
+use sim::{Env, FetchEnv, FetchPhysics, FetchTask, GoalObservation, TaskKind};
 use std::time::Instant;
 
 /// The trained policy: TD3's actor behind the observation and goal normalisers.
@@ -198,14 +198,14 @@ impl Evaluation {
 pub fn evaluate(
     agent: &GoalAgent,
     kind: TaskKind,
-    physics: PhysicsModel,
+    physics: &FetchPhysics,
     episodes: usize,
     threads: usize,
     seed_base: u64,
 ) -> Evaluation {
     let mut envs: Vec<(FetchEnv, GoalObservation, EvalEpisode)> = (0..episodes)
         .map(|i| {
-            let mut env = FetchEnv::with_model(kind, physics);
+            let mut env = FetchEnv::with_physics(FetchTask::new(kind), physics.clone());
             let obs = env.reset(Some(seed_base + i as u64));
             let goal_height = if env.task().has_object { obs.desired_goal[2] - env.height_offset() } else { 0.0 };
             (env, obs, EvalEpisode { success: false, episode_return: 0.0, goal_height, start_value: 0.0 })
@@ -282,7 +282,7 @@ fn timed<T>(slot: &mut f64, f: impl FnOnce() -> T) -> T {
 pub struct HerTrainer {
     config: TrainConfig,
     kind: TaskKind,
-    physics: PhysicsModel,
+    physics: FetchPhysics,
     agent: GoalAgent,
     buffer: HerBuffer,
     workers: Vec<Worker>,
@@ -318,14 +318,14 @@ impl HerTrainer {
             .task
             .fetch()
             .ok_or_else(|| Error("the HER trainer trains the goal tasks, not half-cheetah".into()))?;
-        let physics = config.physics;
+        let physics = config.fetch_physics();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(config.seed);
-        let probe = FetchEnv::with_model(kind, physics);
+        let probe = FetchEnv::with_physics(FetchTask::new(kind), physics.clone());
         let (obs_dim, action_dim, horizon) = (probe.observation_dim(), probe.action_dim(), probe.max_episode_steps());
         let agent = GoalAgent::new(&config, obs_dim, action_dim, &mut rng);
         let workers = (0..config.envs)
             .map(|i| {
-                let mut env = FetchEnv::with_model(kind, physics);
+                let mut env = FetchEnv::with_physics(FetchTask::new(kind), physics.clone());
                 let obs = env.reset(Some(episode_seed(config.seed, i as u64)));
                 Worker {
                     env,
@@ -542,7 +542,7 @@ impl HerTrainer {
             }
             let evaluation = timed(&mut self.profile.evaluation, || {
                 let (threads, episodes) = (self.config.threads, self.config.eval_episodes);
-                evaluate(&self.agent, self.kind, self.physics, episodes, threads, EVAL_SEED_BASE)
+                evaluate(&self.agent, self.kind, &self.physics, episodes, threads, EVAL_SEED_BASE)
             });
             let (success, mean_return) = (evaluation.success_rate(), evaluation.mean_return());
             self.epoch += 1;
