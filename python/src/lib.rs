@@ -16,7 +16,10 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2,
 use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use rayon::prelude::*;
-use sim::{Env, FetchEnv, GoalEnv, GoalObservation, HalfCheetahEnv, PhysicsModel, TaskKind};
+use sim::{
+    ContactSolve, Env, FetchEnv, FetchPhysics, FetchTask, GoalEnv, GoalObservation, HalfCheetahEnv, PhysicsModel,
+    TaskKind,
+};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::PathBuf;
 use std::sync::Mutex;
@@ -72,31 +75,44 @@ fn no_panic<T>(what: &str, f: impl FnOnce() -> Result<T, String>) -> Result<T, F
     }
 }
 
-/// A parsed task name, with what moves the Fetch gripper.
+/// A parsed task name, with what moves the Fetch gripper and how its contacts are solved.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Task {
-    Fetch(TaskKind, PhysicsModel),
+    Fetch(TaskKind, PhysicsModel, ContactSolve),
     Cheetah,
 }
 
 impl Task {
     /// Parses `reach`, `push`, `pick-place`, `slide` or `half-cheetah`, and the Fetch tasks' `physics`
-    /// (`arm`, the default, or `gripper`), which the half-cheetah does not take.
-    fn parse(name: &str, physics: Option<&str>) -> PyResult<Task> {
+    /// (`arm`, the default, or `gripper`) and `contacts` (`rapier`, the default, or `with-weld`, on the
+    /// arm), which the half-cheetah does not take.
+    fn parse(name: &str, physics: Option<&str>, contacts: Option<&str>) -> PyResult<Task> {
         if name == CHEETAH {
-            return match physics {
-                None => Ok(Task::Cheetah),
-                Some(p) => Err(PyValueError::new_err(format!("physics={p:?}: the half-cheetah has one physics model"))),
+            return match (physics, contacts) {
+                (None, None) => Ok(Task::Cheetah),
+                (Some(p), _) => {
+                    Err(PyValueError::new_err(format!("physics={p:?}: the half-cheetah has one physics model")))
+                }
+                (_, Some(c)) => {
+                    Err(PyValueError::new_err(format!("contacts={c:?}: the half-cheetah has one physics model")))
+                }
             };
         }
         let kind = name.parse::<TaskKind>().map_err(|e| PyValueError::new_err(format!("{e}, or {CHEETAH}")))?;
         let model = physics.unwrap_or(PhysicsModel::Arm.name()).parse::<PhysicsModel>();
-        Ok(Task::Fetch(kind, model.map_err(|e| PyValueError::new_err(format!("physics: {e}")))?))
+        let model = model.map_err(|e| PyValueError::new_err(format!("physics: {e}")))?;
+        let solve = contacts.unwrap_or(ContactSolve::Rapier.name()).parse::<ContactSolve>();
+        let solve = solve.map_err(|e| PyValueError::new_err(format!("contacts: {e}")))?;
+        FetchPhysics::of_model_with(model, solve).map_err(PyValueError::new_err)?;
+        Ok(Task::Fetch(kind, model, solve))
     }
 
     fn build(self) -> Sim {
         match self {
-            Task::Fetch(kind, model) => Sim::Fetch(Box::new(FetchEnv::with_model(kind, model))),
+            Task::Fetch(kind, model, contacts) => {
+                let physics = FetchPhysics::of_model_with(model, contacts).expect("checked by Task::parse");
+                Sim::Fetch(Box::new(FetchEnv::with_physics(FetchTask::new(kind), physics)))
+            }
             Task::Cheetah => Sim::Cheetah(Box::new(HalfCheetahEnv::new())),
         }
     }
@@ -378,11 +394,12 @@ impl SingleEnv {
 #[pymethods]
 impl SingleEnv {
     /// A new environment of `task`, reset with seed 0; `physics` is what moves the Fetch gripper
-    /// (`arm`, the simulated 7-joint arm and the default, or `gripper`: the single-body approximation).
+    /// (`arm`, the simulated 7-joint arm and the default, or `gripper`: the single-body approximation),
+    /// `contacts` how the arm's contacts are solved (`rapier`, the default, or `with-weld`).
     #[new]
-    #[pyo3(signature = (task, physics=None))]
-    fn new(task: &str, physics: Option<&str>) -> PyResult<Self> {
-        let parsed = Task::parse(task, physics)?;
+    #[pyo3(signature = (task, physics=None, contacts=None))]
+    fn new(task: &str, physics: Option<&str>, contacts: Option<&str>) -> PyResult<Self> {
+        let parsed = Task::parse(task, physics, contacts)?;
         let slot = Slot::new(parsed);
         let dims = dims_of(&slot.sim);
         Ok(SingleEnv { task: parsed, name: task.to_string(), dims, slot: Mutex::new(slot) })
@@ -568,18 +585,19 @@ impl VectorEnv {
 #[pymethods]
 impl VectorEnv {
     /// `num_envs` environments of `task`, episodes truncated after `max_episode_steps` steps (None: the
-    /// task's own), stepped on `threads` threads (None: all cores; 1: the calling thread); `physics` as
-    /// [`SingleEnv`]'s.
+    /// task's own), stepped on `threads` threads (None: all cores; 1: the calling thread); `physics` and
+    /// `contacts` as [`SingleEnv`]'s.
     #[new]
-    #[pyo3(signature = (task, num_envs, max_episode_steps=None, threads=None, physics=None))]
+    #[pyo3(signature = (task, num_envs, max_episode_steps=None, threads=None, physics=None, contacts=None))]
     fn new(
         task: &str,
         num_envs: usize,
         max_episode_steps: Option<usize>,
         threads: Option<usize>,
         physics: Option<&str>,
+        contacts: Option<&str>,
     ) -> PyResult<Self> {
-        let parsed = Task::parse(task, physics)?;
+        let parsed = Task::parse(task, physics, contacts)?;
         if num_envs == 0 {
             return Err(PyValueError::new_err("num_envs must be at least 1"));
         }

@@ -143,3 +143,14 @@ def test_unknown_physics():
         fetch_rapier.vector.FetchRapierVectorEnv(2, "half-cheetah", physics="gripper")
     with pytest.raises(TypeError, match="physics"):
         gym.make_vec("fetch_rapier/HalfCheetah-v5", num_envs=2, physics="gripper")
+
+
+def test_unknown_or_misplaced_contacts():
+    with pytest.raises(ValueError, match="contacts: unknown contact solve 'glue' \\(expected rapier or with-weld\\)"):
+        gym.make("fetch_rapier/FetchPush-v4", contacts="glue")
+    with pytest.raises(ValueError, match="contacts with-weld apply to the arm physics only, not gripper"):
+        gym.make("fetch_rapier/FetchPush-v4", physics="gripper", contacts="with-weld")
+    with pytest.raises(ValueError, match="contacts with-weld apply to the arm physics only"):
+        gym.make_vec("fetch_rapier/FetchPush-v4", num_envs=2, physics="gripper", contacts="with-weld")
+    with pytest.raises(ValueError, match="contacts='with-weld': the half-cheetah has one physics model"):
+        fetch_rapier.vector.FetchRapierVectorEnv(2, "half-cheetah", contacts="with-weld")

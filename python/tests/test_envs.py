@@ -189,3 +189,26 @@ def test_arm_physics_steps_as_agent_rollout_does(tmp_path):
     obs, _ = vector.reset(seed=[3, 4])
     obs, *_ = vector.step(np.stack([actions[0], actions[0]]))
     np.testing.assert_array_equal(obs["observation"][0], rows[1])
+
+
+def test_contacts_solved_with_the_weld_step_as_agent_rollout_does(tmp_path):
+    # contacts="with-weld" is the binary's `--contacts with-weld`: the same trace from the same actions, and
+    # a different one from rapier's contacts once the closed fingers press down into the table.
+    actions = np.tile(np.array([[0.0, 0.0, -1.0, -1.0]], dtype=np.float32), (12, 1))
+    actions_file, trace_file = tmp_path / "actions.csv", tmp_path / "trace.csv"
+    np.savetxt(actions_file, actions, delimiter=",", header="a0,a1,a2,a3", comments="", fmt="%.9g")
+    run_agent("rollout", "--env", "pick-place", "--contacts", "with-weld", "--seed", "2", "--actions", str(actions_file), "--out", str(trace_file))
+    names = trace_file.read_text().splitlines()[0].split(",")
+    trace = np.loadtxt(trace_file, delimiter=",", skiprows=1)
+    columns = [names.index(f"obs_{i}") for i in range(25)]
+    rows = {}
+    for contacts in ("with-weld", "rapier"):
+        env = gym.make("fetch_rapier/FetchPickAndPlace-v4", contacts=contacts)
+        obs, _ = env.reset(seed=2)
+        rows[contacts] = [obs["observation"]]
+        for a in actions:
+            obs, *_ = env.step(a)
+            rows[contacts].append(obs["observation"])
+    weld = np.array(rows["with-weld"], dtype=np.float32)
+    np.testing.assert_allclose(weld, trace[:, columns].astype(np.float32), rtol=1e-6, atol=1e-7)
+    assert not np.allclose(weld, np.array(rows["rapier"], dtype=np.float32), atol=1e-5), "two contact solves"

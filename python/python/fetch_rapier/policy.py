@@ -48,6 +48,12 @@ class Policy:
         return None if self.task == "half-cheetah" else self.config.get("physics", "gripper")
 
     @property
+    def contacts(self) -> str | None:
+        """How the arm's contacts were solved in training (``rapier`` or ``with-weld``; ``None`` for the
+        half-cheetah): pass it to ``gym.make(..., contacts=...)`` beside :attr:`physics`."""
+        return None if self.task == "half-cheetah" else self.config.get("contacts", "rapier")
+
+    @property
     def obs_dim(self) -> int:
         """Length of the observation (without the goal)."""
         return self._core.obs_dim

@@ -40,11 +40,13 @@ class FetchRapierVectorEnv(VectorEnv):
         threads: int | None = None,
         render_mode: str | None = None,
         physics: str | None = None,
+        contacts: str | None = None,
     ):
         """``num_envs`` environments of ``task`` (a simulator name or Gymnasium id), truncated after
         ``max_episode_steps`` steps (default: the task's own), the Fetch gripper moved by ``physics``
-        (``"arm"``, the default, or ``"gripper"``, as :class:`FetchRapierEnv`'s; the half-cheetah has one
-        physics model and takes none)."""
+        (``"arm"``, the default, or ``"gripper"``) with its contacts solved by ``contacts`` (``"rapier"``,
+        the default, or ``"with-weld"``), as :class:`FetchRapierEnv`'s; the half-cheetah has one physics
+        model and takes neither."""
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         task = FETCH_TASKS.get(task, "half-cheetah" if task == "HalfCheetah-v5" else task)
@@ -52,21 +54,23 @@ class FetchRapierVectorEnv(VectorEnv):
             if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1):
                 raise ValueError(f"{name} must be None or a positive integer, got {value!r}")
         if task == "half-cheetah":
-            if physics is not None:
-                raise ValueError(f"physics={physics!r}: the half-cheetah has one physics model")
+            for name, value in (("physics", physics), ("contacts", contacts)):
+                if value is not None:
+                    raise ValueError(f"{name}={value!r}: the half-cheetah has one physics model")
             single = HalfCheetahRapierEnv(render_mode=render_mode)
             self.env_id = "HalfCheetah-v5"
             self.metadata = {**self.metadata, "render_modes": []}
         elif task in GYM_IDS:
             physics = "arm" if physics is None else physics
-            single = FetchRapierEnv(task, render_mode=render_mode, physics=physics)
+            contacts = "rapier" if contacts is None else contacts
+            single = FetchRapierEnv(task, render_mode=render_mode, physics=physics, contacts=contacts)
             self.env_id = GYM_IDS[task]
         else:
             raise ValueError(f"unknown task {task!r}; expected one of {sorted(GYM_IDS) + ['half-cheetah']}")
         self.task = task
         self.render_mode = render_mode
         self._single = single
-        self._core = _core.VectorEnv(task, int(num_envs), max_episode_steps, threads, physics)
+        self._core = _core.VectorEnv(task, int(num_envs), max_episode_steps, threads, physics, contacts)
         self.num_envs = int(num_envs)
         self.single_observation_space = single.observation_space
         self.single_action_space = single.action_space
