@@ -228,6 +228,22 @@ fn several_seeds_run_one_after_another_each_in_its_own_folder() {
 }
 
 #[test]
+fn a_run_on_the_single_body_model_takes_its_contacts() {
+    // The arm solves its contacts with the weld by default; `--physics gripper` alone takes rapier's.
+    let dir = scratch("gripper-contacts");
+    let tiny = ["--epochs", "1", "--cycles", "1", "--episodes-per-cycle", "2", "--eval-episodes", "2", "--envs", "2"];
+    for (physics, contacts) in [("arm", "with-weld"), ("gripper", "rapier")] {
+        let out = dir.join(physics);
+        let mut args = vec!["agent", "reach", "--physics", physics, "--threads", "1", "--out", out.to_str().unwrap()];
+        args.extend(tiny);
+        run(args).unwrap();
+        let config: serde_json::Value =
+            serde_json::from_str(&fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
+        assert_eq!(config["contacts"], contacts, "--physics {physics}");
+    }
+}
+
+#[test]
 fn contacts_with_the_weld_need_the_arm() {
     assert_eq!(
         failure(&["expert", "--env", "push", "--episodes", "1", "--physics", "gripper", "--contacts", "with-weld"]),

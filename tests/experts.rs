@@ -3,38 +3,37 @@
 
 use agent::check::expert::{PickPlaceExpert, PushExpert, grasp_start, run_episode};
 use sim::fetch::{OBS_GRIPPER_POS, OBS_OBJECT_POS};
-use sim::{ContactSolve, Env, FetchEnv, FetchPhysics, FetchTask, PhysicsModel, TaskKind};
+use sim::{ContactSolve, Env, FetchEnv, FetchPhysics, FetchTask, TaskKind};
+
+/// The three physics the experts run on: the arm (its contacts solved with the weld, the default), the
+/// arm with rapier's contacts, and the single-body model.
+fn physics_to_check() -> [FetchPhysics; 3] {
+    let arm = FetchPhysics::arm();
+    assert_eq!(arm.contacts, ContactSolve::WithWeld, "the arm's default contacts");
+    [arm.clone(), FetchPhysics { contacts: ContactSolve::Rapier, ..arm }, FetchPhysics::gripper()]
+}
 
 #[test]
 fn pick_and_place_expert_succeeds() {
-    for model in [PhysicsModel::Arm, PhysicsModel::Gripper] {
-        let mut env = FetchEnv::with_model(TaskKind::PickAndPlace, model);
+    // Measured 60 of 60 with each physics (1.000 over 200 episodes).
+    for physics in physics_to_check() {
+        let label = format!("{:?}, contacts {}", physics.model, physics.contacts.name());
+        let mut env = FetchEnv::with_physics(FetchTask::new(TaskKind::PickAndPlace), physics);
         let successes = (0..60).filter(|&seed| run_episode::<PickPlaceExpert>(&mut env, seed).1).count();
-        assert!(successes >= 57, "pick-and-place expert, {model:?}: {successes} / 60");
+        assert!(successes >= 58, "pick-and-place expert, {label}: {successes} / 60");
     }
 }
 
 #[test]
-fn experts_with_contacts_solved_with_the_weld() {
-    // Measured over 200 episodes: pick-and-place 1.000, push 0.795 (rapier's contacts: 0.875); the
-    // first 60 seeds: 60 and 50 of 60 (docs/arm-physics.md, "Contacts solved with the weld").
-    let physics = FetchPhysics { contacts: ContactSolve::WithWeld, ..FetchPhysics::arm() };
-    let mut env = FetchEnv::with_physics(FetchTask::new(TaskKind::PickAndPlace), physics.clone());
-    let picks = (0..60).filter(|&seed| run_episode::<PickPlaceExpert>(&mut env, seed).1).count();
-    assert!(picks >= 58, "pick-and-place expert, contacts with the weld: {picks} / 60");
-    let mut env = FetchEnv::with_physics(FetchTask::new(TaskKind::Push), physics);
-    let pushes = (0..60).filter(|&seed| run_episode::<PushExpert>(&mut env, seed).1).count();
-    assert!(pushes >= 49, "push expert, contacts with the weld: {pushes} / 60");
-}
-
-#[test]
 fn push_expert_succeeds() {
-    // Measured 53 of 60 on the arm (0.875 over 200 episodes) and 55 on the single-body model (0.910);
-    // the issue's target is 0.90, which the arm misses (docs/arm-physics.md).
-    for model in [PhysicsModel::Arm, PhysicsModel::Gripper] {
-        let mut env = FetchEnv::with_model(TaskKind::Push, model);
+    // Measured 60 of 60 on the arm (0.990 over 200 episodes), 53 with rapier's contacts (0.875) and 55
+    // on the single-body model (0.910); the issue's target is 0.90 (docs/arm-physics.md, "Contacts
+    // solved with the weld").
+    for (physics, bound) in physics_to_check().into_iter().zip([58, 52, 52]) {
+        let label = format!("{:?}, contacts {}", physics.model, physics.contacts.name());
+        let mut env = FetchEnv::with_physics(FetchTask::new(TaskKind::Push), physics);
         let successes = (0..60).filter(|&seed| run_episode::<PushExpert>(&mut env, seed).1).count();
-        assert!(successes >= 52, "push expert, {model:?}: {successes} / 60");
+        assert!(successes >= bound, "push expert, {label}: {successes} / 60");
     }
 }
 

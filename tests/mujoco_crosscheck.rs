@@ -25,7 +25,7 @@ fn the_simulated_arm_stays_at_its_measured_distance_from_mujoco() {
     // fails here; the issue's target is 5 / 15 mm and 0.1 rad (10 / 30 mm at the limits). Since the object
     // got its own table contact (2026-12-18), 4 of 6 pushed blocks end within 3 cm of MuJoCo's (2 of 6
     // before) and 10 of 10 picked ones.
-    let all = comparisons_with(FetchPhysics::arm());
+    let all = comparisons_with(FetchPhysics { contacts: ContactSolve::Rapier, ..FetchPhysics::arm() });
     let within_3cm = |kind: &str, count: usize| blocks_within_3cm(&all, kind, count);
     assert!(within_3cm("push", 6) >= 4, "arm: pushed block within 3 cm in {} of 6", within_3cm("push", 6));
     // Blocks carried 0.30-0.45 m above the table: measured 6.4 / 9.6 mm, every block within 12 mm.
@@ -68,11 +68,12 @@ fn the_simulated_arm_stays_at_its_measured_distance_from_mujoco() {
 #[test]
 fn contacts_solved_with_the_weld_hold_the_arm_at_its_limits() {
     // The arm with every contact in MuJoCo's joint-space problem (docs/arm-physics.md, "Contacts solved
-    // with the weld"): the arm-limit traces measured 7.4 / 25.2 mm (the issue's bar 10 / 30; 14.0 /
-    // 136.5 with rapier's contacts), pressing into the table 1.9 / 4.5 mm; free space as with rapier's.
+    // with the weld"): the arm-limit traces measured 7.1 / 17.2 mm (the issue's bar 10 / 30; 14.0 /
+    // 136.5 with rapier's contacts), pressing into the table 1.7 / 4.5 mm; free space as with rapier's;
+    // 5 of 6 pushed blocks within 3 cm (two of them at 28.8 and 29.1 mm).
     let all = comparisons_with(FetchPhysics { contacts: ContactSolve::WithWeld, ..FetchPhysics::arm() });
     for (kind, count, mean_bound, max_bound) in
-        [("free", 28, 0.0044, 0.0097), ("free-edge", 8, 0.0100, 0.0159), ("arm", 6, 0.0075, 0.0253)]
+        [("free", 28, 0.0044, 0.0097), ("free-edge", 8, 0.0100, 0.0159), ("arm", 6, 0.0072, 0.0173)]
     {
         let (mean, max) = gripper_stats(of_kind(&all, kind, count).into_iter());
         assert!(
@@ -87,6 +88,7 @@ fn contacts_solved_with_the_weld_hold_the_arm_at_its_limits() {
     assert!(press_max <= 0.0046, "pressing into the table: {:.1} mm", press_max * 1000.0);
     blocks_rest_where_mujocos_do(&all, "with-weld");
     assert_eq!(blocks_within_3cm(&all, "pick-place", 10), 10, "with-weld: picked blocks within 3 cm");
+    assert!(blocks_within_3cm(&all, "push", 6) >= 4, "with-weld: pushed blocks within 3 cm");
 }
 
 /// How many of the `count` traces of `kind` end with the block within 3 cm of MuJoCo's.

@@ -175,16 +175,18 @@ struct PhysicsArg {
     /// default) or `gripper` (the single-body approximation, faster).
     #[arg(long = "physics", value_name = "PHYSICS", default_value = "arm", value_parser = crate::config::parse_physics)]
     model: sim::PhysicsModel,
-    /// How the simulated arm's contacts are solved: `rapier` (rapier's solver after the weld's, the
-    /// default) or `with-weld` (in one problem with the weld, MuJoCo's way; see docs/arm-physics.md).
-    #[arg(long, value_name = "SOLVE", default_value = "rapier", value_parser = crate::config::parse_contacts)]
-    contacts: sim::ContactSolve,
+    /// How the contacts are solved: `with-weld` (in one problem with the arm's weld, MuJoCo's way; see
+    /// docs/arm-physics.md) or `rapier` (rapier's solver after the weld's) [default: with-weld on the
+    /// arm, rapier on the single-body model]
+    #[arg(long, value_name = "SOLVE", value_parser = crate::config::parse_contacts)]
+    contacts: Option<sim::ContactSolve>,
 }
 
 impl PhysicsArg {
     /// The physics these flags name; `--contacts with-weld` needs the arm.
     fn physics(&self) -> Result<sim::FetchPhysics, Error> {
-        crate::config::fetch_physics(self.model, self.contacts).map_err(Error)
+        let contacts = self.contacts.unwrap_or(sim::FetchPhysics::of_model(self.model).contacts);
+        crate::config::fetch_physics(self.model, contacts).map_err(Error)
     }
 
     /// A Fetch task with this physics.
@@ -369,6 +371,10 @@ fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> Resu
     }
     let before = serde_json::to_value(&*config).map_err(|e| Error(e.to_string()))?;
     clap::FromArgMatches::update_from_arg_matches(config, &args.settings).map_err(|e| Error(e.to_string()))?;
+    if !strict && args.gives("physics") && !args.gives("contacts") {
+        // A new run on another physics model takes that model's contact solve.
+        config.contacts = sim::FetchPhysics::of_model(config.physics).contacts;
+    }
     if strict {
         let after = serde_json::to_value(&*config).map_err(|e| Error(e.to_string()))?;
         for id in args.given() {

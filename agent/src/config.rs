@@ -156,10 +156,11 @@ pub struct TrainConfig {
     #[serde(default = "physics_before_the_arm", with = "by_name")]
     #[arg(long, required = false, value_name = "PHYSICS", value_parser = parse_physics)]
     pub physics: sim::PhysicsModel,
-    /// Goal tasks on the arm: how its contacts are solved, `rapier` (rapier's solver after the weld's,
-    /// the default) or `with-weld` (in one joint-space problem with the weld, MuJoCo's way; see
-    /// docs/arm-physics.md). A `config.json` without it is a run on `rapier`.
-    #[serde(default, with = "by_name")]
+    /// Goal tasks: how the contacts are solved, `with-weld` (in one joint-space problem with the arm's
+    /// weld, MuJoCo's way, the arm's default; see docs/arm-physics.md) or `rapier` (rapier's solver
+    /// after the weld's; the single-body model's only one). A `config.json` without it is a run on
+    /// `rapier`, from before the field.
+    #[serde(default = "contacts_before_the_weld", with = "by_name")]
     #[arg(long, required = false, value_name = "SOLVE", value_parser = parse_contacts)]
     pub contacts: sim::ContactSolve,
     /// TD3 (or DDPG) hyper-parameters.
@@ -170,6 +171,11 @@ pub struct TrainConfig {
 /// The physics of runs saved before `physics` existed, which all trained on the single-body model.
 fn physics_before_the_arm() -> sim::PhysicsModel {
     sim::PhysicsModel::Gripper
+}
+
+/// The contact solve of runs saved before `contacts` existed, which all trained on rapier's.
+fn contacts_before_the_weld() -> sim::ContactSolve {
+    sim::ContactSolve::Rapier
 }
 
 /// Parses `--physics` (`arm` or `gripper`), for every command that takes it.
@@ -272,7 +278,7 @@ impl TrainConfig {
             grasped_starts: 0.0,
             rarity_priority: 0.0,
             physics: sim::PhysicsModel::Arm,
-            contacts: sim::ContactSolve::Rapier,
+            contacts: sim::ContactSolve::WithWeld,
             td3: Td3Config::default(),
         };
         if preset == Preset::Fast && task == Task::Reach {

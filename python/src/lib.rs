@@ -84,8 +84,8 @@ enum Task {
 
 impl Task {
     /// Parses `reach`, `push`, `pick-place`, `slide` or `half-cheetah`, and the Fetch tasks' `physics`
-    /// (`arm`, the default, or `gripper`) and `contacts` (`rapier`, the default, or `with-weld`, on the
-    /// arm), which the half-cheetah does not take.
+    /// (`arm`, the default, or `gripper`) and `contacts` (`with-weld`, the arm's default, or `rapier`),
+    /// which the half-cheetah does not take.
     fn parse(name: &str, physics: Option<&str>, contacts: Option<&str>) -> PyResult<Task> {
         if name == CHEETAH {
             return match (physics, contacts) {
@@ -101,8 +101,10 @@ impl Task {
         let kind = name.parse::<TaskKind>().map_err(|e| PyValueError::new_err(format!("{e}, or {CHEETAH}")))?;
         let model = physics.unwrap_or(PhysicsModel::Arm.name()).parse::<PhysicsModel>();
         let model = model.map_err(|e| PyValueError::new_err(format!("physics: {e}")))?;
-        let solve = contacts.unwrap_or(ContactSolve::Rapier.name()).parse::<ContactSolve>();
-        let solve = solve.map_err(|e| PyValueError::new_err(format!("contacts: {e}")))?;
+        let solve = match contacts {
+            None => FetchPhysics::of_model(model).contacts,
+            Some(c) => c.parse::<ContactSolve>().map_err(|e| PyValueError::new_err(format!("contacts: {e}")))?,
+        };
         FetchPhysics::of_model_with(model, solve).map_err(PyValueError::new_err)?;
         Ok(Task::Fetch(kind, model, solve))
     }
@@ -395,7 +397,8 @@ impl SingleEnv {
 impl SingleEnv {
     /// A new environment of `task`, reset with seed 0; `physics` is what moves the Fetch gripper
     /// (`arm`, the simulated 7-joint arm and the default, or `gripper`: the single-body approximation),
-    /// `contacts` how the arm's contacts are solved (`rapier`, the default, or `with-weld`).
+    /// `contacts` how its contacts are solved (`with-weld`, the arm's default, or `rapier`, the
+    /// single-body model's).
     #[new]
     #[pyo3(signature = (task, physics=None, contacts=None))]
     fn new(task: &str, physics: Option<&str>, contacts: Option<&str>) -> PyResult<Self> {
@@ -409,6 +412,15 @@ impl SingleEnv {
     #[getter]
     fn task(&self) -> &str {
         &self.name
+    }
+
+    /// How the Fetch task's contacts are solved (`with-weld` or `rapier`); None for the half-cheetah.
+    #[getter]
+    fn contacts(&self) -> Option<&'static str> {
+        match self.task {
+            Task::Fetch(_, _, contacts) => Some(contacts.name()),
+            Task::Cheetah => None,
+        }
     }
 
     /// Length of the flat observation (without goals).

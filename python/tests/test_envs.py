@@ -192,8 +192,10 @@ def test_arm_physics_steps_as_agent_rollout_does(tmp_path):
 
 
 def test_contacts_solved_with_the_weld_step_as_agent_rollout_does(tmp_path):
-    # contacts="with-weld" is the binary's `--contacts with-weld`: the same trace from the same actions, and
-    # a different one from rapier's contacts once the closed fingers press down into the table.
+    # contacts="with-weld" (the arm's default) is the binary's `--contacts with-weld`: the same trace from the
+    # same actions, and a different one from rapier's contacts once the closed fingers press into the table.
+    assert gym.make("fetch_rapier/FetchPush-v4").unwrapped.contacts == "with-weld"
+    assert gym.make("fetch_rapier/FetchPush-v4", physics="gripper").unwrapped.contacts == "rapier"
     actions = np.tile(np.array([[0.0, 0.0, -1.0, -1.0]], dtype=np.float32), (12, 1))
     actions_file, trace_file = tmp_path / "actions.csv", tmp_path / "trace.csv"
     np.savetxt(actions_file, actions, delimiter=",", header="a0,a1,a2,a3", comments="", fmt="%.9g")

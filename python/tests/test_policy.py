@@ -156,7 +156,7 @@ def test_policy_runs_in_any_env_with_the_same_spaces(reach_run):
 def test_policy_names_the_physics_it_was_trained_in(reach_run):
     policy = fetch_rapier.load_policy(reach_run)
     assert policy.physics == "arm", "runs train on the simulated arm by default"
-    assert policy.contacts == "rapier", "with rapier's contacts by default"
+    assert policy.contacts == "with-weld", "its contacts solved with the weld by default"
     env = gym.make(f"fetch_rapier/{policy.gym_id}", physics=policy.physics, contacts=policy.contacts)
     obs, _ = env.reset(seed=0)
     assert policy(obs).shape == (4,)

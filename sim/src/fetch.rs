@@ -411,10 +411,11 @@ impl FetchPhysics {
         Ok(FetchPhysics { contacts, ..FetchPhysics::of_model(model) })
     }
 
-    /// The simulated arm ([`PhysicsModel::Arm`]): steps of 4 ms with one solver iteration each; before
-    /// each, MuJoCo's weld and joint limits are solved in joint space ([`Robot::apply_constraints`]);
-    /// 4 Gauss-Seidel passes for the contacts and the weld's hold on them. 2 ms steps (MuJoCo's) are
-    /// closer still and half as fast (`docs/arm-physics.md`).
+    /// The simulated arm ([`PhysicsModel::Arm`]): steps of 4 ms; before each, MuJoCo's weld, joint
+    /// limits and contacts are solved in one joint-space problem ([`Robot::apply_constraints`],
+    /// [`ContactSolve::WithWeld`]). With [`ContactSolve::Rapier`] rapier's solver takes the contacts
+    /// instead (one solver iteration, 4 Gauss-Seidel passes, the contact softness below). 2 ms steps
+    /// (MuJoCo's) are closer still and half as fast (`docs/arm-physics.md`).
     pub fn arm() -> Self {
         FetchPhysics {
             model: PhysicsModel::Arm,
@@ -431,6 +432,7 @@ impl FetchPhysics {
             // `arm_press_table` ends 12.7 mm from MuJoCo's, at 60 Hz (its default for fixed ones) 8.8 mm.
             robot_contact_hz: 60.0,
             robot_contact_damping: 10.0,
+            contacts: ContactSolve::WithWeld,
             ..FetchPhysics::gripper()
         }
     }
@@ -1366,15 +1368,18 @@ mod tests {
         }
     }
 
-    /// The slide table's friction is Coulomb's: a puck launched at speed `v` stops after `v² / (2 mu g)`,
-    /// in every direction. MuJoCo's FetchSlide-v4 does the same with its multi-point convex collision
-    /// (`mjENBL_MULTICCD`) along the axes, but not with its default single-point one, and its pyramidal
-    /// friction cone is weaker along diagonals (`tools/mujoco_traces/object_slide.py`, docs/physics.md).
+    /// With rapier's contacts the slide table's friction is Coulomb's: a puck launched at speed `v` stops
+    /// after `v² / (2 mu g)`, in every direction. MuJoCo's FetchSlide-v4 does the same with its
+    /// multi-point convex collision (`mjENBL_MULTICCD`) along the axes, but not with its default
+    /// single-point one, and its pyramidal friction cone (which the contacts solved with the weld share)
+    /// is weaker along diagonals (`tools/mujoco_traces/object_slide.py`, docs/physics.md).
     #[test]
     fn a_launched_puck_stops_where_coulomb_friction_says() {
-        for model in [PhysicsModel::Arm, PhysicsModel::Gripper] {
+        let rapier = |model| FetchPhysics::of_model_with(model, ContactSolve::Rapier).unwrap();
+        for physics in [rapier(PhysicsModel::Arm), rapier(PhysicsModel::Gripper)] {
+            let model = physics.model;
             for (vx, vy) in [(0.5f32, 0.0f32), (0.0, 1.0), (0.7, 0.7)] {
-                let env = FetchEnv::with_model(TaskKind::Slide, model);
+                let env = FetchEnv::with_physics(FetchTask::new(TaskKind::Slide), physics.clone());
                 let mu = env.task().table_friction.max(env.task().object_friction);
                 let (travelled, _) = launch(env, (vx, vy), 50);
                 let coulomb = (vx * vx + vy * vy) / (2.0 * mu * -GRAVITY);

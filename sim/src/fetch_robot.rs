@@ -33,6 +33,7 @@ use crate::SimError;
 use crate::arm::pose_of;
 use crate::hull::simplified_hull;
 use crate::model::parse_urdf;
+use rapier3d::parry::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
 use rapier3d::prelude::*;
 use urdf_rs::{Geometry, JointType};
 
@@ -456,7 +457,7 @@ struct GeomContact {
 const ROBOT_GEOM: GeomContact =
     GeomContact { solref: [0.01, 1.0], solimp: [0.99, 0.99, 0.01, 0.5, 2.0], margin: 0.001, torsion: None };
 /// The fingers: as [`ROBOT_GEOM`], `condim="4"`, friction `1 0.05 0.01`.
-const FINGER_GEOM: GeomContact = GeomContact { torsion: Some(0.01), ..ROBOT_GEOM };
+const FINGER_GEOM: GeomContact = GeomContact { torsion: Some(0.05), ..ROBOT_GEOM };
 /// The table's and the object's: MuJoCo's defaults.
 const DEFAULT_GEOM: GeomContact = GeomContact {
     solref: SoftConstraint::MUJOCO_DEFAULT.solref,
@@ -476,10 +477,11 @@ struct ContactBody {
 }
 
 /// How the robot's and the object's contacts are solved ([`Robot::apply_constraints`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// The arm's default is [`ContactSolve::WithWeld`] ([`crate::FetchPhysics::arm`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ContactSolve {
-    /// By rapier's contact solver, after the weld's joint-space solve, with the weld held by motors.
-    #[default]
+    /// By rapier's contact solver, after the weld's joint-space solve, with the weld held by motors
+    /// (the only one of the single-body model, and the arm's before 2026-12-18).
     Rapier,
     /// With the weld and the joint limits in one joint-space problem, MuJoCo's way: its pyramidal
     /// friction cones, contact softness and margins, the object's six DoFs beside the arm's.
@@ -1092,8 +1094,11 @@ impl Robot {
     /// MuJoCo's constraint solve with the contacts in it ([`ContactSolve::WithWeld`]): the weld
     /// and limit `rows` (over the arm's `n` DoFs) and one row per edge of each contact's friction
     /// pyramid (MuJoCo's default cone, `condim` 3, or 4 with the fingers' torsional friction), over the
-    /// arm's DoFs and the object's six (linear, angular velocity, world frame). Contacts are rapier's
-    /// manifolds, re-measured at the current poses; their `solref`/`solimp` are the two geoms' mean,
+    /// arm's DoFs and the object's six (linear, angular velocity, world frame). The contacts of each
+    /// pair rapier's broad phase keeps are computed afresh at the current poses, as MuJoCo's collision
+    /// runs at the start of its step (rapier's own manifolds are from the start of the previous step, and
+    /// a finger that passed 5 mm over a block's edge in that time met its side face there); each point
+    /// sits midway between the two surfaces. Their `solref`/`solimp` are the two geoms' mean,
     /// their margin the larger, their `diagApprox` and regulariser MuJoCo's (`mj_diagApprox`,
     /// `mj_makeImpedance`). Solved in MuJoCo's primal form by Newton's method. Returns the constraint
     /// acceleration of the arm's DoFs and of the object.
@@ -1172,11 +1177,14 @@ impl Robot {
             Some(p) => bodies[p].position() * co.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY),
             None => *co.position(),
         };
+        let mut manifolds: Vec<ContactManifold<(), ()>> = Vec::new();
         for pair in world.narrow_phase.contact_pairs() {
             let (c1, c2) = (&world.colliders[pair.collider1], &world.colliders[pair.collider2]);
             let (s1, w1, g1) = side_of(c1.parent());
             let (s2, w2, g2) = side_of(c2.parent());
-            if matches!((s1, s2), (Side::Fixed, Side::Fixed)) {
+            // rapier clears the manifolds of a pair it filters out (a link and its parent, the fingers
+            // with each other); the others have one once within reach of a step at their speed.
+            if matches!((s1, s2), (Side::Fixed, Side::Fixed)) || pair.manifolds().is_empty() {
                 continue;
             }
             let solref = [(g1.solref[0] + g2.solref[0]) / 2.0, (g1.solref[1] + g2.solref[1]) / 2.0];
@@ -1192,29 +1200,36 @@ impl Robot {
             let tran = w1[0] + w2[0];
             let (pose1, pose2) = (collider_pose(c1), collider_pose(c2));
             let gains = soft.gains(h);
-            for manifold in pair.manifolds() {
+            let mu = CoefficientCombineRule::combine(
+                c1.friction(),
+                c2.friction(),
+                c1.friction_combine_rule(),
+                c2.friction_combine_rule(),
+            );
+            manifolds.clear();
+            // Every pair of the Fetch scene is of convex shapes, which the default dispatcher supports.
+            let _ = DefaultQueryDispatcher.contact_manifolds(
+                &pose1.inv_mul(&pose2),
+                c1.shape(),
+                c2.shape(),
+                margin,
+                &mut manifolds,
+                &mut None,
+            );
+            for manifold in &manifolds {
                 let pose1 = manifold.subshape_pos1().map_or(pose1, |s| pose1 * *s);
                 let pose2 = manifold.subshape_pos2().map_or(pose2, |s| pose2 * *s);
                 let normal = (pose1.rotation * manifold.local_n1).normalize();
-                let mu = manifold.data.friction;
                 // MuJoCo's contact frame (`mju_makeFrame`): the first tangent is y (or z) made normal.
                 let seed = if normal.y.abs() < 0.5 { Vector::Y } else { Vector::Z };
                 let t1 = (seed - normal * normal.dot(seed)).normalize();
                 let t2 = normal.cross(t1);
                 for point in &manifold.points {
-                    let (p1, p2) = (pose1 * point.local_p1, pose2 * point.local_p2);
-                    let dist = (p2 - p1).dot(normal);
+                    let dist = point.dist;
                     if dist >= margin {
                         continue;
                     }
-                    // The manifold is from the start of the previous step: the point on a fixed side
-                    // stayed where the moving side was then, so the contact is where the moving side's
-                    // point is now (half the depth inside), MuJoCo's midpoint.
-                    let p = match (s1, s2) {
-                        (Side::Fixed, _) => p2 - normal * (dist * 0.5),
-                        (_, Side::Fixed) => p1 + normal * (dist * 0.5),
-                        _ => (p1 + p2) * 0.5,
-                    };
+                    let p = (pose1 * point.local_p1 + pose2 * point.local_p2) * 0.5;
                     let jrow = |lin: Vector, ang: Vector| {
                         let mut j = vec![0.0f64; nt];
                         add(&mut j, s2, 1.0, lin, ang, p);

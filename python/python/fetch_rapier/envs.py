@@ -60,15 +60,15 @@ class FetchRapierEnv(gym.Env):
 
     ``physics`` is what moves the gripper: ``"arm"`` (the default, the simulated 7-joint arm behind
     MuJoCo's weld) or ``"gripper"`` (the single-body model with the arm's effects fitted, about ten times
-    faster), as the ``agent`` binary's ``--physics``; ``contacts`` how the arm's contacts are solved:
-    ``"rapier"`` (the default) or ``"with-weld"`` (in one problem with the weld, MuJoCo's way), as its
-    ``--contacts``.
+    faster), as the ``agent`` binary's ``--physics``; ``contacts`` how the contacts are solved:
+    ``"with-weld"`` (in one problem with the arm's weld, MuJoCo's way; the arm's default) or ``"rapier"``
+    (rapier's solver; the single-body model's default and only one), as its ``--contacts``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
 
     def __init__(
-        self, task: str = "reach", render_mode: str | None = None, physics: str = "arm", contacts: str = "rapier"
+        self, task: str = "reach", render_mode: str | None = None, physics: str = "arm", contacts: str | None = None
     ):
         """Makes the task ``task`` (``reach``, ``push``, ``pick-place``, ``slide`` or the Gymnasium id)."""
         task = FETCH_TASKS.get(task, task)
@@ -78,13 +78,14 @@ class FetchRapierEnv(gym.Env):
             raise ValueError(f"render_mode {render_mode!r} is not supported; the Fetch tasks render 'rgb_array' (or None)")
         if not isinstance(physics, str):
             raise ValueError(f"physics must be 'gripper' or 'arm', got {physics!r}")
-        if not isinstance(contacts, str):
+        if contacts is not None and not isinstance(contacts, str):
             raise ValueError(f"contacts must be 'rapier' or 'with-weld', got {contacts!r}")
         self.task = task
         self.physics = physics
-        self.contacts = contacts
         self.render_mode = render_mode
         self._core = _core.SingleEnv(task, physics, contacts)
+        #: How the contacts are solved: ``contacts``, or the physics model's default when it is None.
+        self.contacts = self._core.contacts
         has_object, block_gripper, threshold, table_center, table_urdf, object_urdf = self._core.fetch_task()
         self.has_object = has_object
         self.block_gripper = block_gripper

@@ -44,8 +44,8 @@ class FetchRapierVectorEnv(VectorEnv):
     ):
         """``num_envs`` environments of ``task`` (a simulator name or Gymnasium id), truncated after
         ``max_episode_steps`` steps (default: the task's own), the Fetch gripper moved by ``physics``
-        (``"arm"``, the default, or ``"gripper"``) with its contacts solved by ``contacts`` (``"rapier"``,
-        the default, or ``"with-weld"``), as :class:`FetchRapierEnv`'s; the half-cheetah has one physics
+        (``"arm"``, the default, or ``"gripper"``) with its contacts solved by ``contacts`` (``"with-weld"``,
+        the arm's default, or ``"rapier"``), as :class:`FetchRapierEnv`'s; the half-cheetah has one physics
         model and takes neither."""
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
@@ -62,7 +62,6 @@ class FetchRapierVectorEnv(VectorEnv):
             self.metadata = {**self.metadata, "render_modes": []}
         elif task in GYM_IDS:
             physics = "arm" if physics is None else physics
-            contacts = "rapier" if contacts is None else contacts
             single = FetchRapierEnv(task, render_mode=render_mode, physics=physics, contacts=contacts)
             self.env_id = GYM_IDS[task]
         else:
