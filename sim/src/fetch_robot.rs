@@ -24,10 +24,15 @@
 //! step, with `M` (armature included), gravity, the bias forces and the damping from the multibody, the
 //! weld's rotation rows as MuJoCo's (the imaginary part of `conj(q_mocap) q_gripper`, Jacobian
 //! `0.5 conj(q_mocap) ω q_gripper`), and applies it as the velocity change `h M⁻¹ Jᵀ f`; rapier's step
-//! then integrates through `M + h D` as MuJoCo's Euler integrator does. Contacts are rapier's, solved
-//! after that; during their solve a velocity motor per weld row holds the gripper to MuJoCo's
+//! then integrates through `M + h D` as MuJoCo's Euler integrator does. Nothing in the weld is fitted.
+//!
+//! **The contacts.** By default ([`ContactSolve::WithWeld`]) they join the same problem, as MuJoCo's:
+//! computed afresh at the current poses, each a friction pyramid with MuJoCo's softness, margin and
+//! regulariser, the object's six DoFs beside the arm's, solved in MuJoCo's primal form by Newton's
+//! method, and rapier's solver computes no contact impulse. With [`ContactSolve::Rapier`] rapier solves
+//! them after the weld; during that solve a velocity motor per weld row holds the gripper to MuJoCo's
 //! end-of-step velocity with the share `A / (A + R)` of any push that MuJoCo's coupled solve gives the
-//! weld. Nothing in the weld is fitted.
+//! weld.
 
 use crate::SimError;
 use crate::arm::pose_of;
