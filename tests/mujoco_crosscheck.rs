@@ -17,8 +17,8 @@ fn comparisons() -> Vec<FetchComparison> {
 
 #[test]
 fn the_simulated_arm_stays_at_its_measured_distance_from_mujoco() {
-    // The simulated arm (docs/arm-physics.md), the default, with MuJoCo's constraint solve in
-    // joint space and no fitted term: measured 1.6 / 4.3 mm (reach) and 4.2 / 9.2 mm (pick-and-place)
+    // The simulated arm (docs/arm-physics.md) with rapier's contacts (the default until 2026-12-18), with
+    // MuJoCo's constraint solve in joint space and no fitted term: measured 1.6 / 4.3 mm (reach) and 4.2 / 9.2 mm (pick-and-place)
     // free-space mean / max, joint angles 0.006 and 0.011 rad RMS; the edges 9.7 / 15.6 mm; the arm-limit
     // traces 14.0 / 136.5 mm (13.9 / 134.6 with MuJoCo's full hulls on the moving links; the simplified
     // hulls are within 0.01 mm of them, so the difference is contact noise). A change that makes it worse
@@ -55,13 +55,7 @@ fn the_simulated_arm_stays_at_its_measured_distance_from_mujoco() {
         assert!(rms <= rms_bound, "{env} arm joint angles {rms:.3} rad RMS from MuJoCo's");
     }
     for (kind, count, mean_bound, max_bound) in [("free-edge", 8, 0.0098, 0.0157), ("arm", 6, 0.0141, 0.1366)] {
-        let (mean, max) = gripper_stats(of_kind(&all, kind, count).into_iter());
-        assert!(
-            mean <= mean_bound && max <= max_bound,
-            "{kind} arm error mean {:.1} mm, max {:.1} mm",
-            mean * 1000.0,
-            max * 1000.0
-        );
+        assert_gripper_within(&all, kind, count, [mean_bound, max_bound], "arm");
     }
 }
 
@@ -75,13 +69,7 @@ fn contacts_solved_with_the_weld_hold_the_arm_at_its_limits() {
     for (kind, count, mean_bound, max_bound) in
         [("free", 28, 0.0044, 0.0097), ("free-edge", 8, 0.0100, 0.0159), ("arm", 6, 0.0072, 0.0173)]
     {
-        let (mean, max) = gripper_stats(of_kind(&all, kind, count).into_iter());
-        assert!(
-            mean <= mean_bound && max <= max_bound,
-            "{kind} with-weld error mean {:.1} mm, max {:.1} mm",
-            mean * 1000.0,
-            max * 1000.0
-        );
+        assert_gripper_within(&all, kind, count, [mean_bound, max_bound], "with-weld");
     }
     let press = all.iter().find(|c| c.case.name == "arm_press_table").expect("the press trace");
     let press_max = press.gripper_errors.iter().copied().fold(0.0, f64::max);
@@ -89,6 +77,23 @@ fn contacts_solved_with_the_weld_hold_the_arm_at_its_limits() {
     blocks_rest_where_mujocos_do(&all, "with-weld");
     assert_eq!(blocks_within_3cm(&all, "pick-place", 10), 10, "with-weld: picked blocks within 3 cm");
     assert!(blocks_within_3cm(&all, "push", 6) >= 4, "with-weld: pushed blocks within 3 cm");
+}
+
+/// Asserts that the gripper error over the `count` traces of `kind` is within `[mean, max]` (m).
+fn assert_gripper_within(
+    all: &[FetchComparison],
+    kind: &str,
+    count: usize,
+    [mean_bound, max_bound]: [f64; 2],
+    label: &str,
+) {
+    let (mean, max) = gripper_stats(of_kind(all, kind, count).into_iter());
+    assert!(
+        mean <= mean_bound && max <= max_bound,
+        "{kind} {label} error mean {:.1} mm, max {:.1} mm",
+        mean * 1000.0,
+        max * 1000.0
+    );
 }
 
 /// How many of the `count` traces of `kind` end with the block within 3 cm of MuJoCo's.

@@ -159,25 +159,35 @@ def test_render_without_mode_raises_and_cheetah_has_no_renderer():
         fetch_rapier.FetchRapierEnv("reach", render_mode="human")
 
 
+def agent_rollout_observations(tmp_path, actions, *flags):
+    """The 25 observation columns of the trace `agent rollout FLAGS --actions ACTIONS` writes, as float32."""
+    actions_file, trace_file = tmp_path / "actions.csv", tmp_path / "trace.csv"
+    np.savetxt(actions_file, actions, delimiter=",", header="a0,a1,a2,a3", comments="", fmt="%.9g")
+    run_agent("rollout", *flags, "--actions", str(actions_file), "--out", str(trace_file))
+    names = trace_file.read_text().splitlines()[0].split(",")
+    trace = np.loadtxt(trace_file, delimiter=",", skiprows=1)
+    return trace[:, [names.index(f"obs_{i}") for i in range(25)]].astype(np.float32)
+
+
+def gym_observations(env, seed, actions):
+    """The observations of `env` reset with `seed` and stepped with `actions`, the reset's first."""
+    obs, _ = env.reset(seed=seed)
+    rows = [obs["observation"]]
+    for a in actions:
+        obs, *_ = env.step(a)
+        rows.append(obs["observation"])
+    return np.array(rows)
+
+
 def test_arm_physics_steps_as_agent_rollout_does(tmp_path):
     # physics="arm" (the default) is the simulated 7-joint arm, the agent binary's `--physics arm`: the
     # same actions from the same reset give the same trace, to the float32 digits `agent rollout` writes;
     # physics="gripper" is the single-body model.
     rng = np.random.default_rng(5)
     actions = rng.uniform(-1, 1, (15, 4)).astype(np.float32)
-    actions_file, trace_file = tmp_path / "actions.csv", tmp_path / "trace.csv"
-    np.savetxt(actions_file, actions, delimiter=",", header="a0,a1,a2,a3", comments="", fmt="%.9g")
-    run_agent("rollout", "--env", "push", "--physics", "arm", "--seed", "3", "--actions", str(actions_file), "--out", str(trace_file))
-    names = trace_file.read_text().splitlines()[0].split(",")
-    trace = np.loadtxt(trace_file, delimiter=",", skiprows=1)
-    columns = [names.index(f"obs_{i}") for i in range(25)]
-    env = gym.make("fetch_rapier/FetchPush-v4")
-    obs, _ = env.reset(seed=3)
-    rows = [obs["observation"]]
-    for a in actions:
-        obs, *_ = env.step(a)
-        rows.append(obs["observation"])
-    np.testing.assert_allclose(np.array(rows, dtype=np.float32), trace[:, columns].astype(np.float32), rtol=1e-6, atol=1e-7)
+    trace = agent_rollout_observations(tmp_path, actions, "--env", "push", "--physics", "arm", "--seed", "3")
+    rows = gym_observations(gym.make("fetch_rapier/FetchPush-v4"), 3, actions)
+    np.testing.assert_allclose(rows.astype(np.float32), trace, rtol=1e-6, atol=1e-7)
     gripper, _ = gym.make("fetch_rapier/FetchPush-v4", physics="gripper").reset(seed=3)
     assert np.allclose(gripper["observation"][:3], rows[0][:3], atol=1e-4), "both start at MuJoCo's gripper position"
     single = gym.make("fetch_rapier/FetchPush-v4", physics="gripper")
@@ -197,20 +207,8 @@ def test_contacts_solved_with_the_weld_step_as_agent_rollout_does(tmp_path):
     assert gym.make("fetch_rapier/FetchPush-v4").unwrapped.contacts == "with-weld"
     assert gym.make("fetch_rapier/FetchPush-v4", physics="gripper").unwrapped.contacts == "rapier"
     actions = np.tile(np.array([[0.0, 0.0, -1.0, -1.0]], dtype=np.float32), (12, 1))
-    actions_file, trace_file = tmp_path / "actions.csv", tmp_path / "trace.csv"
-    np.savetxt(actions_file, actions, delimiter=",", header="a0,a1,a2,a3", comments="", fmt="%.9g")
-    run_agent("rollout", "--env", "pick-place", "--contacts", "with-weld", "--seed", "2", "--actions", str(actions_file), "--out", str(trace_file))
-    names = trace_file.read_text().splitlines()[0].split(",")
-    trace = np.loadtxt(trace_file, delimiter=",", skiprows=1)
-    columns = [names.index(f"obs_{i}") for i in range(25)]
-    rows = {}
-    for contacts in ("with-weld", "rapier"):
-        env = gym.make("fetch_rapier/FetchPickAndPlace-v4", contacts=contacts)
-        obs, _ = env.reset(seed=2)
-        rows[contacts] = [obs["observation"]]
-        for a in actions:
-            obs, *_ = env.step(a)
-            rows[contacts].append(obs["observation"])
-    weld = np.array(rows["with-weld"], dtype=np.float32)
-    np.testing.assert_allclose(weld, trace[:, columns].astype(np.float32), rtol=1e-6, atol=1e-7)
-    assert not np.allclose(weld, np.array(rows["rapier"], dtype=np.float32), atol=1e-5), "two contact solves"
+    trace = agent_rollout_observations(tmp_path, actions, "--env", "pick-place", "--contacts", "with-weld", "--seed", "2")
+    rows = {c: gym_observations(gym.make("fetch_rapier/FetchPickAndPlace-v4", contacts=c), 2, actions) for c in ("with-weld", "rapier")}
+    weld = rows["with-weld"].astype(np.float32)
+    np.testing.assert_allclose(weld, trace, rtol=1e-6, atol=1e-7)
+    assert not np.allclose(weld, rows["rapier"].astype(np.float32), atol=1e-5), "two contact solves"

@@ -380,9 +380,10 @@ pub struct FetchPhysics {
     pub robot_contact_hz: f32,
     /// See [`FetchPhysics::robot_contact_hz`].
     pub robot_contact_damping: f32,
-    /// How the simulated arm's contacts are solved ([`PhysicsModel::Arm`]): by rapier (the default) or
-    /// with the weld, MuJoCo's way (`docs/arm-physics.md`, "Contacts solved with the weld"). With the
-    /// latter the contact softness above and `table_sink` do not apply: the contacts are MuJoCo's.
+    /// How the contacts are solved: with the arm's weld, MuJoCo's way (the arm's default;
+    /// `docs/arm-physics.md`, "Contacts solved with the weld"), or by rapier (the single-body model's
+    /// only one). With the former the contact softness above and `table_sink` do not apply: the
+    /// contacts are MuJoCo's.
     pub contacts: ContactSolve,
 }
 
