@@ -186,7 +186,7 @@ impl PhysicsArg {
     /// The physics these flags name; `--contacts with-weld` needs the arm.
     fn physics(&self) -> Result<sim::FetchPhysics, Error> {
         let contacts = self.contacts.unwrap_or(sim::FetchPhysics::of_model(self.model).contacts);
-        crate::config::fetch_physics(self.model, contacts).map_err(Error)
+        crate::config::physics_from_flags(self.model, contacts).map_err(Error)
     }
 
     /// A Fetch task with this physics.

@@ -189,7 +189,7 @@ pub(crate) fn parse_contacts(s: &str) -> Result<sim::ContactSolve, String> {
 }
 
 /// The physics that `--physics` and `--contacts` name, or the line that says why they do not go together.
-pub(crate) fn fetch_physics(
+pub(crate) fn physics_from_flags(
     model: sim::PhysicsModel,
     contacts: sim::ContactSolve,
 ) -> Result<sim::FetchPhysics, String> {
@@ -401,7 +401,7 @@ impl TrainConfig {
                 return Err(format!("--stop-at-success must be in (0, 1], got {target}"));
             }
         }
-        fetch_physics(self.physics, self.contacts)?;
+        physics_from_flags(self.physics, self.contacts)?;
         if self.td3.policy_delay == 0 {
             return Err("--policy-delay must be at least 1".into());
         }

@@ -75,10 +75,10 @@ fn no_panic<T>(what: &str, f: impl FnOnce() -> Result<T, String>) -> Result<T, F
     }
 }
 
-/// A parsed task name, with what moves the Fetch gripper and how its contacts are solved.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A parsed task name, with its Fetch physics (what moves the gripper, how its contacts are solved).
+#[derive(Debug, Clone, PartialEq)]
 enum Task {
-    Fetch(TaskKind, PhysicsModel, ContactSolve),
+    Fetch(TaskKind, FetchPhysics),
     Cheetah,
 }
 
@@ -105,15 +105,14 @@ impl Task {
             None => FetchPhysics::of_model(model).contacts,
             Some(c) => c.parse::<ContactSolve>().map_err(|e| PyValueError::new_err(format!("contacts: {e}")))?,
         };
-        FetchPhysics::of_model_with(model, solve).map_err(PyValueError::new_err)?;
-        Ok(Task::Fetch(kind, model, solve))
+        let physics = FetchPhysics::of_model_with(model, solve).map_err(PyValueError::new_err)?;
+        Ok(Task::Fetch(kind, physics))
     }
 
-    fn build(self) -> Sim {
+    fn build(&self) -> Sim {
         match self {
-            Task::Fetch(kind, model, contacts) => {
-                let physics = FetchPhysics::of_model_with(model, contacts).expect("checked by Task::parse");
-                Sim::Fetch(Box::new(FetchEnv::with_physics(FetchTask::new(kind), physics)))
+            Task::Fetch(kind, physics) => {
+                Sim::Fetch(Box::new(FetchEnv::with_physics(FetchTask::new(*kind), physics.clone())))
             }
             Task::Cheetah => Sim::Cheetah(Box::new(HalfCheetahEnv::new())),
         }
@@ -176,7 +175,7 @@ struct Slot {
 }
 
 impl Slot {
-    fn new(task: Task) -> Slot {
+    fn new(task: &Task) -> Slot {
         Slot { sim: task.build(), elapsed: 0, needs_reset: false, broken: false, fresh: true, out: Outcome::default() }
     }
 
@@ -293,7 +292,7 @@ fn dims_of(sim: &Sim) -> Dims {
     }
 }
 
-fn parse_options(object_xy: Option<Vec<f32>>, goal: Option<Vec<f32>>, task: Task) -> PyResult<ResetOptions> {
+fn parse_options(object_xy: Option<Vec<f32>>, goal: Option<Vec<f32>>, task: &Task) -> PyResult<ResetOptions> {
     if matches!(task, Task::Cheetah) && (object_xy.is_some() || goal.is_some()) {
         return Err(PyValueError::new_err("HalfCheetah has no object or goal to prescribe"));
     }
@@ -403,7 +402,7 @@ impl SingleEnv {
     #[pyo3(signature = (task, physics=None, contacts=None))]
     fn new(task: &str, physics: Option<&str>, contacts: Option<&str>) -> PyResult<Self> {
         let parsed = Task::parse(task, physics, contacts)?;
-        let slot = Slot::new(parsed);
+        let slot = Slot::new(&parsed);
         let dims = dims_of(&slot.sim);
         Ok(SingleEnv { task: parsed, name: task.to_string(), dims, slot: Mutex::new(slot) })
     }
@@ -417,8 +416,8 @@ impl SingleEnv {
     /// How the Fetch task's contacts are solved (`with-weld` or `rapier`); None for the half-cheetah.
     #[getter]
     fn contacts(&self) -> Option<&'static str> {
-        match self.task {
-            Task::Fetch(_, _, contacts) => Some(contacts.name()),
+        match &self.task {
+            Task::Fetch(_, physics) => Some(physics.contacts.name()),
             Task::Cheetah => None,
         }
     }
@@ -461,7 +460,7 @@ impl SingleEnv {
         object_xy: Option<Vec<f32>>,
         goal: Option<Vec<f32>>,
     ) -> PyResult<Observed<'py>> {
-        let options = parse_options(object_xy, goal, self.task)?;
+        let options = parse_options(object_xy, goal, &self.task)?;
         let mut slot = self.lock();
         slot.reset(seed, options)?;
         Ok(self.observed(py, &slot.out))
@@ -632,7 +631,7 @@ impl VectorEnv {
         } else {
             None
         };
-        let slots: Vec<Slot> = (0..num_envs).map(|_| Slot::new(parsed)).collect();
+        let slots: Vec<Slot> = (0..num_envs).map(|_| Slot::new(&parsed)).collect();
         let dims = dims_of(&slots[0].sim);
         Ok(VectorEnv {
             task: parsed,
@@ -680,7 +679,7 @@ impl VectorEnv {
         goal: Option<Vec<f32>>,
         mask: Option<Vec<bool>>,
     ) -> PyResult<VectorObserved<'py>> {
-        let options = parse_options(object_xy, goal, self.task)?;
+        let options = parse_options(object_xy, goal, &self.task)?;
         let mut slots = self.lock();
         let n = slots.len();
         if seeds.len() != n {

@@ -385,6 +385,10 @@ pub struct FetchPhysics {
     /// only one). With the former the contact softness above and `table_sink` do not apply: the
     /// contacts are MuJoCo's.
     pub contacts: ContactSolve,
+    /// rapier's continuous collision detection, which stops a body that would pass a fixed collider
+    /// within one step at the first impact. MuJoCo has none; the arm's 4 ms steps move no part far
+    /// enough for it to matter, and its bounding boxes of every fast hull were a sixth of a step's cost.
+    pub continuous_collision: bool,
 }
 
 impl Default for FetchPhysics {
@@ -434,6 +438,7 @@ impl FetchPhysics {
             robot_contact_hz: 60.0,
             robot_contact_damping: 10.0,
             contacts: ContactSolve::WithWeld,
+            continuous_collision: false,
             ..FetchPhysics::gripper()
         }
     }
@@ -473,6 +478,7 @@ impl FetchPhysics {
             robot_contact_hz: 30.0,
             robot_contact_damping: 10.0,
             contacts: ContactSolve::Rapier,
+            continuous_collision: true,
         }
     }
 }
@@ -925,6 +931,9 @@ fn build_scene(
         SpringCoefficients::new(physics.robot_contact_hz, physics.robot_contact_damping);
 
     world.integration_parameters.num_internal_pgs_iterations = physics.pgs_iterations;
+    if !physics.continuous_collision {
+        world.integration_parameters.max_ccd_substeps = 0;
+    }
     let scene_groups = InteractionGroups::new(SCENE_GROUP, Group::ALL, InteractionTestMode::And);
     let (gripper, fingers, drive) = match physics.model {
         PhysicsModel::Arm => {

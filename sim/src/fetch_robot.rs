@@ -244,10 +244,9 @@ impl RobotModel {
             return Err(error("joint 'grip_site' must hang from gripper_link".into()));
         }
         let mut model = RobotModel { grip_site: grip.origin.translation, links, dof_links, gripper };
-        // Only moving links pay for their vertices each step; the fixed body keeps MuJoCo's hulls exactly.
-        let moving: Vec<usize> = (0..model.links.len()).filter(|&i| model.moves(i)).collect();
-        for i in moving {
-            for (shape, _) in &mut model.links[i].shapes {
+        // Every contact query's support points scan a hull's vertices, the fixed body's as well.
+        for link in &mut model.links {
+            for (shape, _) in &mut link.shapes {
                 if let Some(simpler) =
                     shape.as_convex_polyhedron().and_then(|h| simplified_hull(h.points(), HULL_TOLERANCE))
                 {
@@ -300,11 +299,11 @@ impl RobotModel {
     }
 }
 
-/// How far (m) a moving link's collision hull may be from MuJoCo's. Its hull is rebuilt from the fewest
-/// vertices within this distance ([`simplified_hull`]), because rapier's per-step bounding box of a moving
-/// hull costs one pass over its vertices. MuJoCo's hulls of the arm's links have 262 to 663 vertices, of
-/// which 21 to 36 are corners: the rest lie on their faces, and any tolerance from 0.01 to 0.5 mm keeps
-/// the same corners.
+/// How far (m) a link's collision hull may be from MuJoCo's. Its hull is rebuilt from the fewest vertices
+/// within this distance ([`simplified_hull`]), because rapier's per-step bounding box of a moving hull and
+/// every support point of a contact query cost one pass over its vertices. MuJoCo's hulls of the arm's
+/// links have 262 to 663 vertices, of which 21 to 36 are corners (the fixed body's up to 979): the rest
+/// lie on their faces, and a tolerance of 0.01 mm gives the same replays as this one.
 pub const HULL_TOLERANCE: f32 = 0.1e-3;
 
 /// The `v x y z` lines of an OBJ file (faces are not needed for a convex hull).

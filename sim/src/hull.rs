@@ -1,8 +1,8 @@
 //! Convex hulls with fewer vertices, within a stated distance of the full hull.
 //!
-//! MuJoCo's hulls of the Fetch arm's moving links have 262 to 663 vertices each, most of them on the hulls'
-//! faces. rapier recomputes a moving convex collider's bounding box from every vertex at every step, which
-//! made that box the largest single cost of a simulated-arm step (docs/arm-physics.md, "Cost"). A hull of
+//! MuJoCo's hulls of the Fetch robot's links have up to 979 vertices each, most of them on the hulls'
+//! faces. rapier recomputes a moving convex collider's bounding box from every vertex at every step, and
+//! every contact query's support points scan them all (docs/arm-physics.md, "Cost"). A hull of
 //! a subset of the vertices, grown
 //! until every original vertex lies within `tolerance` of it, has far fewer. Because it is built from the
 //! original vertices it lies inside the full hull, and because the distance to a convex set is largest at
