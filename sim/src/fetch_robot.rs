@@ -541,7 +541,8 @@ fn regulariser(imp: f32, diag_approx: f32) -> f64 {
     ((1.0 - imp) / imp * diag_approx) as f64
 }
 
-/// A dense Cholesky factorisation `L Lᵀ` of a small symmetric positive definite matrix (row-major).
+/// A dense Cholesky factorisation `L Lᵀ` of a small symmetric positive definite matrix (row-major), of
+/// which it reads the lower triangle only.
 struct Cholesky {
     l: Vec<f64>,
     n: usize,
@@ -1282,22 +1283,25 @@ impl Robot {
         let d: Vec<f64> = rows.iter().map(|r| 1.0 / r.r).collect();
         let mul_m = |x: &[f64]| -> Vec<f64> { (0..nt).map(|r| dot(&mt[r * nt..(r + 1) * nt], x)).collect() };
         let is_active = |i: usize, e: f64| !rows[i].inequality || e < 0.0;
+        // Each row touches few DoFs (a block on the table only the block's six): the products below run
+        // over a row's nonzero entries, which gives the same sums as the dense ones.
+        let nonzero: Vec<Vec<(usize, f64)>> =
+            rows.iter().map(|r| r.j.iter().copied().enumerate().filter(|&(_, x)| x != 0.0).collect()).collect();
+        let row_dot = |i: usize, x: &[f64]| nonzero[i].iter().map(|&(k, jk)| jk * x[k]).sum::<f64>();
         let mut a = a0t.clone();
         for _ in 0..NEWTON_ITERATIONS {
-            let e: Vec<f64> = rows.iter().map(|r| dot(&r.j, &a) - r.aref).collect();
+            let e: Vec<f64> = (0..rows.len()).map(|i| row_dot(i, &a) - rows[i].aref).collect();
             let da: Vec<f64> = a.iter().zip(&a0t).map(|(x, y)| x - y).collect();
             let mut grad = mul_m(&da);
+            // Only the lower triangle: the Cholesky factorisation reads no other.
             let mut hess = mt.clone();
-            for (i, row) in rows.iter().enumerate() {
+            for (i, entries) in nonzero.iter().enumerate() {
                 if !is_active(i, e[i]) {
                     continue;
                 }
-                for (p, &jp) in row.j.iter().enumerate() {
-                    if jp == 0.0 {
-                        continue;
-                    }
+                for &(p, jp) in entries {
                     grad[p] += d[i] * e[i] * jp;
-                    for (q, &jq) in row.j.iter().enumerate() {
+                    for &(q, jq) in entries.iter().take_while(|&&(q, _)| q <= p) {
                         hess[p * nt + q] += d[i] * jp * jq;
                     }
                 }
@@ -1305,7 +1309,7 @@ impl Robot {
             let mut step: Vec<f64> = grad.iter().map(|g| -g).collect();
             Cholesky::new(hess, nt).expect("M + Jᵀ D J is positive definite").solve(&mut step);
             // Exact line search on the piecewise quadratic: 1-D Newton from alpha = 1.
-            let js: Vec<f64> = rows.iter().map(|r| dot(&r.j, &step)).collect();
+            let js: Vec<f64> = (0..rows.len()).map(|i| row_dot(i, &step)).collect();
             let ms = mul_m(&step);
             let (sms, das) = (dot(&step, &ms), dot(&da, &ms));
             let mut alpha = 1.0f64;
