@@ -4,7 +4,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
-use sim::{Env, FetchEnv, PhysicsModel, TaskKind};
+use sim::{Env, FetchEnv, Named, PhysicsModel, TaskKind};
 
 fn env_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("env_step");

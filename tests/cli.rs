@@ -169,7 +169,7 @@ fn eval_rejects_corrupt_run_folders() {
     fs::write(dir.join("config.json"), json.replace(r#""physics":"arm""#, r#""physics":"wheels""#)).unwrap();
     let message = failure(&["eval", "--run", dir.to_str().unwrap()]);
     assert!(message.starts_with(&format!("{}/config.json:1: bad config", dir.display())), "{message}");
-    assert!(message.contains("unknown physics model 'wheels' (expected arm or gripper)"), "{message}");
+    assert!(message.contains("unknown physics model 'wheels' (expected one of: arm, gripper)"), "{message}");
     fs::write(dir.join("config.json"), json).unwrap();
     assert_eq!(
         failure(&["eval", "--run", dir.to_str().unwrap()]),
@@ -257,5 +257,5 @@ fn contacts_with_the_weld_need_the_arm() {
     );
     assert!(!out.exists(), "no run folder for rejected flags");
     let message = usage_error(&["crosscheck", "--contacts", "glue"]);
-    assert!(message.contains("unknown contact solve 'glue' (expected rapier or with-weld)"), "{message}");
+    assert!(message.contains("unknown contact solve 'glue' (expected one of: rapier, with-weld)"), "{message}");
 }

@@ -3,7 +3,7 @@
 
 use agent::check::expert::{PickPlaceExpert, PushExpert, grasp_start, run_episode};
 use sim::fetch::{OBS_GRIPPER_POS, OBS_OBJECT_POS};
-use sim::{ContactSolve, Env, FetchEnv, FetchPhysics, FetchTask, TaskKind};
+use sim::{ContactSolve, Env, FetchEnv, FetchPhysics, FetchTask, Named, TaskKind};
 
 /// The three physics the experts run on: the arm (its contacts solved with the weld, the default), the
 /// arm with rapier's contacts, and the single-body model.

@@ -11,7 +11,7 @@ use crate::io::run_dir::{Progress, RunDir, read_config};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
-use sim::{Env, FetchEnv, HalfCheetahEnv, TaskKind};
+use sim::{Env, FetchEnv, HalfCheetahEnv, Named, TaskKind};
 use std::ffi::OsString;
 use std::path::PathBuf;
 use std::time::Instant;

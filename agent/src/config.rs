@@ -3,7 +3,7 @@
 
 use crate::learn::td3::Td3Config;
 use serde::{Deserialize, Serialize};
-use sim::TaskKind;
+use sim::{Named, TaskKind};
 
 /// What `agent` trains on: the four Fetch tasks and the half-cheetah. Written to `config.json` by its
 /// command-line name (`pick-place`, `half-cheetah`, ...).
@@ -25,14 +25,6 @@ pub enum Task {
 impl Task {
     /// Every task, in the order the command line lists them.
     pub const ALL: [Task; 5] = [Task::Reach, Task::Push, Task::PickPlace, Task::Slide, Task::HalfCheetah];
-
-    /// The command-line name, also the subcommand that trains it.
-    pub fn name(self) -> &'static str {
-        match self.fetch() {
-            Some(kind) => kind.name(),
-            None => "half-cheetah",
-        }
-    }
 
     /// The Fetch task, or `None` for the half-cheetah.
     pub fn fetch(self) -> Option<TaskKind> {
@@ -57,13 +49,23 @@ impl std::fmt::Display for Task {
     }
 }
 
+impl sim::Named for Task {
+    const WHAT: &'static str = "task";
+    const VALUES: &'static [Self] = &Task::ALL;
+
+    /// The command-line name, also the subcommand that trains it.
+    fn name(self) -> &'static str {
+        match self.fetch() {
+            Some(kind) => kind.name(),
+            None => "half-cheetah",
+        }
+    }
+}
+
 impl std::str::FromStr for Task {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        Task::ALL.into_iter().find(|t| t.name() == s).ok_or_else(|| {
-            let names: Vec<_> = Task::ALL.iter().map(|t| t.name()).collect();
-            format!("unknown task '{s}' (expected one of: {})", names.join(", "))
-        })
+        Self::from_name(s)
     }
 }
 
@@ -197,33 +199,16 @@ pub(crate) fn physics_from_flags(
         .map_err(|_| format!("--contacts {} applies to --physics arm", contacts.name()))
 }
 
-/// A setting that `config.json` stores by its command-line name.
-trait ByName: std::str::FromStr<Err = String> {
-    fn name(&self) -> &'static str;
-}
-
-impl ByName for sim::PhysicsModel {
-    fn name(&self) -> &'static str {
-        sim::PhysicsModel::name(*self)
-    }
-}
-
-impl ByName for sim::ContactSolve {
-    fn name(&self) -> &'static str {
-        sim::ContactSolve::name(*self)
-    }
-}
-
-/// Serde for [`ByName`] settings.
+/// Serde for [`sim::Named`] settings: `config.json` stores them by their command-line names.
 mod by_name {
     use serde::{Deserialize, Deserializer, Serializer, de::Error};
 
-    pub fn serialize<T: super::ByName, S: Serializer>(value: &T, serializer: S) -> Result<S::Ok, S::Error> {
+    pub fn serialize<T: sim::Named, S: Serializer>(value: &T, serializer: S) -> Result<S::Ok, S::Error> {
         serializer.serialize_str(value.name())
     }
 
-    pub fn deserialize<'de, T: super::ByName, D: Deserializer<'de>>(deserializer: D) -> Result<T, D::Error> {
-        String::deserialize(deserializer)?.parse().map_err(D::Error::custom)
+    pub fn deserialize<'de, T: sim::Named, D: Deserializer<'de>>(deserializer: D) -> Result<T, D::Error> {
+        T::from_name(&String::deserialize(deserializer)?).map_err(D::Error::custom)
     }
 }
 

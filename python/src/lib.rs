@@ -17,8 +17,8 @@ use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use rayon::prelude::*;
 use sim::{
-    ContactSolve, Env, FetchEnv, FetchPhysics, FetchTask, GoalEnv, GoalObservation, HalfCheetahEnv, PhysicsModel,
-    TaskKind,
+    ContactSolve, Env, FetchEnv, FetchPhysics, FetchTask, GoalEnv, GoalObservation, HalfCheetahEnv, Named,
+    PhysicsModel, TaskKind,
 };
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::PathBuf;

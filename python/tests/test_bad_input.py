@@ -133,7 +133,7 @@ def test_policy_bad_input(tmp_path, reach_run):
 
 
 def test_unknown_physics():
-    with pytest.raises(ValueError, match="physics: unknown physics model 'wheels' \\(expected arm or gripper\\)"):
+    with pytest.raises(ValueError, match="physics: unknown physics model 'wheels' \\(expected one of: arm, gripper\\)"):
         gym.make("fetch_rapier/FetchPush-v4", physics="wheels")
     with pytest.raises(ValueError, match="physics: unknown physics model"):
         gym.make_vec("fetch_rapier/FetchReach-v4", num_envs=2, physics="Arm")
@@ -146,7 +146,7 @@ def test_unknown_physics():
 
 
 def test_unknown_or_misplaced_contacts():
-    with pytest.raises(ValueError, match="contacts: unknown contact solve 'glue' \\(expected rapier or with-weld\\)"):
+    with pytest.raises(ValueError, match="contacts: unknown contact solve 'glue' \\(expected one of: rapier, with-weld\\)"):
         gym.make("fetch_rapier/FetchPush-v4", contacts="glue")
     with pytest.raises(ValueError, match="contacts with-weld apply to the arm physics only, not gripper"):
         gym.make("fetch_rapier/FetchPush-v4", physics="gripper", contacts="with-weld")

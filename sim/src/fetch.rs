@@ -41,6 +41,7 @@ use crate::SimError;
 use crate::env::{Env, GoalEnv, GoalObservation, Info, Step};
 use crate::fetch_robot::{ContactSolve, JointState, Robot, RobotModel, RobotOptions, SoftConstraint};
 use crate::model::{self, FINGER_ARMATURE, GripperModel, PlacedShape, RigidModel, Shape};
+use crate::named::Named;
 use crate::rotations::{mat2euler, quat_to_mat};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
@@ -96,16 +97,6 @@ impl TaskKind {
     /// All tasks, in the order the CLI lists them.
     pub const ALL: [TaskKind; 4] = [TaskKind::Reach, TaskKind::Push, TaskKind::PickAndPlace, TaskKind::Slide];
 
-    /// The name used on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            TaskKind::Reach => "reach",
-            TaskKind::Push => "push",
-            TaskKind::PickAndPlace => "pick-place",
-            TaskKind::Slide => "slide",
-        }
-    }
-
     /// The Gymnasium id of the MuJoCo task this one reproduces.
     pub fn gym_id(self) -> &'static str {
         match self {
@@ -117,13 +108,24 @@ impl TaskKind {
     }
 }
 
+impl Named for TaskKind {
+    const WHAT: &'static str = "Fetch task";
+    const VALUES: &'static [Self] = &TaskKind::ALL;
+
+    fn name(self) -> &'static str {
+        match self {
+            TaskKind::Reach => "reach",
+            TaskKind::Push => "push",
+            TaskKind::PickAndPlace => "pick-place",
+            TaskKind::Slide => "slide",
+        }
+    }
+}
+
 impl FromStr for TaskKind {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        TaskKind::ALL.into_iter().find(|k| k.name() == s).ok_or_else(|| {
-            let names: Vec<_> = TaskKind::ALL.iter().map(|k| k.name()).collect();
-            format!("unknown Fetch task '{s}' (expected one of: {})", names.join(", "))
-        })
+        Self::from_name(s)
     }
 }
 
@@ -285,9 +287,11 @@ pub enum PhysicsModel {
     Gripper,
 }
 
-impl PhysicsModel {
-    /// The name used on the command line.
-    pub fn name(self) -> &'static str {
+impl Named for PhysicsModel {
+    const WHAT: &'static str = "physics model";
+    const VALUES: &'static [Self] = &[PhysicsModel::Arm, PhysicsModel::Gripper];
+
+    fn name(self) -> &'static str {
         match self {
             PhysicsModel::Arm => "arm",
             PhysicsModel::Gripper => "gripper",
@@ -298,11 +302,7 @@ impl PhysicsModel {
 impl FromStr for PhysicsModel {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "arm" => Ok(PhysicsModel::Arm),
-            "gripper" => Ok(PhysicsModel::Gripper),
-            _ => Err(format!("unknown physics model '{s}' (expected arm or gripper)")),
-        }
+        Self::from_name(s)
     }
 }
 

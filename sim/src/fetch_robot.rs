@@ -38,6 +38,7 @@ use crate::SimError;
 use crate::arm::pose_of;
 use crate::hull::simplified_hull;
 use crate::model::parse_urdf;
+use crate::named::Named;
 use rapier3d::parry::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
 use rapier3d::prelude::*;
 use urdf_rs::{Geometry, JointType};
@@ -492,9 +493,11 @@ pub enum ContactSolve {
     WithWeld,
 }
 
-impl ContactSolve {
-    /// The name used on the command line.
-    pub fn name(self) -> &'static str {
+impl Named for ContactSolve {
+    const WHAT: &'static str = "contact solve";
+    const VALUES: &'static [Self] = &[ContactSolve::Rapier, ContactSolve::WithWeld];
+
+    fn name(self) -> &'static str {
         match self {
             ContactSolve::Rapier => "rapier",
             ContactSolve::WithWeld => "with-weld",
@@ -505,11 +508,7 @@ impl ContactSolve {
 impl std::str::FromStr for ContactSolve {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "rapier" => Ok(ContactSolve::Rapier),
-            "with-weld" => Ok(ContactSolve::WithWeld),
-            _ => Err(format!("unknown contact solve '{s}' (expected rapier or with-weld)")),
-        }
+        Self::from_name(s)
     }
 }
 

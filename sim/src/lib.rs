@@ -17,6 +17,7 @@ pub mod fetch;
 pub mod fetch_robot;
 pub mod hull;
 pub mod model;
+pub mod named;
 pub mod rotations;
 
 pub use cheetah::{CheetahConfig, HalfCheetahEnv};
@@ -24,3 +25,4 @@ pub use env::{Env, GoalEnv, GoalObservation, Info, Step};
 pub use error::SimError;
 pub use fetch::{FetchEnv, FetchPhysics, FetchTask, PhysicsModel, TaskKind};
 pub use fetch_robot::ContactSolve;
+pub use named::Named;

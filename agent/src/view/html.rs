@@ -9,7 +9,7 @@
 use crate::error::{Error, Result};
 use crate::io::csv::{Table, write_atomic};
 use serde::Serialize;
-use sim::TaskKind;
+use sim::{Named, TaskKind};
 use std::path::Path;
 
 /// The page, with `/*REPLAY_DATA*/null` where the data goes.
