@@ -386,8 +386,9 @@ pub struct FetchPhysics {
     /// contacts are MuJoCo's.
     pub contacts: ContactSolve,
     /// rapier's continuous collision detection, which stops a body that would pass a fixed collider
-    /// within one step at the first impact. MuJoCo has none; the arm's 4 ms steps move no part far
-    /// enough for it to matter, and its bounding boxes of every fast hull were a sixth of a step's cost.
+    /// within one step at the first impact. MuJoCo has none, no replay of the arm changes without it,
+    /// and it recomputes every fast hull's bounding box each step (`docs/arm-physics.md`, "No
+    /// continuous collision").
     pub continuous_collision: bool,
 }
 
