@@ -858,6 +858,7 @@ impl FetchEnv {
             let physics = &self.physics;
             robot.apply_constraints(&mut scene.world, &physics.weld, &physics.joint_limits, h, scene.object);
             scene.world.step();
+            robot.integrate_positions(&mut scene.world, h);
         }
     }
 
@@ -972,7 +973,10 @@ fn build_scene(
     if physics.model == PhysicsModel::Arm {
         // A kinematic body at rest, so that rapier gives its contacts the moving bodies' softness
         // (`robot_contact_hz`). It is not raised by `table_sink`: the stiff contact barely sinks.
-        let robot_table = world.bodies.insert(RigidBodyBuilder::kinematic_velocity_based().translation(table_at(0.0)));
+        // Solved with the weld, the softness is MuJoCo's and the robot's links are kinematic bodies,
+        // which meet fixed ones only.
+        let body = if coupled { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::kinematic_velocity_based() };
+        let robot_table = world.bodies.insert(body.translation(table_at(0.0)));
         let robot_only = InteractionGroups::new(SCENE_GROUP, ROBOT_GROUP | FINGERS_GROUP, InteractionTestMode::And);
         world.colliders.insert_with_parent(
             table_collider().collision_groups(robot_only),

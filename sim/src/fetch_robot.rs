@@ -23,16 +23,19 @@
 //! (the weld's always; a limit's while it pushes). [`Robot::apply_constraints`] does exactly that each
 //! step, with `M` (armature included), gravity, the bias forces and the damping from the multibody, the
 //! weld's rotation rows as MuJoCo's (the imaginary part of `conj(q_mocap) q_gripper`, Jacobian
-//! `0.5 conj(q_mocap) ω q_gripper`), and applies it as the velocity change `h M⁻¹ Jᵀ f`; rapier's step
-//! then integrates through `M + h D` as MuJoCo's Euler integrator does. Nothing in the weld is fitted.
+//! `0.5 conj(q_mocap) ω q_gripper`). Nothing in the weld is fitted.
 //!
-//! **The contacts.** By default ([`ContactSolve::WithWeld`]) they join the same problem, as MuJoCo's:
-//! computed afresh at the current poses, each a friction pyramid with MuJoCo's softness, margin and
-//! regulariser, the object's six DoFs beside the arm's, solved in MuJoCo's primal form by Newton's
-//! method, and rapier's solver computes no contact impulse. With [`ContactSolve::Rapier`] rapier solves
-//! them after the weld; during that solve a velocity motor per weld row holds the gripper to MuJoCo's
-//! end-of-step velocity with the share `A / (A + R)` of any push that MuJoCo's coupled solve gives the
-//! weld.
+//! **The contacts and the step.** By default ([`ContactSolve::WithWeld`]) the contacts join the same
+//! problem, as MuJoCo's: computed afresh at the current poses, each a friction pyramid with MuJoCo's
+//! softness, margin and regulariser, the object's six DoFs beside the arm's, solved in MuJoCo's primal
+//! form by Newton's method. The arm then takes MuJoCo's Euler step, `v⁺ = v + h (M + h D)⁻¹ (F + Jᵀ f)`
+//! and `q⁺ = q + h v⁺`, here ([`Robot::integrate_positions`]): its multibody is kept apart from rapier's
+//! world (`ArmChain`), whose kinematic copies of the links carry the colliders, and rapier steps the
+//! object alone, computing no contact impulse. With [`ContactSolve::Rapier`] the multibody is in the
+//! world: the weld's force is applied as the velocity change `h M⁻¹ Jᵀ f`, rapier integrates the arm
+//! (through `M + h D`) and solves the contacts after the weld; during that solve a velocity motor per weld
+//! row holds the gripper to MuJoCo's end-of-step velocity with the share `A / (A + R)` of any push that
+//! MuJoCo's coupled solve gives the weld.
 
 use crate::SimError;
 use crate::arm::pose_of;
@@ -41,6 +44,7 @@ use crate::model::parse_urdf;
 use crate::named::Named;
 use rapier3d::parry::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
 use rapier3d::prelude::*;
+use rapier3d::utils::AngularInertiaOps;
 use urdf_rs::{Geometry, JointType};
 
 /// The arm joints, shoulder to wrist, in MuJoCo's order (the `q_0..q_6` of traces).
@@ -371,6 +375,11 @@ pub struct Robot {
     finger_limits: Option<[f32; 2]>,
     /// The fingers' position actuators: targets and gain.
     finger_drive: Option<([f32; 2], f32)>,
+    /// The DoFs held still: the fingers, held shut (`block_gripper`) when the arm is integrated here.
+    held_dofs: Vec<usize>,
+    /// The arm's multibody when the robot integrates it ([`ContactSolve::WithWeld`]); with
+    /// [`ContactSolve::Rapier`] it is in the world, and rapier integrates it.
+    chain: Option<ArmChain>,
     grip_site: Vector,
 }
 
@@ -548,14 +557,21 @@ struct Cholesky {
 }
 
 impl Cholesky {
-    fn new(mut a: Vec<f64>, n: usize) -> Option<Cholesky> {
+    fn new(a: Vec<f64>, n: usize) -> Option<Cholesky> {
+        let mut c = Cholesky { l: a, n };
+        c.factor().then_some(c)
+    }
+
+    /// Factors `l` (a symmetric matrix, of which only the lower triangle is read) in place.
+    fn factor(&mut self) -> bool {
+        let (a, n) = (&mut self.l, self.n);
         for j in 0..n {
             let mut d = a[j * n + j];
             for k in 0..j {
                 d -= a[j * n + k] * a[j * n + k];
             }
             if !(d > 0.0) {
-                return None;
+                return false;
             }
             let d = d.sqrt();
             a[j * n + j] = d;
@@ -567,7 +583,7 @@ impl Cholesky {
                 a[i * n + j] = s / d;
             }
         }
-        Some(Cholesky { l: a, n })
+        true
     }
 
     fn solve(&self, b: &mut [f64]) {
@@ -587,6 +603,36 @@ impl Cholesky {
             b[i] = s / l[i * n + i];
         }
     }
+}
+
+/// The arm's multibody apart from the world, when the robot integrates it ([`ContactSolve::WithWeld`]):
+/// rapier's solver steps every multibody in its world, and a multibody's links must be dynamic bodies
+/// there. Here rapier's multibody gives the joints, the forward kinematics and the Jacobians, and the
+/// world holds each moving link as a kinematic body at the link's pose, with its colliders.
+#[derive(Debug, Clone)]
+struct ArmChain {
+    /// The multibody's bodies: the robot's links, with their mass properties and no colliders.
+    bodies: RigidBodySet,
+    /// The multibody (one).
+    joints: MultibodyJointSet,
+    /// (multibody link id, the world's kinematic body) of each moving link.
+    proxies: Vec<(usize, RigidBodyHandle)>,
+}
+
+impl ArmChain {
+    /// Puts the world's kinematic links (`proxies`) at the multibody's link poses.
+    fn move_proxies(proxies: &[(usize, RigidBodyHandle)], mb: &Multibody, world_bodies: &mut RigidBodySet) {
+        for &(link_id, body) in proxies {
+            let pose = *mb.link(link_id).expect("link exists").local_to_world();
+            world_bodies[body].set_position(pose, false);
+        }
+    }
+}
+
+/// A body's world-frame inertia about its centre of mass, as rapier computes it for a dynamic body
+/// (a kinematic one keeps none of its own).
+fn world_inertia(rb: &RigidBody) -> AngularInertia {
+    rb.mass_properties().local_mprops.world_inv_inertia(&rb.position().rotation).inverse()
 }
 
 /// Options for [`Robot::insert`].
@@ -616,7 +662,26 @@ impl Robot {
         let finger_groups = InteractionGroups::new(FINGERS, ARM | SCENE | BODY, InteractionTestMode::And);
         let body_groups = InteractionGroups::new(BODY, ARM | FINGERS | SCENE, InteractionTestMode::And);
         let finger_links = [model.dof_links[7], model.dof_links[8]];
+        // Solved with the weld, the arm is integrated here ([`Robot::integrate_positions`]): its
+        // multibody is an `ArmChain` of its own and the world's links are kinematic bodies that carry
+        // the colliders, which must still meet the table and the robot's fixed body.
+        let own_integration = options.contacts == ContactSolve::WithWeld;
+        // MuJoCo's tasks with `block_gripper` put the fingers back at 0 every step.
+        let hold_fingers = own_integration && options.block_gripper;
+        let mut chain = own_integration.then(|| ArmChain {
+            bodies: RigidBodySet::new(),
+            joints: MultibodyJointSet::new(),
+            proxies: Vec::new(),
+        });
+        let link_collisions = if own_integration {
+            ActiveCollisionTypes::default()
+                | ActiveCollisionTypes::KINEMATIC_FIXED
+                | ActiveCollisionTypes::KINEMATIC_KINEMATIC
+        } else {
+            ActiveCollisionTypes::default()
+        };
         let mut handles: Vec<Option<RigidBodyHandle>> = vec![None; model.links.len()];
+        let mut mb_handles: Vec<Option<RigidBodyHandle>> = vec![None; model.links.len()];
         let mut root_joint = None;
         // (model link index, body, parent body) of each moving link, for `dyn_links`.
         let mut moving = Vec::new();
@@ -626,12 +691,26 @@ impl Robot {
                 continue; // A site such as `grip`.
             }
             let moves = model.moves(i);
-            let builder = if moves {
-                RigidBodyBuilder::dynamic().additional_mass_properties(l.mass).can_sleep(false)
-            } else {
+            let builder = if !moves {
                 RigidBodyBuilder::fixed()
+            } else if own_integration {
+                RigidBodyBuilder::kinematic_position_based().additional_mass_properties(l.mass)
+            } else {
+                RigidBodyBuilder::dynamic().additional_mass_properties(l.mass).can_sleep(false)
             };
             let handle = world.bodies.insert(builder.pose(poses[i]));
+            // The body the multibody holds: the world's, or its copy in the chain.
+            let mb_handle = match &mut chain {
+                Some(c) => {
+                    let body = if moves {
+                        RigidBodyBuilder::dynamic().additional_mass_properties(l.mass)
+                    } else {
+                        RigidBodyBuilder::fixed()
+                    };
+                    c.bodies.insert(body.pose(poses[i]))
+                }
+                None => handle,
+            };
             for (shape, offset) in &l.shapes {
                 world.colliders.insert_with_parent(
                     ColliderBuilder::new(shape.clone())
@@ -639,6 +718,7 @@ impl Robot {
                         .density(0.0)
                         .friction(options.friction)
                         .friction_combine_rule(CoefficientCombineRule::Max)
+                        .active_collision_types(if moves { link_collisions } else { ActiveCollisionTypes::default() })
                         .collision_groups(if finger_links.contains(&i) {
                             finger_groups
                         } else if moves {
@@ -650,14 +730,22 @@ impl Robot {
                     &mut world.bodies,
                 );
             }
+            // rapier sums a body's mass properties at its first step; the dynamics here read them before.
+            world.bodies[handle].recompute_mass_properties_from_colliders(&world.colliders);
+            if let Some(c) = &mut chain {
+                c.bodies[mb_handle].recompute_mass_properties_from_colliders(&ColliderSet::new());
+            }
             handles[i] = Some(handle);
+            mb_handles[i] = Some(mb_handle);
             if !l.shapes.is_empty() {
                 let invweight = MUJOCO_BODY_INVWEIGHT0.iter().find(|(n, _)| *n == l.name).map_or([0.0; 2], |(_, w)| *w);
                 let geom = if finger_links.contains(&i) { FINGER_GEOM } else { ROBOT_GEOM };
                 contact_bodies.push((i, handle, invweight, geom));
             }
             if moves {
-                let parent = handles[l.parent.expect("moving links have parents")].expect("parents come first");
+                let parent_index = l.parent.expect("moving links have parents");
+                let parent = handles[parent_index].expect("parents come first");
+                let mb_parent = mb_handles[parent_index].expect("parents come first");
                 moving.push((i, handle, parent));
                 let frame1 = l.origin;
                 let joint: GenericJoint = match l.joint_type {
@@ -682,7 +770,17 @@ impl Robot {
                     }
                     _ => FixedJointBuilder::new().local_frame1(frame1).contacts_enabled(false).build().into(),
                 };
-                let inserted = world.multibody_joints.insert(parent, handle, joint, true).expect("the robot is a tree");
+                if own_integration {
+                    // The links meet each other, as a multibody's do, but not their parents: a joint
+                    // with contacts off between the two kinematic bodies says so to rapier (the
+                    // multibody moves them; the joint is disabled).
+                    let mut parent_filter = GenericJoint::default();
+                    parent_filter.set_contacts_enabled(false);
+                    parent_filter.set_enabled(false);
+                    world.impulse_joints.insert(parent, handle, parent_filter, false);
+                }
+                let joints = chain.as_mut().map_or(&mut world.multibody_joints, |c| &mut c.joints);
+                let inserted = joints.insert(mb_parent, mb_handle, joint, true).expect("the robot is a tree");
                 if i == model.dof_links[0] {
                     root_joint = Some(inserted);
                 }
@@ -691,13 +789,30 @@ impl Robot {
         let root_joint = root_joint.expect("the arm has a first joint");
         let gripper = handles[model.gripper].expect("gripper_link is a body");
         let fingers = [7, 8].map(|k| handles[model.dof_links[k]].expect("fingers are bodies"));
-        let dof_link_ids = model.dof_links.map(|i| {
-            let body = handles[i].expect("joint links are bodies");
-            world.multibody_joints.rigid_body_link(body).expect("moving links are multibody links").id
-        });
+        let (mb_bodies, mb_joints) = match &mut chain {
+            Some(c) => (&mut c.bodies, &mut c.joints),
+            None => (&mut world.bodies, &mut world.multibody_joints),
+        };
+        // The multibody link id of model link `i`.
+        let link_of = |joints: &MultibodyJointSet, i: usize| {
+            let body = mb_handles[i].expect("moving links are bodies");
+            joints.rigid_body_link(body).expect("moving links are multibody links").id
+        };
+        let dof_link_ids = model.dof_links.map(|i| link_of(mb_joints, i));
+        let link_ids: Vec<usize> = moving.iter().map(|&(i, _, _)| link_of(mb_joints, i)).collect();
+        let gripper_link_id = link_of(mb_joints, model.gripper);
+        let contact_bodies: Vec<ContactBody> = contact_bodies
+            .into_iter()
+            .map(|(i, body, invweight, geom)| ContactBody {
+                body,
+                link_id: model.moves(i).then(|| link_of(mb_joints, i)),
+                invweight,
+                geom,
+            })
+            .collect();
 
-        let (mb, _) = world.multibody_joints.get_mut(root_joint).expect("root joint exists");
-        mb.forward_kinematics(&world.bodies, true);
+        let (mb, _) = mb_joints.get_mut(root_joint).expect("root joint exists");
+        mb.forward_kinematics(mb_bodies, true);
         debug_assert_eq!(mb.ndofs(), 9, "7 arm joints and 2 fingers");
         let mut q = vec![0.0; mb.ndofs()];
         for (k, &link_id) in dof_link_ids.iter().enumerate() {
@@ -707,22 +822,24 @@ impl Robot {
             let armature = JOINT_ARMATURE.iter().find(|(n, _)| n == name).map_or(0.0, |(_, a)| *a);
             mb.damping_mut()[dof] = l.damping;
             mb.armature_mut()[dof] = armature;
-            q[dof] = state.q[k];
+            q[dof] = if hold_fingers && k >= 7 { 0.0 } else { state.q[k] };
         }
         // The bodies were placed at `state.q`; the joint coordinates start at zero, so move them there.
         mb.apply_displacements(&q);
         for (k, &link_id) in dof_link_ids.iter().enumerate() {
             let dof = mb.link(link_id).expect("link exists").assembly_id();
-            mb.generalized_velocity_mut()[dof] = state.qd[k];
+            mb.generalized_velocity_mut()[dof] = if hold_fingers && k >= 7 { 0.0 } else { state.qd[k] };
         }
-        mb.forward_kinematics(&world.bodies, false);
-        mb.update_rigid_bodies(&mut world.bodies, true);
+        mb.forward_kinematics(mb_bodies, false);
+        mb.update_rigid_bodies(mb_bodies, true);
+        if let Some(c) = &mut chain {
+            c.proxies = moving.iter().zip(&link_ids).map(|(&(_, body, _), &id)| (id, body)).collect();
+            let mb = c.joints.get(root_joint).expect("root joint exists").0;
+            ArmChain::move_proxies(&c.proxies, mb, &mut world.bodies);
+        }
+        let mb =
+            chain.as_ref().map_or(&world.multibody_joints, |c| &c.joints).get(root_joint).expect("root joint exists").0;
 
-        let link_ids: Vec<usize> = moving
-            .iter()
-            .map(|&(_, body, _)| world.multibody_joints.rigid_body_link(body).expect("moving links are links").id)
-            .collect();
-        let mb = world.multibody_joints.get(root_joint).expect("root joint exists").0;
         let dyn_links: Vec<DynLink> = moving
             .iter()
             .zip(&link_ids)
@@ -746,16 +863,11 @@ impl Robot {
                 }
             })
             .collect();
-        let gripper_link_id = world.multibody_joints.rigid_body_link(gripper).expect("gripper is a link").id;
-        let contact_bodies = contact_bodies
-            .into_iter()
-            .map(|(i, body, invweight, geom)| ContactBody {
-                body,
-                link_id: model.moves(i).then(|| world.multibody_joints.rigid_body_link(body).expect("a link").id),
-                invweight,
-                geom,
-            })
-            .collect();
+        let held_dofs: Vec<usize> = if hold_fingers {
+            dof_link_ids[7..].iter().map(|&id| mb.link(id).expect("finger link exists").assembly_id()).collect()
+        } else {
+            Vec::new()
+        };
         let mocap = *world.bodies[gripper].position();
         // The weld's hold on the contacts: a 6-DoF joint from a fixed anchor (frame: the mocap pose) to
         // gripper_link, every axis a velocity motor toward the velocity MuJoCo's solve gives the step
@@ -782,6 +894,8 @@ impl Robot {
             finger_limits: (!options.block_gripper)
                 .then(|| model.links[model.dof_links[7]].limits.unwrap_or([0.0, 0.05])),
             finger_drive: None,
+            held_dofs,
+            chain,
             root_joint,
             dof_link_ids,
             gripper,
@@ -790,8 +904,14 @@ impl Robot {
         }
     }
 
-    fn multibody<'a>(&self, world: &'a PhysicsWorld) -> &'a Multibody {
-        world.multibody_joints.get(self.root_joint).expect("root joint exists").0
+    fn multibody<'a>(&'a self, world: &'a PhysicsWorld) -> &'a Multibody {
+        let joints = self.chain.as_ref().map_or(&world.multibody_joints, |c| &c.joints);
+        joints.get(self.root_joint).expect("root joint exists").0
+    }
+
+    fn multibody_mut<'a>(&'a mut self, world: &'a mut PhysicsWorld) -> &'a mut Multibody {
+        let joints = self.chain.as_mut().map_or(&mut world.multibody_joints, |c| &mut c.joints);
+        joints.get_mut(self.root_joint).expect("root joint exists").0
     }
 
     /// The joint positions and velocities.
@@ -821,7 +941,15 @@ impl Robot {
     pub fn grip_site(&self, world: &PhysicsWorld) -> (Vector, Vector) {
         let body = &world.bodies[self.gripper];
         let p = body.position() * self.grip_site;
-        (p, body.velocity_at_point(p))
+        // From the joint velocities: rapier keeps no velocity on a kinematic link.
+        let mb = self.multibody(world);
+        let (jac, v) = (mb.body_jacobian(self.gripper_link_id), mb.generalized_velocity());
+        let (mut lin, mut ang) = (Vector::ZERO, Vector::ZERO);
+        for c in 0..mb.ndofs() {
+            lin += Vector::new(jac[(0, c)], jac[(1, c)], jac[(2, c)]) * v[c];
+            ang += Vector::new(jac[(3, c)], jac[(4, c)], jac[(5, c)]) * v[c];
+        }
+        (p, lin + ang.cross(p - body.center_of_mass()))
     }
 
     /// MuJoCo's `mocap_set_action`: the mocap moves to the gripper link's position plus `displacement`,
@@ -842,10 +970,12 @@ impl Robot {
     /// step then adds gravity, Coriolis forces and the joint damping through `M + h D`, as MuJoCo's Euler
     /// integrator does, and the contacts.
     ///
-    /// It reads the multibody's link poses and Jacobians as they are: rapier's step leaves them current
-    /// (its integration ends in `forward_kinematics`), as does [`Robot::insert`], so they are not recomputed.
+    /// Solved with the weld, it sets the arm's end-of-step joint velocities, which
+    /// [`Robot::integrate_positions`] moves it by after rapier's step. It reads the multibody's link
+    /// poses and Jacobians as they are: every step ends in `forward_kinematics` (rapier's integration, or
+    /// [`Robot::integrate_positions`]), as does [`Robot::insert`], so they are not recomputed.
     pub fn apply_constraints(
-        &self,
+        &mut self,
         world: &mut PhysicsWorld,
         weld: &SoftConstraint,
         limits: &SoftConstraint,
@@ -853,7 +983,7 @@ impl Robot {
         object: Option<RigidBodyHandle>,
     ) {
         let gravity = world.gravity;
-        let mb = world.multibody_joints.get(self.root_joint).expect("root joint exists").0;
+        let mb = self.multibody(world);
         let bodies = &world.bodies;
         let n = mb.ndofs();
         let v: Vec<f64> = mb.generalized_velocity().iter().map(|&x| x as f64).collect();
@@ -894,7 +1024,7 @@ impl Robot {
             a += alpha.cross(r2) + w.cross(w.cross(r2));
             kin.push((w, a, alpha));
             let mass = rb.mass();
-            let inertia = rb.mass_properties().effective_angular_inertia();
+            let inertia = world_inertia(rb);
             let wrench_lin = gravity * mass - a * mass;
             let wrench_ang = -(inertia * alpha + w.cross(inertia * w));
             let wrench = [wrench_lin.x, wrench_lin.y, wrench_lin.z, wrench_ang.x, wrench_ang.y, wrench_ang.z];
@@ -925,6 +1055,17 @@ impl Robot {
         }
         for (f, a) in force.iter_mut().zip(&actuator) {
             *f += a;
+        }
+        // A held DoF leaves the problem: its row and column of M are the identity's and no force or
+        // constraint moves it, so its acceleration is zero and the rest is the arm with it locked.
+        for &d in &self.held_dofs {
+            for c in 0..n {
+                m[d * n + c] = 0.0;
+                m[c * n + d] = 0.0;
+            }
+            m[d * n + d] = 1.0;
+            force[d] = 0.0;
+            actuator[d] = 0.0;
         }
         let chol = Cholesky::new(m.clone(), n).expect("the joint-space inertia is positive definite");
         let mut a0 = force.clone();
@@ -989,12 +1130,22 @@ impl Robot {
 
         if self.contacts == ContactSolve::WithWeld {
             let (dv, dv_object) = self.coupled_solve(world, mb, rows, &m, &a0, &v, h, object);
-            let mut mact = actuator;
-            chol.solve(&mut mact);
-            let (mb, _) = world.multibody_joints.get_mut(self.root_joint).expect("root joint exists");
-            let mut vel = mb.generalized_velocity_mut();
+            // MuJoCo's Euler step, implicit in the joint damping: `v + h (M + h D)⁻¹ (F + Jᵀ f)`, with
+            // `F` the smooth force above (actuators included) and `Jᵀ f = M dv`.
+            let mut total = force;
+            for (r, t) in total.iter_mut().enumerate() {
+                *t += (0..n).map(|c| m[r * n + c] * dv[c]).sum::<f64>();
+            }
+            let mut mh = m;
+            for i in 0..n {
+                if !self.held_dofs.contains(&i) {
+                    mh[i * n + i] += h as f64 * mb.damping()[i] as f64;
+                }
+            }
+            Cholesky::new(mh, n).expect("M + h D is positive definite").solve(&mut total);
+            let mut vel = self.multibody_mut(world).generalized_velocity_mut();
             for c in 0..n {
-                vel[c] += ((dv[c] + mact[c]) * h as f64) as f32;
+                vel[c] = (v[c] + h as f64 * total[c]) as f32;
             }
             if let Some(o) = object {
                 let rb = &mut world.bodies[o];
@@ -1080,8 +1231,7 @@ impl Robot {
         let inv = self.mocap.rotation.inverse();
         let (lin, ang) = (inv * lin, inv * ang);
         let targets = [lin.x, lin.y, lin.z, ang.x, ang.y, ang.z];
-        let (mb, _) = world.multibody_joints.get_mut(self.root_joint).expect("root joint exists");
-        let mut vel = mb.generalized_velocity_mut();
+        let mut vel = self.multibody_mut(world).generalized_velocity_mut();
         for c in 0..n {
             let dv: f64 = ((0..nr).map(|i| x[i][c] * f[i]).sum::<f64>() + mact[c]) * h as f64;
             vel[c] += dv as f32;
@@ -1093,6 +1243,25 @@ impl Robot {
             let damping = (share / (h as f64 * (1.0 - share))) as f32;
             joint.set_motor(axis, 0.0, targets[k], 0.0, damping);
         }
+    }
+
+    /// Moves the arm by `h` seconds at the joint velocities [`Robot::apply_constraints`] left, after
+    /// rapier's step, when the contacts are solved with the weld: rapier then steps only the object
+    /// (the arm's links are kinematic bodies), and the arm's semi-implicit Euler step ends here, as
+    /// MuJoCo's (`q + h v⁺`), with the links' poses and Jacobians brought up to date for the next step.
+    /// With [`ContactSolve::Rapier`] rapier integrates the arm itself and this does nothing.
+    pub fn integrate_positions(&mut self, world: &mut PhysicsWorld, h: f32) {
+        let Some(chain) = &mut self.chain else { return };
+        let (mb, _) = chain.joints.get_mut(self.root_joint).expect("root joint exists");
+        let v: Vec<f32> = mb.generalized_velocity().iter().copied().collect();
+        for link in mb.links_mut() {
+            if link.joint.ndofs() > 0 {
+                let dof = link.assembly_id();
+                link.joint.integrate(h, &v[dof..]);
+            }
+        }
+        mb.forward_kinematics(&chain.bodies, false);
+        ArmChain::move_proxies(&chain.proxies, mb, &mut world.bodies);
     }
 
     /// MuJoCo's constraint solve with the contacts in it ([`ContactSolve::WithWeld`]): the weld
@@ -1163,6 +1332,9 @@ impl Robot {
                 let jac = mb.body_jacobian(id);
                 let r = p - bodies[body].center_of_mass();
                 for (c, out) in j.iter_mut().enumerate().take(n) {
+                    if self.held_dofs.contains(&c) {
+                        continue;
+                    }
                     let jl = Vector::new(jac[(0, c)], jac[(1, c)], jac[(2, c)]);
                     let ja = Vector::new(jac[(3, c)], jac[(4, c)], jac[(5, c)]);
                     *out += (sign * (lin.dot(jl + ja.cross(r)) + ang.dot(ja))) as f64;
@@ -1280,7 +1452,11 @@ impl Robot {
             a0t.extend([0.0, 0.0, world.gravity.z as f64, 0.0, 0.0, 0.0]);
         }
         let d: Vec<f64> = rows.iter().map(|r| 1.0 / r.r).collect();
-        let mul_m = |x: &[f64]| -> Vec<f64> { (0..nt).map(|r| dot(&mt[r * nt..(r + 1) * nt], x)).collect() };
+        let mul_m = |x: &[f64], out: &mut [f64]| {
+            for (r, o) in out.iter_mut().enumerate() {
+                *o = dot(&mt[r * nt..(r + 1) * nt], x);
+            }
+        };
         let is_active = |i: usize, e: f64| !rows[i].inequality || e < 0.0;
         // Each row touches few DoFs (a block on the table only the block's six): the products below run
         // over a row's nonzero entries, which gives the same sums as the dense ones.
@@ -1288,12 +1464,21 @@ impl Robot {
             rows.iter().map(|r| r.j.iter().copied().enumerate().filter(|&(_, x)| x != 0.0).collect()).collect();
         let row_dot = |i: usize, x: &[f64]| nonzero[i].iter().map(|&(k, jk)| jk * x[k]).sum::<f64>();
         let mut a = a0t.clone();
+        // The iterations' buffers, allocated once.
+        let (mut e, mut js) = (vec![0.0f64; rows.len()], vec![0.0f64; rows.len()]);
+        let (mut da, mut grad, mut step, mut ms) =
+            (vec![0.0f64; nt], vec![0.0f64; nt], vec![0.0f64; nt], vec![0.0f64; nt]);
+        let mut hess = Cholesky { l: vec![0.0f64; nt * nt], n: nt };
         for _ in 0..NEWTON_ITERATIONS {
-            let e: Vec<f64> = (0..rows.len()).map(|i| row_dot(i, &a) - rows[i].aref).collect();
-            let da: Vec<f64> = a.iter().zip(&a0t).map(|(x, y)| x - y).collect();
-            let mut grad = mul_m(&da);
+            for (i, ei) in e.iter_mut().enumerate() {
+                *ei = row_dot(i, &a) - rows[i].aref;
+            }
+            for ((d, x), y) in da.iter_mut().zip(&a).zip(&a0t) {
+                *d = x - y;
+            }
+            mul_m(&da, &mut grad);
             // Only the lower triangle: the Cholesky factorisation reads no other.
-            let mut hess = mt.clone();
+            hess.l.copy_from_slice(&mt);
             for (i, entries) in nonzero.iter().enumerate() {
                 if !is_active(i, e[i]) {
                     continue;
@@ -1301,15 +1486,20 @@ impl Robot {
                 for &(p, jp) in entries {
                     grad[p] += d[i] * e[i] * jp;
                     for &(q, jq) in entries.iter().take_while(|&&(q, _)| q <= p) {
-                        hess[p * nt + q] += d[i] * jp * jq;
+                        hess.l[p * nt + q] += d[i] * jp * jq;
                     }
                 }
             }
-            let mut step: Vec<f64> = grad.iter().map(|g| -g).collect();
-            Cholesky::new(hess, nt).expect("M + Jᵀ D J is positive definite").solve(&mut step);
+            for (s, g) in step.iter_mut().zip(&grad) {
+                *s = -g;
+            }
+            assert!(hess.factor(), "M + Jᵀ D J is positive definite");
+            hess.solve(&mut step);
             // Exact line search on the piecewise quadratic: 1-D Newton from alpha = 1.
-            let js: Vec<f64> = (0..rows.len()).map(|i| row_dot(i, &step)).collect();
-            let ms = mul_m(&step);
+            for (i, j) in js.iter_mut().enumerate() {
+                *j = row_dot(i, &step);
+            }
+            mul_m(&step, &mut ms);
             let (sms, das) = (dot(&step, &ms), dot(&da, &ms));
             let mut alpha = 1.0f64;
             for _ in 0..20 {
