@@ -405,6 +405,9 @@ struct DynLink {
     kind: DofKind,
     /// The DoF's index in the multibody's generalized coordinates.
     dof: Option<usize>,
+    /// The DoFs that move the link (its own and its ancestors'), ascending: the columns of its Jacobian
+    /// that are not zero.
+    moved_by: Vec<usize>,
     /// The multibody link id.
     link_id: usize,
 }
@@ -840,7 +843,7 @@ impl Robot {
         let mb =
             chain.as_ref().map_or(&world.multibody_joints, |c| &c.joints).get(root_joint).expect("root joint exists").0;
 
-        let dyn_links: Vec<DynLink> = moving
+        let mut dyn_links: Vec<DynLink> = moving
             .iter()
             .zip(&link_ids)
             .map(|(&(i, body, parent_body), &link_id)| {
@@ -859,10 +862,16 @@ impl Robot {
                     axis: l.axis,
                     kind,
                     dof: (kind != DofKind::Fixed).then(|| link.assembly_id()),
+                    moved_by: Vec::new(),
                     link_id,
                 }
             })
             .collect();
+        for k in 0..dyn_links.len() {
+            let mut moved_by = dyn_links[k].parent.map_or_else(Vec::new, |p| dyn_links[p].moved_by.clone());
+            moved_by.extend(dyn_links[k].dof);
+            dyn_links[k].moved_by = moved_by;
+        }
         let held_dofs: Vec<usize> = if hold_fingers {
             dof_link_ids[7..].iter().map(|&id| mb.link(id).expect("finger link exists").assembly_id()).collect()
         } else {
@@ -1000,9 +1009,11 @@ impl Robot {
         for l in &self.dyn_links {
             let rb = &bodies[l.body];
             let jac = mb.body_jacobian(l.link_id);
+            // Only the DoFs that move the link: the other columns of its Jacobian are zero.
+            let cols = &l.moved_by;
             let mut vel = [0.0f32; 6];
             for (r, out) in vel.iter_mut().enumerate() {
-                *out = (0..n).map(|c| jac[(r, c)] * v[c] as f32).sum();
+                *out = cols.iter().map(|&c| jac[(r, c)] * v[c] as f32).sum();
             }
             let w = Vector::new(vel[3], vel[4], vel[5]);
             let (wp, ap, alphap, cp) = match l.parent {
@@ -1028,13 +1039,13 @@ impl Robot {
             let wrench_lin = gravity * mass - a * mass;
             let wrench_ang = -(inertia * alpha + w.cross(inertia * w));
             let wrench = [wrench_lin.x, wrench_lin.y, wrench_lin.z, wrench_ang.x, wrench_ang.y, wrench_ang.z];
-            for c1 in 0..n {
+            for (i1, &c1) in cols.iter().enumerate() {
                 force[c1] += (0..6).map(|r| jac[(r, c1)] * wrench[r]).sum::<f32>() as f64;
                 // M += Jᵀ diag(m, I) J, column c1 of the linear part and of the angular part.
                 let jl = Vector::new(jac[(0, c1)], jac[(1, c1)], jac[(2, c1)]);
                 let ja = Vector::new(jac[(3, c1)], jac[(4, c1)], jac[(5, c1)]);
                 let ija = inertia * ja;
-                for c2 in c1..n {
+                for &c2 in &cols[i1..] {
                     let kl = Vector::new(jac[(0, c2)], jac[(1, c2)], jac[(2, c2)]);
                     let ka = Vector::new(jac[(3, c2)], jac[(4, c2)], jac[(5, c2)]);
                     let e = (mass * jl.dot(kl) + ija.dot(ka)) as f64;
@@ -1354,6 +1365,7 @@ impl Robot {
             None => *co.position(),
         };
         let mut manifolds: Vec<ContactManifold<(), ()>> = Vec::new();
+        let mut directions_j = [vec![0.0f64; nt], vec![0.0f64; nt], vec![0.0f64; nt], vec![0.0f64; nt]];
         for pair in world.narrow_phase.contact_pairs() {
             let (c1, c2) = (&world.colliders[pair.collider1], &world.colliders[pair.collider2]);
             let (s1, w1, g1) = side_of(c1.parent());
@@ -1406,23 +1418,23 @@ impl Robot {
                         continue;
                     }
                     let p = (pose1 * point.local_p1 + pose2 * point.local_p2) * 0.5;
-                    let jrow = |lin: Vector, ang: Vector| {
-                        let mut j = vec![0.0f64; nt];
-                        add(&mut j, s2, 1.0, lin, ang, p);
-                        add(&mut j, s1, -1.0, lin, ang, p);
-                        j
-                    };
-                    let jn = jrow(normal, Vector::ZERO);
-                    let mut tangents = vec![(jrow(t1, Vector::ZERO), mu), (jrow(t2, Vector::ZERO), mu)];
-                    if let Some(tor) = torsion {
-                        tangents.push((jrow(Vector::ZERO, normal), tor));
+                    // The Jacobians of the normal, the two tangents and (with torsion) the spin about the normal.
+                    let directions =
+                        [(normal, Vector::ZERO), (t1, Vector::ZERO), (t2, Vector::ZERO), (Vector::ZERO, normal)];
+                    let count = if torsion.is_some() { 4 } else { 3 };
+                    for (j, &(lin, ang)) in directions_j.iter_mut().zip(&directions).take(count) {
+                        j.fill(0.0);
+                        add(j, s2, 1.0, lin, ang, p);
+                        add(j, s1, -1.0, lin, ang, p);
                     }
+                    let (jn, tangents) = directions_j.split_first().expect("four directions");
+                    let frictions = [mu, mu, torsion.unwrap_or(0.0)];
                     let imp = soft.impedance(dist - margin).clamp(1e-4, 0.9999);
                     let r0 = (1.0 - imp) / imp * tran * (1.0 + mu * mu);
                     let rpy = (2.0 * mu * mu * r0).max(1e-12) as f64;
-                    for (jt, m) in &tangents {
+                    for (jt, m) in tangents.iter().zip(frictions).take(count - 1) {
                         for sign in [1.0f64, -1.0] {
-                            let j: Vec<f64> = jn.iter().zip(jt).map(|(a, b)| a + sign * *m as f64 * b).collect();
+                            let j: Vec<f64> = jn.iter().zip(jt).map(|(a, b)| a + sign * m as f64 * b).collect();
                             rows.push(Row::new(j, dist - margin, imp, rpy, gains, &v, true));
                         }
                     }
