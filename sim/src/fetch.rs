@@ -973,8 +973,8 @@ fn build_scene(
     if physics.model == PhysicsModel::Arm {
         // A kinematic body at rest, so that rapier gives its contacts the moving bodies' softness
         // (`robot_contact_hz`). It is not raised by `table_sink`: the stiff contact barely sinks.
-        // Solved with the weld, the softness is MuJoCo's and the robot's links are kinematic bodies,
-        // which meet fixed ones only.
+        // Solved with the weld, the softness is MuJoCo's (the coupled solve's), so the copy need not
+        // count as moving: a fixed body, which the robot's kinematic links meet (`KINEMATIC_FIXED`).
         let body = if coupled { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::kinematic_velocity_based() };
         let robot_table = world.bodies.insert(body.translation(table_at(0.0)));
         let robot_only = InteractionGroups::new(SCENE_GROUP, ROBOT_GROUP | FINGERS_GROUP, InteractionTestMode::And);
