@@ -180,13 +180,21 @@ struct PhysicsArg {
     /// arm, rapier on the single-body model]
     #[arg(long, value_name = "SOLVE", value_parser = crate::config::parse_contacts)]
     contacts: Option<sim::ContactSolve>,
+    /// Physics steps per action, each of 40 ms / N (MuJoCo's Fetch tasks: 20 of 2 ms) [default: 10 on the
+    /// arm, 4 on the single-body model]
+    #[arg(long, value_name = "N")]
+    substeps: Option<usize>,
 }
 
 impl PhysicsArg {
     /// The physics these flags name; `--contacts with-weld` needs the arm.
     fn physics(&self) -> Result<sim::FetchPhysics, Error> {
         let contacts = self.contacts.unwrap_or(sim::FetchPhysics::of_model(self.model).contacts);
-        crate::config::physics_from_flags(self.model, contacts).map_err(Error)
+        let physics = crate::config::physics_from_flags(self.model, contacts).map_err(Error)?;
+        match self.substeps {
+            Some(n) => physics.with_substeps(n).map_err(|e| Error(format!("--substeps {e}"))),
+            None => Ok(physics),
+        }
     }
 
     /// A Fetch task with this physics.
@@ -351,6 +359,7 @@ fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> Resu
         "rarity_priority",
         "physics",
         "contacts",
+        "substeps",
     ];
     // (--stop-at-success and --grasped-starts have their own, more specific messages in validate.)
     let cheetah_only = ["steps", "eval_every"];
@@ -374,6 +383,9 @@ fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> Resu
     if !strict && args.gives("physics") && !args.gives("contacts") {
         // A new run on another physics model takes that model's contact solve.
         config.contacts = sim::FetchPhysics::of_model(config.physics).contacts;
+    }
+    if !strict && args.gives("physics") && !args.gives("substeps") {
+        config.substeps = Some(sim::FetchPhysics::of_model(config.physics).substeps);
     }
     if strict {
         let after = serde_json::to_value(&*config).map_err(|e| Error(e.to_string()))?;

@@ -165,6 +165,12 @@ pub struct TrainConfig {
     #[serde(default = "contacts_before_the_weld", with = "by_name")]
     #[arg(long, required = false, value_name = "SOLVE", value_parser = parse_contacts)]
     pub contacts: sim::ContactSolve,
+    /// Goal tasks: physics steps per action, each of 40 ms / N. MuJoCo's Fetch tasks take 20 of 2 ms,
+    /// which replay closer to MuJoCo and step about half as fast (docs/arm-physics.md); the
+    /// single-body model takes 4. A `config.json` without it ran its model's default.
+    #[serde(default)]
+    #[arg(long, required = false, value_name = "N")]
+    pub substeps: Option<usize>,
     /// TD3 (or DDPG) hyper-parameters.
     #[command(flatten)]
     pub td3: Td3Config,
@@ -264,6 +270,7 @@ impl TrainConfig {
             rarity_priority: 0.0,
             physics: sim::PhysicsModel::Arm,
             contacts: sim::ContactSolve::WithWeld,
+            substeps: Some(sim::FetchPhysics::arm().substeps),
             td3: Td3Config::default(),
         };
         if preset == Preset::Fast && task == Task::Reach {
@@ -313,7 +320,8 @@ impl TrainConfig {
 
     /// The Fetch physics this run trains and is evaluated on (goal tasks).
     pub fn fetch_physics(&self) -> sim::FetchPhysics {
-        sim::FetchPhysics { contacts: self.contacts, ..sim::FetchPhysics::of_model(self.physics) }
+        let model = sim::FetchPhysics::of_model(self.physics);
+        sim::FetchPhysics { contacts: self.contacts, substeps: self.substeps.unwrap_or(model.substeps), ..model }
     }
 
     /// Checks ranges; the message names the offending flag.
@@ -387,6 +395,9 @@ impl TrainConfig {
             }
         }
         physics_from_flags(self.physics, self.contacts)?;
+        if let Some(n) = self.substeps {
+            self.fetch_physics().with_substeps(n).map_err(|e| format!("--substeps {e}"))?;
+        }
         if self.td3.policy_delay == 0 {
             return Err("--policy-delay must be at least 1".into());
         }
@@ -438,6 +449,25 @@ mod tests {
         fields.remove("contacts");
         let old: TrainConfig = serde_json::from_value(json).unwrap();
         assert_eq!((old.physics, old.contacts), (sim::PhysicsModel::Gripper, sim::ContactSolve::Rapier));
+    }
+
+    #[test]
+    fn substeps_are_saved_and_older_configs_take_their_models_default() {
+        let mut config = TrainConfig::for_task(Task::Slide);
+        assert_eq!(config.substeps, Some(sim::FetchPhysics::arm().substeps));
+        config.substeps = Some(20);
+        assert_eq!(config.fetch_physics().substeps, 20);
+        let mut json = serde_json::to_value(&config).unwrap();
+        assert_eq!(json["substeps"], 20);
+        json.as_object_mut().unwrap().remove("substeps");
+        json["physics"] = "gripper".into();
+        json["contacts"] = "rapier".into();
+        let old: TrainConfig = serde_json::from_value(json).unwrap();
+        assert_eq!(old.fetch_physics().substeps, sim::FetchPhysics::gripper().substeps);
+        for n in [0, sim::MAX_SUBSTEPS + 1] {
+            config.substeps = Some(n);
+            assert!(config.validate().unwrap_err().starts_with("--substeps must be between 1 and"));
+        }
     }
 
     #[test]

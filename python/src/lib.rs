@@ -85,16 +85,19 @@ enum Task {
 impl Task {
     /// Parses `reach`, `push`, `pick-place`, `slide` or `half-cheetah`, and the Fetch tasks' `physics`
     /// (`arm`, the default, or `gripper`) and `contacts` (`with-weld`, the arm's default, or `rapier`),
-    /// which the half-cheetah does not take.
-    fn parse(name: &str, physics: Option<&str>, contacts: Option<&str>) -> PyResult<Task> {
+    /// and `substeps` (rapier steps per action; the model's default), which the half-cheetah does not take.
+    fn parse(name: &str, physics: Option<&str>, contacts: Option<&str>, substeps: Option<usize>) -> PyResult<Task> {
         if name == CHEETAH {
-            return match (physics, contacts) {
-                (None, None) => Ok(Task::Cheetah),
-                (Some(p), _) => {
+            return match (physics, contacts, substeps) {
+                (None, None, None) => Ok(Task::Cheetah),
+                (Some(p), _, _) => {
                     Err(PyValueError::new_err(format!("physics={p:?}: the half-cheetah has one physics model")))
                 }
-                (_, Some(c)) => {
+                (_, Some(c), _) => {
                     Err(PyValueError::new_err(format!("contacts={c:?}: the half-cheetah has one physics model")))
+                }
+                (_, _, Some(n)) => {
+                    Err(PyValueError::new_err(format!("substeps={n}: the half-cheetah has one physics model")))
                 }
             };
         }
@@ -105,7 +108,10 @@ impl Task {
             None => FetchPhysics::of_model(model).contacts,
             Some(c) => c.parse::<ContactSolve>().map_err(|e| PyValueError::new_err(format!("contacts: {e}")))?,
         };
-        let physics = FetchPhysics::of_model_with(model, solve).map_err(PyValueError::new_err)?;
+        let mut physics = FetchPhysics::of_model_with(model, solve).map_err(PyValueError::new_err)?;
+        if let Some(n) = substeps {
+            physics = physics.with_substeps(n).map_err(|e| PyValueError::new_err(format!("substeps {e}")))?;
+        }
         Ok(Task::Fetch(kind, physics))
     }
 
@@ -397,11 +403,12 @@ impl SingleEnv {
     /// A new environment of `task`, reset with seed 0; `physics` is what moves the Fetch gripper
     /// (`arm`, the simulated 7-joint arm and the default, or `gripper`: the single-body approximation),
     /// `contacts` how its contacts are solved (`with-weld`, the arm's default, or `rapier`, the
-    /// single-body model's).
+    /// single-body model's), `substeps` the rapier steps per action (None: the model's; MuJoCo's 2 ms
+    /// steps are 20).
     #[new]
-    #[pyo3(signature = (task, physics=None, contacts=None))]
-    fn new(task: &str, physics: Option<&str>, contacts: Option<&str>) -> PyResult<Self> {
-        let parsed = Task::parse(task, physics, contacts)?;
+    #[pyo3(signature = (task, physics=None, contacts=None, substeps=None))]
+    fn new(task: &str, physics: Option<&str>, contacts: Option<&str>, substeps: Option<usize>) -> PyResult<Self> {
+        let parsed = Task::parse(task, physics, contacts, substeps)?;
         let slot = Slot::new(&parsed);
         let dims = dims_of(&slot.sim);
         Ok(SingleEnv { task: parsed, name: task.to_string(), dims, slot: Mutex::new(slot) })
@@ -418,6 +425,15 @@ impl SingleEnv {
     fn contacts(&self) -> Option<&'static str> {
         match &self.task {
             Task::Fetch(_, physics) => Some(physics.contacts.name()),
+            Task::Cheetah => None,
+        }
+    }
+
+    /// rapier steps per action of the Fetch task (each of 40 ms / N); None for the half-cheetah.
+    #[getter]
+    fn substeps(&self) -> Option<usize> {
+        match &self.task {
+            Task::Fetch(_, physics) => Some(physics.substeps),
             Task::Cheetah => None,
         }
     }
@@ -597,9 +613,10 @@ impl VectorEnv {
 impl VectorEnv {
     /// `num_envs` environments of `task`, episodes truncated after `max_episode_steps` steps (None: the
     /// task's own), stepped on `threads` threads (None: all cores; 1: the calling thread); `physics` and
-    /// `contacts` as [`SingleEnv`]'s.
+    /// `contacts` and `substeps` as [`SingleEnv`]'s.
     #[new]
-    #[pyo3(signature = (task, num_envs, max_episode_steps=None, threads=None, physics=None, contacts=None))]
+    #[pyo3(signature = (task, num_envs, max_episode_steps=None, threads=None, physics=None, contacts=None, substeps=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         task: &str,
         num_envs: usize,
@@ -607,8 +624,9 @@ impl VectorEnv {
         threads: Option<usize>,
         physics: Option<&str>,
         contacts: Option<&str>,
+        substeps: Option<usize>,
     ) -> PyResult<Self> {
-        let parsed = Task::parse(task, physics, contacts)?;
+        let parsed = Task::parse(task, physics, contacts, substeps)?;
         if num_envs == 0 {
             return Err(PyValueError::new_err("num_envs must be at least 1"));
         }

@@ -145,6 +145,18 @@ def test_unknown_physics():
         gym.make_vec("fetch_rapier/HalfCheetah-v5", num_envs=2, physics="gripper")
 
 
+def test_substeps_out_of_range_or_misplaced():
+    with pytest.raises(ValueError, match="substeps must be between 1 and 200 \\(steps of 40 ms / N\\), got 201"):
+        gym.make("fetch_rapier/FetchSlide-v4", substeps=201)
+    with pytest.raises(ValueError, match="substeps must be between 1 and 200"):
+        gym.make_vec("fetch_rapier/FetchSlide-v4", num_envs=2, substeps=201)
+    for bad in (0, -3, 2.5, True):
+        with pytest.raises(ValueError, match=f"substeps must be None or a positive integer, got {bad!r}"):
+            gym.make("fetch_rapier/FetchSlide-v4", substeps=bad)
+    with pytest.raises(ValueError, match="substeps=20: the half-cheetah has one physics model"):
+        fetch_rapier.vector.FetchRapierVectorEnv(2, "half-cheetah", substeps=20)
+
+
 def test_unknown_or_misplaced_contacts():
     with pytest.raises(ValueError, match="contacts: unknown contact solve 'glue' \\(expected one of: rapier, with-weld\\)"):
         gym.make("fetch_rapier/FetchPush-v4", contacts="glue")

@@ -35,7 +35,9 @@
 //! | 20-22 | 5-7 | `grip_velp`: the gripper's linear velocity |
 //! | 23-24 | 8-9 | `gripper_vel`: the finger joints' velocities |
 //!
-//! `achieved_goal` is `object_pos` (reach: `grip_pos`); `desired_goal` is the goal.
+//! `achieved_goal` is `object_pos` (reach: `grip_pos`); `desired_goal` is the goal. In pick-and-place the
+//! positions and `object_rot` are those of 2 ms before the step's end, as gymnasium-robotics reads MuJoCo's
+//! there ([`FetchTask::observation_lag`]).
 
 use crate::SimError;
 use crate::env::{Env, GoalEnv, GoalObservation, Info, Step};
@@ -58,6 +60,8 @@ pub const SHOULDER_LIFT_Z: f32 = 0.78726;
 
 /// Seconds of simulated time per action (MuJoCo: 20 substeps of 2 ms).
 pub const CONTROL_DT: f32 = 0.04;
+/// MuJoCo's step in gymnasium-robotics' Fetch tasks (s): `CONTROL_DT` is 20 of them.
+pub const MUJOCO_TIMESTEP: f32 = CONTROL_DT / 20.0;
 /// Steps per episode (Gymnasium's `max_episode_steps` for the Fetch tasks).
 pub const EPISODE_STEPS: usize = 50;
 /// Length of a Fetch action: the gripper's displacement x, y, z (each in [-1, 1], times
@@ -274,6 +278,26 @@ impl FetchTask {
             },
         }
     }
+
+    /// How old the poses are that the task observes and moves the mocap from (s): gymnasium-robotics
+    /// refreshes MuJoCo's kinematics after a step (`mj_forward`) only in its `_step_callback`, which
+    /// runs for tasks with `block_gripper`. Pick-and-place, whose fingers move, therefore reads the
+    /// gripper's and the object's poses from the start of MuJoCo's last 2 ms step (its `site_xpos`
+    /// and `xpos`), and `reset_mocap2body_xpos` places the mocap from them too: the gripper and the
+    /// object one step back along their velocity (about 1 mm at 0.5 m/s). Its arm then follows other
+    /// paths than reach's under the same actions (5 mm apart, `docs/arm-physics.md`). Zero for reach,
+    /// push and slide.
+    pub fn observation_lag(&self) -> f32 {
+        if self.block_gripper { 0.0 } else { MUJOCO_TIMESTEP }
+    }
+}
+
+/// `pose` as it was `lag` seconds earlier, moving at `velocity` (of its origin) and `angular_velocity`
+/// (world frame): exact for the last step of a semi-implicit Euler integrator such as MuJoCo's, which
+/// moves the position by the end velocity times the step.
+pub(crate) fn lagged(pose: Pose, velocity: Vector, angular_velocity: Vector, lag: f32) -> Pose {
+    let rotation = Rotation::from_scaled_axis(-angular_velocity * lag) * pose.rotation;
+    Pose::from_parts(pose.translation - velocity * lag, rotation)
 }
 
 /// What moves the gripper.
@@ -305,6 +329,10 @@ impl FromStr for PhysicsModel {
         Self::from_name(s)
     }
 }
+
+/// The most rapier steps per action [`FetchPhysics::with_substeps`] takes: steps of 0.2 ms, ten times
+/// finer than MuJoCo's.
+pub const MAX_SUBSTEPS: usize = 200;
 
 /// Physics settings of the Fetch scenes. The defaults are the ones the MuJoCo cross-check was run with.
 #[derive(Debug, Clone, PartialEq)]
@@ -415,6 +443,15 @@ impl FetchPhysics {
             return Err(format!("contacts {} apply to the arm physics only, not {}", contacts.name(), model.name()));
         }
         Ok(FetchPhysics { contacts, ..FetchPhysics::of_model(model) })
+    }
+
+    /// These physics with `substeps` rapier steps per action, each of `CONTROL_DT / substeps`; refused
+    /// outside `1..=MAX_SUBSTEPS`, with a message that follows the setting's name.
+    pub fn with_substeps(self, substeps: usize) -> Result<Self, String> {
+        if !(1..=MAX_SUBSTEPS).contains(&substeps) {
+            return Err(format!("must be between 1 and {MAX_SUBSTEPS} (steps of 40 ms / N), got {substeps}"));
+        }
+        Ok(FetchPhysics { substeps, ..self })
     }
 
     /// The simulated arm ([`PhysicsModel::Arm`]): steps of 4 ms; before each, MuJoCo's weld, joint
@@ -554,6 +591,9 @@ pub struct FetchEnv {
     rng: Xoshiro256PlusPlus,
     goal: [f32; 3],
     elapsed_steps: usize,
+    /// How old the poses are that MuJoCo's task would read now (s): 0 after a reset, which ends in
+    /// `mj_forward`, and [`FetchTask::observation_lag`] after a step.
+    kinematics_age: f32,
     height_offset: f32,
     object_model: RigidModel,
     table_model: RigidModel,
@@ -602,6 +642,7 @@ impl FetchEnv {
             rng: Xoshiro256PlusPlus::seed_from_u64(0),
             goal: [0.0; 3],
             elapsed_steps: 0,
+            kinematics_age: 0.0,
             height_offset,
             object_model,
             table_model,
@@ -663,6 +704,7 @@ impl FetchEnv {
         let object_pos = object.map(|xy| [xy[0], xy[1], self.height_offset]);
         self.scene = build_scene(&self.task, &self.physics, &self.object_model, &self.table_model, object_pos);
         self.elapsed_steps = 0;
+        self.kinematics_age = 0.0;
         Ok(self.observe())
     }
 
@@ -801,8 +843,11 @@ impl FetchEnv {
 
     fn observe(&self) -> GoalObservation {
         let dt = CONTROL_DT;
+        let lag = self.kinematics_age;
         let (grip, grip_velocity) = self.grip_site();
-        let grip_pos = to_array(grip);
+        // The positions `lag` back (`FetchTask::observation_lag`); the velocities are the current ones,
+        // as MuJoCo's nearly are (its Jacobians at the older pose change them by up to 2 %).
+        let grip_pos = to_array(grip - grip_velocity * lag);
         let grip_vel = grip_velocity * dt;
         let (fingers, finger_velocity) = self.finger_state();
         let finger_vel = finger_velocity.map(|v| v * dt);
@@ -811,8 +856,9 @@ impl FetchEnv {
         observation.extend_from_slice(&grip_pos);
         let achieved_goal = if let Some(handle) = self.scene.object {
             let body = self.body(handle);
-            let pos = to_array(body.translation());
-            let q = body.rotation();
+            let pose = lagged(*body.position(), body.linvel(), body.angvel(), lag);
+            let pos = to_array(pose.translation);
+            let q = pose.rotation;
             debug_assert_eq!(observation.len(), OBS_OBJECT_POS);
             let rot = mat2euler(quat_to_mat(q.w, q.x, q.y, q.z));
             let velp = body.linvel() * dt - grip_vel;
@@ -849,7 +895,7 @@ impl FetchEnv {
     fn step_arm(&mut self, displacement: Vector, finger_targets: Option<[f32; 2]>) {
         let scene = &mut self.scene;
         let Drive::Arm(robot) = &mut scene.drive else { unreachable!("step_arm runs the arm drive") };
-        robot.move_mocap(&scene.world, displacement);
+        robot.move_mocap(&scene.world, displacement, self.kinematics_age);
         if let Some(targets) = finger_targets {
             robot.set_finger_targets(targets, FINGER_KP);
         }
@@ -868,7 +914,8 @@ impl FetchEnv {
         let Drive::Gripper { finger_joints, finger_axes, arm_recoil, .. } = &mut scene.drive else {
             unreachable!("step_gripper runs the gripper drive")
         };
-        let target = scene.world.bodies[scene.gripper].translation() + displacement;
+        let body = &scene.world.bodies[scene.gripper];
+        let target = body.translation() - body.linvel() * self.kinematics_age + displacement;
         if let Some(targets) = finger_targets {
             for i in 0..2 {
                 let damping = models().gripper.fingers[i].damping;
@@ -1180,6 +1227,7 @@ impl Env for FetchEnv {
             Drive::Arm(_) => self.step_arm(displacement, finger_targets),
             Drive::Gripper { .. } => self.step_gripper(displacement, finger_targets),
         }
+        self.kinematics_age = self.task.observation_lag();
         self.elapsed_steps += 1;
         let observation = self.observe();
         let unstable = self.is_unstable();

@@ -39,6 +39,7 @@
 
 use crate::SimError;
 use crate::arm::pose_of;
+use crate::fetch::lagged;
 use crate::hull::simplified_hull;
 use crate::model::parse_urdf;
 use crate::named::Named;
@@ -381,6 +382,81 @@ pub struct Robot {
     /// [`ContactSolve::Rapier`] it is in the world, and rapier integrates it.
     chain: Option<ArmChain>,
     grip_site: Vector,
+    /// [`Robot::apply_constraints`]'s buffers.
+    scratch: ConstraintScratch,
+}
+
+/// The buffers of [`Robot::apply_constraints`] and [`Robot::integrate_positions`], kept from step to
+/// step so that a warm step allocates nothing; no value in them outlives the call that fills it.
+#[derive(Debug, Clone, Default)]
+struct ConstraintScratch {
+    /// The rows' Jacobians of the last step, for the next step's rows.
+    spare_rows: Vec<Vec<f64>>,
+    rows: Vec<Row>,
+    /// The joint velocities (f64; f32 in `qd`).
+    v: Vec<f64>,
+    qd: Vec<f32>,
+    /// Joint-space inertia, smooth force, finger actuators, per link velocity and bias accelerations.
+    m: Vec<f64>,
+    force: Vec<f64>,
+    actuator: Vec<f64>,
+    kin: Vec<(Vector, Vector, Vector)>,
+    /// `M`'s factors, the unconstrained acceleration `M⁻¹ F`, `M + h D`'s factors.
+    inertia: Cholesky,
+    a0: Vec<f64>,
+    damped: Cholesky,
+    /// The coupled solve's.
+    coupled: CoupledScratch,
+}
+
+/// The buffers of [`Robot::coupled_solve`]: velocities and unconstrained accelerations of the arm's and
+/// the object's DoFs, their inertia, the rows' `D` and nonzero entries, the Newton iterations' vectors
+/// and Hessian, the contact manifolds and the contact directions' Jacobians; the arm's constraint
+/// acceleration it returns.
+#[derive(Debug, Clone, Default)]
+struct CoupledScratch {
+    vt: Vec<f64>,
+    a0t: Vec<f64>,
+    mt: Vec<f64>,
+    d: Vec<f64>,
+    nonzero: Vec<(usize, f64)>,
+    nonzero_end: Vec<usize>,
+    a: Vec<f64>,
+    e: Vec<f64>,
+    js: Vec<f64>,
+    da: Vec<f64>,
+    grad: Vec<f64>,
+    step: Vec<f64>,
+    ms: Vec<f64>,
+    hess: Cholesky,
+    manifolds: Vec<ContactManifold<(), ()>>,
+    directions_j: [Vec<f64>; 4],
+    acc: Vec<f64>,
+}
+
+/// The arm's multibody, named by its first joint `root`: in `chain` when the robot integrates the arm,
+/// else in the world.
+fn arm_multibody<'a>(
+    chain: Option<&'a ArmChain>,
+    world: &'a PhysicsWorld,
+    root: MultibodyJointHandle,
+) -> &'a Multibody {
+    let joints = chain.map_or(&world.multibody_joints, |c| &c.joints);
+    joints.get(root).expect("root joint exists").0
+}
+
+/// A zeroed row of length `n`, reusing a spare one's storage.
+fn take_row(spare: &mut Vec<Vec<f64>>, n: usize) -> Vec<f64> {
+    let mut j = spare.pop().unwrap_or_default();
+    zeroed(&mut j, n);
+    j
+}
+
+/// `buffer` as `n` zeros.
+fn zeroed(buffer: &mut Vec<f64>, n: usize) -> &mut Vec<f64> {
+    buffer.clear();
+    buffer.resize(n, 0.0);
+    buffer
 }
 
 /// How a moving link hangs from its parent.
@@ -528,6 +604,7 @@ impl std::str::FromStr for ContactSolve {
 const NEWTON_ITERATIONS: usize = 30;
 
 /// One row of MuJoCo's constraint problem.
+#[derive(Debug, Clone)]
 struct Row {
     j: Vec<f64>,
     /// MuJoCo's reference acceleration `-b J v - k d r`.
@@ -554,6 +631,7 @@ fn regulariser(imp: f32, diag_approx: f32) -> f64 {
 
 /// A dense Cholesky factorisation `L Lᵀ` of a small symmetric positive definite matrix (row-major), of
 /// which it reads the lower triangle only.
+#[derive(Debug, Clone, Default)]
 struct Cholesky {
     l: Vec<f64>,
     n: usize,
@@ -565,25 +643,37 @@ impl Cholesky {
         c.factor().then_some(c)
     }
 
+    /// Factors the `n` x `n` matrix `a` into this one's storage; false where it is not positive definite.
+    fn factor_from(&mut self, a: &[f64], n: usize) -> bool {
+        self.l.clear();
+        self.l.extend_from_slice(a);
+        self.n = n;
+        self.factor()
+    }
+
     /// Factors `l` (a symmetric matrix, of which only the lower triangle is read) in place.
     fn factor(&mut self) -> bool {
-        let (a, n) = (&mut self.l, self.n);
+        let n = self.n;
+        // Row slices rather than indices, for the inner products' sake (the same sums, in the same
+        // order): the factorisations are a tenth of a step.
         for j in 0..n {
-            let mut d = a[j * n + j];
-            for k in 0..j {
-                d -= a[j * n + k] * a[j * n + k];
+            let below = &mut self.l[j * n..];
+            let (row_j, rest) = below.split_at_mut(n);
+            let mut d = row_j[j];
+            for x in &row_j[..j] {
+                d -= x * x;
             }
             if !(d > 0.0) {
                 return false;
             }
             let d = d.sqrt();
-            a[j * n + j] = d;
-            for i in j + 1..n {
-                let mut s = a[i * n + j];
-                for k in 0..j {
-                    s -= a[i * n + k] * a[j * n + k];
+            row_j[j] = d;
+            for row_i in rest.chunks_exact_mut(n) {
+                let mut s = row_i[j];
+                for (x, y) in row_i[..j].iter().zip(&row_j[..j]) {
+                    s -= x * y;
                 }
-                a[i * n + j] = s / d;
+                row_i[j] = s / d;
             }
         }
         true
@@ -593,15 +683,15 @@ impl Cholesky {
         let (l, n) = (&self.l, self.n);
         for i in 0..n {
             let mut s = b[i];
-            for k in 0..i {
-                s -= l[i * n + k] * b[k];
+            for (x, y) in l[i * n..i * n + i].iter().zip(&b[..i]) {
+                s -= x * y;
             }
             b[i] = s / l[i * n + i];
         }
         for i in (0..n).rev() {
             let mut s = b[i];
-            for k in i + 1..n {
-                s -= l[k * n + i] * b[k];
+            for (x, y) in l.iter().skip((i + 1) * n + i).step_by(n).zip(&b[i + 1..]) {
+                s -= x * y;
             }
             b[i] = s / l[i * n + i];
         }
@@ -834,14 +924,17 @@ impl Robot {
             mb.generalized_velocity_mut()[dof] = if hold_fingers && k >= 7 { 0.0 } else { state.qd[k] };
         }
         mb.forward_kinematics(mb_bodies, false);
-        mb.update_rigid_bodies(mb_bodies, true);
+        if !own_integration {
+            // The links are the world's bodies; in a chain of their own nothing reads their poses, only
+            // their kinematic copies' in the world (`ArmChain::move_proxies`).
+            mb.update_rigid_bodies(mb_bodies, true);
+        }
         if let Some(c) = &mut chain {
             c.proxies = moving.iter().zip(&link_ids).map(|(&(_, body, _), &id)| (id, body)).collect();
             let mb = c.joints.get(root_joint).expect("root joint exists").0;
             ArmChain::move_proxies(&c.proxies, mb, &mut world.bodies);
         }
-        let mb =
-            chain.as_ref().map_or(&world.multibody_joints, |c| &c.joints).get(root_joint).expect("root joint exists").0;
+        let mb = arm_multibody(chain.as_ref(), world, root_joint);
 
         let mut dyn_links: Vec<DynLink> = moving
             .iter()
@@ -910,12 +1003,12 @@ impl Robot {
             gripper,
             fingers,
             grip_site: model.grip_site,
+            scratch: ConstraintScratch::default(),
         }
     }
 
     fn multibody<'a>(&'a self, world: &'a PhysicsWorld) -> &'a Multibody {
-        let joints = self.chain.as_ref().map_or(&world.multibody_joints, |c| &c.joints);
-        joints.get(self.root_joint).expect("root joint exists").0
+        arm_multibody(self.chain.as_ref(), world, self.root_joint)
     }
 
     fn multibody_mut<'a>(&'a mut self, world: &'a mut PhysicsWorld) -> &'a mut Multibody {
@@ -948,9 +1041,13 @@ impl Robot {
 
     /// The grip site's world position and velocity (what the tasks observe).
     pub fn grip_site(&self, world: &PhysicsWorld) -> (Vector, Vector) {
-        let body = &world.bodies[self.gripper];
-        let p = body.position() * self.grip_site;
-        // From the joint velocities: rapier keeps no velocity on a kinematic link.
+        let p = world.bodies[self.gripper].position() * self.grip_site;
+        (p, self.gripper_point_velocity(world, p).0)
+    }
+
+    /// The velocity of `gripper_link`'s point at `p` (world) and the link's angular velocity, from the
+    /// joint velocities: rapier keeps no velocity on a kinematic link.
+    fn gripper_point_velocity(&self, world: &PhysicsWorld, p: Vector) -> (Vector, Vector) {
         let mb = self.multibody(world);
         let (jac, v) = (mb.body_jacobian(self.gripper_link_id), mb.generalized_velocity());
         let (mut lin, mut ang) = (Vector::ZERO, Vector::ZERO);
@@ -958,13 +1055,18 @@ impl Robot {
             lin += Vector::new(jac[(0, c)], jac[(1, c)], jac[(2, c)]) * v[c];
             ang += Vector::new(jac[(3, c)], jac[(4, c)], jac[(5, c)]) * v[c];
         }
-        (p, lin + ang.cross(p - body.center_of_mass()))
+        (lin + ang.cross(p - world.bodies[self.gripper].center_of_mass()), ang)
     }
 
     /// MuJoCo's `mocap_set_action`: the mocap moves to the gripper link's position plus `displacement`,
-    /// with the orientation `normalize(gripper_quat + (1, 0, 1, 0))`.
-    pub fn move_mocap(&mut self, world: &PhysicsWorld, displacement: Vector) {
-        let pose = self.gripper_pose(world);
+    /// with the orientation `normalize(gripper_quat + (1, 0, 1, 0))`. The gripper link's pose is read
+    /// `lag` seconds back, as the task reads MuJoCo's poses ([`crate::FetchTask::observation_lag`]).
+    pub fn move_mocap(&mut self, world: &PhysicsWorld, displacement: Vector, lag: f32) {
+        let mut pose = self.gripper_pose(world);
+        if lag > 0.0 {
+            let (origin_velocity, ang) = self.gripper_point_velocity(world, pose.translation);
+            pose = lagged(pose, origin_velocity, ang, lag);
+        }
         let q = pose.rotation;
         // Quaternions in MuJoCo's (w, x, y, z) order; rapier's `Rotation` is glam's (x, y, z, w).
         let (w, x, y, z) = (q.w + 1.0, q.x, q.y + 1.0, q.z);
@@ -991,21 +1093,39 @@ impl Robot {
         h: f32,
         object: Option<RigidBodyHandle>,
     ) {
+        let mut scratch = std::mem::take(&mut self.scratch);
+        self.solve_constraints(world, weld, limits, h, object, &mut scratch);
+        self.scratch = scratch;
+    }
+
+    /// [`Robot::apply_constraints`] in the buffers `s`.
+    fn solve_constraints(
+        &mut self,
+        world: &mut PhysicsWorld,
+        weld: &SoftConstraint,
+        limits: &SoftConstraint,
+        h: f32,
+        object: Option<RigidBodyHandle>,
+        s: &mut ConstraintScratch,
+    ) {
         let gravity = world.gravity;
         let mb = self.multibody(world);
         let bodies = &world.bodies;
         let n = mb.ndofs();
-        let v: Vec<f64> = mb.generalized_velocity().iter().map(|&x| x as f64).collect();
+        s.v.clear();
+        s.v.extend(mb.generalized_velocity().iter().map(|&x| x as f64));
+        let v = &s.v;
         // Joint-space inertia M (with MuJoCo's armature) and the smooth force: gravity, minus the bias
         // (Coriolis, centrifugal, gyroscopic) forces, minus the joint damping, plus the finger actuators.
-        let mut m = vec![0.0f64; n * n];
-        let mut force = vec![0.0f64; n];
+        let m = zeroed(&mut s.m, n * n);
+        let force = zeroed(&mut s.force, n);
         for i in 0..n {
             m[i * n + i] = mb.armature()[i] as f64;
             force[i] = -(mb.damping()[i] as f64) * v[i];
         }
         // Per link: angular velocity, linear and angular bias acceleration (qdd = 0) at the centre of mass.
-        let mut kin: Vec<(Vector, Vector, Vector)> = Vec::with_capacity(self.dyn_links.len());
+        let kin = &mut s.kin;
+        kin.clear();
         for l in &self.dyn_links {
             let rb = &bodies[l.body];
             let jac = mb.body_jacobian(l.link_id);
@@ -1057,14 +1177,14 @@ impl Robot {
             }
         }
         // The finger actuators' explicit force, which the velocity change carries too.
-        let mut actuator = vec![0.0f64; n];
+        let actuator = zeroed(&mut s.actuator, n);
         if let (Some((targets, kp)), Some(_)) = (self.finger_drive, self.finger_limits) {
             for (k, &id) in self.dof_link_ids[7..].iter().enumerate() {
                 let link = mb.link(id).expect("finger link exists");
                 actuator[link.assembly_id()] = (kp * (targets[k] - link.joint.coords()[0])) as f64;
             }
         }
-        for (f, a) in force.iter_mut().zip(&actuator) {
+        for (f, a) in force.iter_mut().zip(actuator.iter()) {
             *f += a;
         }
         // A held DoF leaves the problem: its row and column of M are the identity's and no force or
@@ -1078,12 +1198,17 @@ impl Robot {
             force[d] = 0.0;
             actuator[d] = 0.0;
         }
-        let chol = Cholesky::new(m.clone(), n).expect("the joint-space inertia is positive definite");
-        let mut a0 = force.clone();
-        chol.solve(&mut a0);
+        assert!(s.inertia.factor_from(m, n), "the joint-space inertia is positive definite");
+        let chol = &s.inertia;
+        s.a0.clear();
+        s.a0.extend_from_slice(force);
+        let a0 = &mut s.a0;
+        chol.solve(a0);
 
         // Constraint rows: Jacobian, error, MuJoCo's reference acceleration and regulariser, inequality.
-        let mut rows: Vec<Row> = Vec::with_capacity(13);
+        // The last step's rows lend their storage.
+        let (rows, spare) = (&mut s.rows, &mut s.spare_rows);
+        spare.extend(rows.drain(..).map(|r| r.j));
         let pose = *bodies[self.gripper].position();
         let jac = mb.body_jacobian(self.gripper_link_id);
         let d = pose.translation - bodies[self.gripper].center_of_mass();
@@ -1101,7 +1226,7 @@ impl Robot {
             Vector::new(p.x, p.y, p.z) * 0.5
         });
         for k in 0..6 {
-            let mut j = vec![0.0f64; n];
+            let mut j = take_row(spare, n);
             for (c, out) in j.iter_mut().enumerate() {
                 let jl = Vector::new(jac[(0, c)], jac[(1, c)], jac[(2, c)]);
                 let ja = Vector::new(jac[(3, c)], jac[(4, c)], jac[(5, c)]);
@@ -1112,7 +1237,7 @@ impl Robot {
                 };
             }
             let invweight = MUJOCO_GRIPPER_INVWEIGHT0[usize::from(k >= 3)];
-            rows.push(Row::new(j, r6[k], imp, regulariser(imp, invweight), weld.gains(h), &v, false));
+            rows.push(Row::new(j, r6[k], imp, regulariser(imp, invweight), weld.gains(h), v, false));
         }
         // A joint past a limit gets one inequality row on its own DoF.
         let state = self.joint_state_of(mb);
@@ -1121,10 +1246,10 @@ impl Robot {
             let dof = mb.link(self.dof_link_ids[k]).expect("joint link exists").assembly_id();
             for (dist, sign) in [(q - lo, 1.0), (hi - q, -1.0)] {
                 if dist < 0.0 {
-                    let mut j = vec![0.0f64; n];
+                    let mut j = take_row(spare, n);
                     j[dof] = sign;
                     let imp = softness.impedance(dist).clamp(1e-4, 0.9999);
-                    rows.push(Row::new(j, dist, imp, regulariser(imp, invweight), softness.gains(h), &v, true));
+                    rows.push(Row::new(j, dist, imp, regulariser(imp, invweight), softness.gains(h), v, true));
                 }
             }
         };
@@ -1140,20 +1265,22 @@ impl Robot {
         }
 
         if self.contacts == ContactSolve::WithWeld {
-            let (dv, dv_object) = self.coupled_solve(world, mb, rows, &m, &a0, &v, h, object);
+            let dv_object = self.coupled_solve(world, mb, rows, spare, m, a0, v, h, object, &mut s.coupled);
+            let dv = &s.coupled.acc;
             // MuJoCo's Euler step, implicit in the joint damping: `v + h (M + h D)⁻¹ (F + Jᵀ f)`, with
             // `F` the smooth force above (actuators included) and `Jᵀ f = M dv`.
-            let mut total = force;
+            let total = force;
             for (r, t) in total.iter_mut().enumerate() {
                 *t += (0..n).map(|c| m[r * n + c] * dv[c]).sum::<f64>();
             }
-            let mut mh = m;
+            let mh = m;
             for i in 0..n {
                 if !self.held_dofs.contains(&i) {
                     mh[i * n + i] += h as f64 * mb.damping()[i] as f64;
                 }
             }
-            Cholesky::new(mh, n).expect("M + h D is positive definite").solve(&mut total);
+            assert!(s.damped.factor_from(mh, n), "M + h D is positive definite");
+            s.damped.solve(total);
             let mut vel = self.multibody_mut(world).generalized_velocity_mut();
             for c in 0..n {
                 vel[c] = (v[c] + h as f64 * total[c]) as f32;
@@ -1170,8 +1297,8 @@ impl Robot {
         // X = M⁻¹ Jᵀ, A = J X; solve (A + R) f = aref - J a0 over the active rows (MuJoCo's soft
         // constraints are exact there: equality rows always, a limit while it pushes).
         let nr = rows.len();
-        let mut mact = actuator;
-        chol.solve(&mut mact);
+        let mact = actuator;
+        chol.solve(mact);
         let x: Vec<Vec<f64>> = rows
             .iter()
             .map(|r| {
@@ -1182,7 +1309,7 @@ impl Robot {
             .collect();
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
         let amat: Vec<f64> = (0..nr * nr).map(|ij| dot(&rows[ij / nr].j, &x[ij % nr])).collect();
-        let b: Vec<f64> = rows.iter().map(|r| r.aref - dot(&r.j, &a0)).collect();
+        let b: Vec<f64> = rows.iter().map(|r| r.aref - dot(&r.j, a0)).collect();
         let mut active: Vec<bool> = vec![true; nr];
         let mut f = vec![0.0f64; nr];
         for _ in 0..8 {
@@ -1221,17 +1348,18 @@ impl Robot {
         // MuJoCo's velocity at the end of the step, `v + h (M + h D)⁻¹ (F + Jᵀ f)`, which the weld holds
         // the gripper to while rapier solves the contacts: per row, a velocity motor that takes out the
         // share `A / (A + R)` of a disturbance that MuJoCo's coupled solve lets the weld take.
-        let mut total = force.clone();
+        let total = force;
         for (row, &fi) in rows.iter().zip(f.iter()).take(nr) {
             for (t, &jc) in total.iter_mut().zip(row.j.iter()).take(n) {
                 *t += jc * fi;
             }
         }
-        let mut mh = m;
+        let mh = m;
         for i in 0..n {
             mh[i * n + i] += h as f64 * mb.damping()[i] as f64;
         }
-        Cholesky::new(mh, n).expect("M + h D is positive definite").solve(&mut total);
+        assert!(s.damped.factor_from(mh, n), "M + h D is positive definite");
+        s.damped.solve(total);
         let v_end: Vec<f64> = (0..n).map(|c| v[c] + h as f64 * total[c]).collect();
         let lin =
             Vector::new(dot(&rows[0].j, &v_end) as f32, dot(&rows[1].j, &v_end) as f32, dot(&rows[2].j, &v_end) as f32);
@@ -1264,7 +1392,9 @@ impl Robot {
     pub fn integrate_positions(&mut self, world: &mut PhysicsWorld, h: f32) {
         let Some(chain) = &mut self.chain else { return };
         let (mb, _) = chain.joints.get_mut(self.root_joint).expect("root joint exists");
-        let v: Vec<f32> = mb.generalized_velocity().iter().copied().collect();
+        let v = &mut self.scratch.qd;
+        v.clear();
+        v.extend(mb.generalized_velocity().iter());
         for link in mb.links_mut() {
             if link.joint.ndofs() > 0 {
                 let dof = link.assembly_id();
@@ -1291,21 +1421,25 @@ impl Robot {
         &self,
         world: &PhysicsWorld,
         mb: &Multibody,
-        mut rows: Vec<Row>,
+        rows: &mut Vec<Row>,
+        spare: &mut Vec<Vec<f64>>,
         m_arm: &[f64],
         a0: &[f64],
         v_arm: &[f64],
         h: f32,
         object: Option<RigidBodyHandle>,
-    ) -> (Vec<f64>, [f32; 6]) {
+        s: &mut CoupledScratch,
+    ) -> [f32; 6] {
         let bodies = &world.bodies;
         let n = v_arm.len();
         let no = if object.is_some() { 6 } else { 0 };
         let nt = n + no;
-        for r in &mut rows {
+        for r in rows.iter_mut() {
             r.j.resize(nt, 0.0);
         }
-        let mut v = v_arm.to_vec();
+        let v = &mut s.vt;
+        v.clear();
+        v.extend_from_slice(v_arm);
         // The object's mass and world inertia.
         let mut mass = 0.0f32;
         let mut inertia = [[0.0f32; 3]; 3];
@@ -1364,8 +1498,11 @@ impl Robot {
             Some(p) => bodies[p].position() * co.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY),
             None => *co.position(),
         };
-        let mut manifolds: Vec<ContactManifold<(), ()>> = Vec::new();
-        let mut directions_j = [vec![0.0f64; nt], vec![0.0f64; nt], vec![0.0f64; nt], vec![0.0f64; nt]];
+        let manifolds = &mut s.manifolds;
+        let directions_j = &mut s.directions_j;
+        for j in directions_j.iter_mut() {
+            zeroed(j, nt);
+        }
         for pair in world.narrow_phase.contact_pairs() {
             let (c1, c2) = (&world.colliders[pair.collider1], &world.colliders[pair.collider2]);
             let (s1, w1, g1) = side_of(c1.parent());
@@ -1401,10 +1538,10 @@ impl Robot {
                 c1.shape(),
                 c2.shape(),
                 margin,
-                &mut manifolds,
+                manifolds,
                 &mut None,
             );
-            for manifold in &manifolds {
+            for manifold in manifolds.iter() {
                 let pose1 = manifold.subshape_pos1().map_or(pose1, |s| pose1 * *s);
                 let pose2 = manifold.subshape_pos2().map_or(pose2, |s| pose2 * *s);
                 let normal = (pose1.rotation * manifold.local_n1).normalize();
@@ -1434,8 +1571,9 @@ impl Robot {
                     let rpy = (2.0 * mu * mu * r0).max(1e-12) as f64;
                     for (jt, m) in tangents.iter().zip(frictions).take(count - 1) {
                         for sign in [1.0f64, -1.0] {
-                            let j: Vec<f64> = jn.iter().zip(jt).map(|(a, b)| a + sign * m as f64 * b).collect();
-                            rows.push(Row::new(j, dist - margin, imp, rpy, gains, &v, true));
+                            let mut j = take_row(spare, 0);
+                            j.extend(jn.iter().zip(jt).map(|(a, b)| a + sign * m as f64 * b));
+                            rows.push(Row::new(j, dist - margin, imp, rpy, gains, v, true));
                         }
                     }
                 }
@@ -1446,7 +1584,8 @@ impl Robot {
         // rows with `J a < aref`, `D = 1 / R`; the force of a row is `-D (J a - aref)`. `M` is
         // block-diagonal (the arm's, the object's); the cost is piecewise quadratic and convex, so Newton
         // steps with an exact line search end on the minimum.
-        let mut mt = vec![0.0f64; nt * nt];
+        let rows = &*rows;
+        let mt = zeroed(&mut s.mt, nt * nt);
         for r in 0..n {
             mt[r * nt..r * nt + n].copy_from_slice(&m_arm[r * n..r * n + n]);
         }
@@ -1458,12 +1597,18 @@ impl Robot {
                 }
             }
         }
+        let mt = &*mt;
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
-        let mut a0t = a0.to_vec();
+        let a0t = &mut s.a0t;
+        a0t.clear();
+        a0t.extend_from_slice(a0);
         if no > 0 {
             a0t.extend([0.0, 0.0, world.gravity.z as f64, 0.0, 0.0, 0.0]);
         }
-        let d: Vec<f64> = rows.iter().map(|r| 1.0 / r.r).collect();
+        let a0t = &*a0t;
+        let d = &mut s.d;
+        d.clear();
+        d.extend(rows.iter().map(|r| 1.0 / r.r));
         let mul_m = |x: &[f64], out: &mut [f64]| {
             for (r, o) in out.iter_mut().enumerate() {
                 *o = dot(&mt[r * nt..(r + 1) * nt], x);
@@ -1472,47 +1617,59 @@ impl Robot {
         let is_active = |i: usize, e: f64| !rows[i].inequality || e < 0.0;
         // Each row touches few DoFs (a block on the table only the block's six): the products below run
         // over a row's nonzero entries, which gives the same sums as the dense ones.
-        let nonzero: Vec<Vec<(usize, f64)>> =
-            rows.iter().map(|r| r.j.iter().copied().enumerate().filter(|&(_, x)| x != 0.0).collect()).collect();
-        let row_dot = |i: usize, x: &[f64]| nonzero[i].iter().map(|&(k, jk)| jk * x[k]).sum::<f64>();
-        let mut a = a0t.clone();
-        // The iterations' buffers, allocated once.
-        let (mut e, mut js) = (vec![0.0f64; rows.len()], vec![0.0f64; rows.len()]);
-        let (mut da, mut grad, mut step, mut ms) =
-            (vec![0.0f64; nt], vec![0.0f64; nt], vec![0.0f64; nt], vec![0.0f64; nt]);
-        let mut hess = Cholesky { l: vec![0.0f64; nt * nt], n: nt };
+        // Row i's entries are `nonzero[nonzero_end[i - 1]..nonzero_end[i]]`.
+        let (nonzero, nonzero_end) = (&mut s.nonzero, &mut s.nonzero_end);
+        nonzero.clear();
+        nonzero_end.clear();
+        for r in rows {
+            nonzero.extend(r.j.iter().copied().enumerate().filter(|&(_, x)| x != 0.0));
+            nonzero_end.push(nonzero.len());
+        }
+        let entries = |i: usize| &nonzero[if i == 0 { 0 } else { nonzero_end[i - 1] }..nonzero_end[i]];
+        let row_dot = |i: usize, x: &[f64]| entries(i).iter().map(|&(k, jk)| jk * x[k]).sum::<f64>();
+        let a = &mut s.a;
+        a.clear();
+        a.extend_from_slice(a0t);
+        let (e, js) = (zeroed(&mut s.e, rows.len()), zeroed(&mut s.js, rows.len()));
+        let (da, grad) = (zeroed(&mut s.da, nt), zeroed(&mut s.grad, nt));
+        let (step, ms) = (zeroed(&mut s.step, nt), zeroed(&mut s.ms, nt));
+        let hess = &mut s.hess;
+        zeroed(&mut hess.l, nt * nt);
+        hess.n = nt;
         for _ in 0..NEWTON_ITERATIONS {
             for (i, ei) in e.iter_mut().enumerate() {
-                *ei = row_dot(i, &a) - rows[i].aref;
+                *ei = row_dot(i, a) - rows[i].aref;
             }
-            for ((d, x), y) in da.iter_mut().zip(&a).zip(&a0t) {
+            for ((d, x), y) in da.iter_mut().zip(a.iter()).zip(a0t) {
                 *d = x - y;
             }
-            mul_m(&da, &mut grad);
+            mul_m(da, grad);
             // Only the lower triangle: the Cholesky factorisation reads no other.
-            hess.l.copy_from_slice(&mt);
-            for (i, entries) in nonzero.iter().enumerate() {
+            hess.l.copy_from_slice(mt);
+            for i in 0..rows.len() {
                 if !is_active(i, e[i]) {
                     continue;
                 }
+                let entries = entries(i);
                 for &(p, jp) in entries {
                     grad[p] += d[i] * e[i] * jp;
+                    let (row, djp) = (&mut hess.l[p * nt..(p + 1) * nt], d[i] * jp);
                     for &(q, jq) in entries.iter().take_while(|&&(q, _)| q <= p) {
-                        hess.l[p * nt + q] += d[i] * jp * jq;
+                        row[q] += djp * jq;
                     }
                 }
             }
-            for (s, g) in step.iter_mut().zip(&grad) {
+            for (s, g) in step.iter_mut().zip(grad.iter()) {
                 *s = -g;
             }
             assert!(hess.factor(), "M + Jᵀ D J is positive definite");
-            hess.solve(&mut step);
+            hess.solve(step);
             // Exact line search on the piecewise quadratic: 1-D Newton from alpha = 1.
             for (i, j) in js.iter_mut().enumerate() {
-                *j = row_dot(i, &step);
+                *j = row_dot(i, step);
             }
-            mul_m(&step, &mut ms);
-            let (sms, das) = (dot(&step, &ms), dot(&da, &ms));
+            mul_m(step, ms);
+            let (sms, das) = (dot(step, ms), dot(da, ms));
             let mut alpha = 1.0f64;
             for _ in 0..20 {
                 let (mut d1, mut d2) = (das + alpha * sms, sms);
@@ -1531,7 +1688,7 @@ impl Robot {
                 alpha = next;
             }
             let mut moved = 0.0f64;
-            for (x, s) in a.iter_mut().zip(&step) {
+            for (x, s) in a.iter_mut().zip(step.iter()) {
                 *x += alpha * s;
                 moved = moved.max((alpha * s).abs());
             }
@@ -1539,13 +1696,15 @@ impl Robot {
                 break;
             }
         }
-        let mut acc: Vec<f64> = a.iter().zip(&a0t).map(|(x, y)| x - y).collect();
+        let acc = &mut s.acc;
+        acc.clear();
+        acc.extend(a.iter().zip(a0t).map(|(x, y)| x - y));
         let mut object_acc = [0.0f32; 6];
         for k in 0..no {
             object_acc[k] = acc[n + k] as f32;
         }
         acc.truncate(n);
-        (acc, object_acc)
+        object_acc
     }
 
     /// Drives the fingers like MuJoCo's position actuators: force `kp (target - q)`.

@@ -23,6 +23,6 @@ pub mod rotations;
 pub use cheetah::{CheetahConfig, HalfCheetahEnv};
 pub use env::{Env, GoalEnv, GoalObservation, Info, Step};
 pub use error::SimError;
-pub use fetch::{FetchEnv, FetchPhysics, FetchTask, PhysicsModel, TaskKind};
+pub use fetch::{FetchEnv, FetchPhysics, FetchTask, MAX_SUBSTEPS, PhysicsModel, TaskKind};
 pub use fetch_robot::ContactSolve;
 pub use named::Named;

@@ -83,7 +83,9 @@ def main() -> None:
 
     results = {}
     if args.rapier:
-        physics = {} if policy.physics is None else {"physics": policy.physics, "contacts": policy.contacts}
+        physics = {}
+        if policy.physics is not None:
+            physics = {"physics": policy.physics, "contacts": policy.contacts, "substeps": policy.substeps}
         rapier = gym.make(f"fetch_rapier/{policy.gym_id}", **physics)
         results["rapier"] = run_episodes(rapier, policy, args.episodes, args.seed, goal_task)
 

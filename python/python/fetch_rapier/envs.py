@@ -62,13 +62,20 @@ class FetchRapierEnv(gym.Env):
     MuJoCo's weld) or ``"gripper"`` (the single-body model with the arm's effects fitted, about ten times
     faster), as the ``agent`` binary's ``--physics``; ``contacts`` how the contacts are solved:
     ``"with-weld"`` (in one problem with the arm's weld, MuJoCo's way; the arm's default) or ``"rapier"``
-    (rapier's solver; the single-body model's default and only one), as its ``--contacts``.
+    (rapier's solver; the single-body model's default and only one), as its ``--contacts``; ``substeps``
+    the rapier steps per action, each of 40 ms / ``substeps`` (``None``: the model's, 10 on the arm; 20 are
+    MuJoCo's 2 ms), as its ``--substeps``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
 
     def __init__(
-        self, task: str = "reach", render_mode: str | None = None, physics: str = "arm", contacts: str | None = None
+        self,
+        task: str = "reach",
+        render_mode: str | None = None,
+        physics: str = "arm",
+        contacts: str | None = None,
+        substeps: int | None = None,
     ):
         """Makes the task ``task`` (``reach``, ``push``, ``pick-place``, ``slide`` or the Gymnasium id)."""
         task = FETCH_TASKS.get(task, task)
@@ -80,12 +87,18 @@ class FetchRapierEnv(gym.Env):
             raise ValueError(f"physics must be 'gripper' or 'arm', got {physics!r}")
         if contacts is not None and not isinstance(contacts, str):
             raise ValueError(f"contacts must be 'rapier' or 'with-weld', got {contacts!r}")
+        if substeps is not None and (
+            isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1
+        ):
+            raise ValueError(f"substeps must be None or a positive integer, got {substeps!r}")
         self.task = task
         self.physics = physics
         self.render_mode = render_mode
-        self._core = _core.SingleEnv(task, physics, contacts)
+        self._core = _core.SingleEnv(task, physics, contacts, None if substeps is None else int(substeps))
         #: How the contacts are solved: ``contacts``, or the physics model's default when it is None.
         self.contacts = self._core.contacts
+        #: rapier steps per action: ``substeps``, or the physics model's default when it is None.
+        self.substeps = self._core.substeps
         has_object, block_gripper, threshold, table_center, table_urdf, object_urdf = self._core.fetch_task()
         self.has_object = has_object
         self.block_gripper = block_gripper

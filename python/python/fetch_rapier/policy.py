@@ -54,6 +54,13 @@ class Policy:
         return None if self.task == "half-cheetah" else self.config.get("contacts", "rapier")
 
     @property
+    def substeps(self) -> int | None:
+        """rapier steps per action in training (``None`` for the half-cheetah, and for runs saved before the
+        setting, which took their physics model's default): pass it to ``gym.make(..., substeps=...)``
+        beside :attr:`physics`."""
+        return None if self.task == "half-cheetah" else self.config.get("substeps")
+
+    @property
     def obs_dim(self) -> int:
         """Length of the observation (without the goal)."""
         return self._core.obs_dim

@@ -41,12 +41,13 @@ class FetchRapierVectorEnv(VectorEnv):
         render_mode: str | None = None,
         physics: str | None = None,
         contacts: str | None = None,
+        substeps: int | None = None,
     ):
         """``num_envs`` environments of ``task`` (a simulator name or Gymnasium id), truncated after
         ``max_episode_steps`` steps (default: the task's own), the Fetch gripper moved by ``physics``
         (``"arm"``, the default, or ``"gripper"``) with its contacts solved by ``contacts`` (``"with-weld"``,
-        the arm's default, or ``"rapier"``), as :class:`FetchRapierEnv`'s; the half-cheetah has one physics
-        model and takes neither."""
+        the arm's default, or ``"rapier"``) in ``substeps`` rapier steps per action, as
+        :class:`FetchRapierEnv`'s; the half-cheetah has one physics model and takes none of them."""
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         task = FETCH_TASKS.get(task, "half-cheetah" if task == "HalfCheetah-v5" else task)
@@ -54,7 +55,7 @@ class FetchRapierVectorEnv(VectorEnv):
             if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1):
                 raise ValueError(f"{name} must be None or a positive integer, got {value!r}")
         if task == "half-cheetah":
-            for name, value in (("physics", physics), ("contacts", contacts)):
+            for name, value in (("physics", physics), ("contacts", contacts), ("substeps", substeps)):
                 if value is not None:
                     raise ValueError(f"{name}={value!r}: the half-cheetah has one physics model")
             single = HalfCheetahRapierEnv(render_mode=render_mode)
@@ -62,14 +63,15 @@ class FetchRapierVectorEnv(VectorEnv):
             self.metadata = {**self.metadata, "render_modes": []}
         elif task in GYM_IDS:
             physics = "arm" if physics is None else physics
-            single = FetchRapierEnv(task, render_mode=render_mode, physics=physics, contacts=contacts)
+            single = FetchRapierEnv(task, render_mode=render_mode, physics=physics, contacts=contacts, substeps=substeps)
+            substeps = single.substeps
             self.env_id = GYM_IDS[task]
         else:
             raise ValueError(f"unknown task {task!r}; expected one of {sorted(GYM_IDS) + ['half-cheetah']}")
         self.task = task
         self.render_mode = render_mode
         self._single = single
-        self._core = _core.VectorEnv(task, int(num_envs), max_episode_steps, threads, physics, contacts)
+        self._core = _core.VectorEnv(task, int(num_envs), max_episode_steps, threads, physics, contacts, substeps)
         self.num_envs = int(num_envs)
         self.single_observation_space = single.observation_space
         self.single_action_space = single.action_space
