@@ -63,13 +63,14 @@ fn the_simulated_arm_stays_at_its_measured_distance_from_mujoco() {
 fn contacts_solved_with_the_weld_hold_the_arm_at_its_limits() {
     // The arm with every contact in MuJoCo's joint-space problem and MuJoCo's Euler step taken here
     // (docs/arm-physics.md, "Contacts solved with the weld", "The arm's step taken here", "Pick-and-place
-    // read 2 ms back"): the arm-limit traces measured 3.8 / 39.5 mm (the issue's bar 10 / 30; 39.5 is
-    // `arm_fold_back` sliding down the robot's body, 15.7 before the lag; 9.8 / 130.3 with rapier's
-    // contacts), pressing into the table 1.6 / 1.8 mm; free space 1.6 / 4.2 in both tasks, the edges
-    // 3.3 / 7.3; 6 of 6 pushed blocks within 3 cm (the farthest at 24.0 mm).
+    // read 2 ms back", "One contact point per convex pair"): the arm-limit traces measured 3.6 / 15.2 mm
+    // (the issue's bar 10 / 30; 3.8 / 39.5 with every point of rapier's manifolds, where `arm_fold_back`
+    // slid down the robot's body too slowly; 9.8 / 130.3 with rapier's contacts), pressing into the table
+    // 1.6 / 1.8 mm; free space 1.6 / 4.2 in both tasks, the edges 3.3 / 7.3; 6 of 6 pushed blocks within
+    // 3 cm (the farthest at 24.0 mm).
     let all = comparisons_with(FetchPhysics { contacts: ContactSolve::WithWeld, ..FetchPhysics::arm() });
     for (kind, count, mean_bound, max_bound) in
-        [("free", 28, 0.0017, 0.0043), ("free-edge", 8, 0.0034, 0.0074), ("arm", 6, 0.0039, 0.0397)]
+        [("free", 28, 0.0017, 0.0043), ("free-edge", 8, 0.0034, 0.0074), ("arm", 6, 0.0037, 0.0153)]
     {
         assert_gripper_within(&all, kind, count, [mean_bound, max_bound], "with-weld");
     }

@@ -1417,6 +1417,26 @@ mod tests {
     }
 
     #[test]
+    fn a_launched_puck_slides_as_mujocos_when_contacts_are_solved_with_the_weld() {
+        // MuJoCo's FetchSlide-v4 puck launched from rest (`tools/mujoco_traces/object_slide.py`, its
+        // default contacts): how far it has slid after 1 s, and that it still creeps after 4 s where
+        // Coulomb's law would have stopped it. Its one contact point per convex pair (the cylinder on the
+        // table's box) rocks the puck and lets it creep; solved with the weld the collision is MuJoCo's.
+        let physics = FetchPhysics { contacts: ContactSolve::WithWeld, ..FetchPhysics::arm() };
+        let launches = [((0.2f32, 0.0f32), 0.080f32), ((0.5, 0.0), 0.155), ((1.0, 0.0), 0.512), ((0.7, 0.7), 0.641)];
+        for (v, mujoco) in launches {
+            let env = FetchEnv::with_physics(FetchTask::new(TaskKind::Slide), physics.clone());
+            let mu = env.task().table_friction.max(env.task().object_friction);
+            let coulomb = (v.0 * v.0 + v.1 * v.1) / (2.0 * mu * -GRAVITY);
+            let (after_1s, _) = launch(env, v, 25);
+            assert!((after_1s - mujoco).abs() < 0.025, "v = {v:?}: {after_1s:.3} m after 1 s, MuJoCo {mujoco} m");
+            let env = FetchEnv::with_physics(FetchTask::new(TaskKind::Slide), physics.clone());
+            let (after_4s, _) = launch(env, v, 100);
+            assert!(after_4s > coulomb + 0.05, "v = {v:?}: {after_4s:.3} m after 4 s, Coulomb {coulomb:.3} m");
+        }
+    }
+
+    #[test]
     fn a_launched_block_slides_as_mujocos_when_contacts_are_solved_with_the_weld() {
         // MuJoCo's FetchPush-v4 block launched at 1 m/s (`tools/mujoco_traces/object_slide.py --env
         // FetchPush-v4`): 0.045 m along an axis, 0.071 m along a diagonal, where its pyramidal cone is

@@ -26,8 +26,9 @@
 //! `0.5 conj(q_mocap) ω q_gripper`). Nothing in the weld is fitted.
 //!
 //! **The contacts and the step.** By default ([`ContactSolve::WithWeld`]) the contacts join the same
-//! problem, as MuJoCo's: computed afresh at the current poses, each a friction pyramid with MuJoCo's
-//! softness, margin and regulariser, the object's six DoFs beside the arm's, solved in MuJoCo's primal
+//! problem, as MuJoCo's: computed afresh at the current poses, as MuJoCo's collision gives them (every
+//! point of two boxes, the one deepest point of any other convex pair), each a friction pyramid with
+//! MuJoCo's softness, margin and regulariser, the object's six DoFs beside the arm's, solved in MuJoCo's primal
 //! form by Newton's method. The arm then takes MuJoCo's Euler step, `v⁺ = v + h (M + h D)⁻¹ (F + Jᵀ f)`
 //! and `q⁺ = q + h v⁺`, here ([`Robot::integrate_positions`]): its multibody is kept apart from rapier's
 //! world (`ArmChain`), whose kinematic copies of the links carry the colliders, and rapier steps the
@@ -576,8 +577,9 @@ pub enum ContactSolve {
     /// By rapier's contact solver, after the weld's joint-space solve, with the weld held by motors
     /// (the only one of the single-body model, and the arm's before 2026-12-18).
     Rapier,
-    /// With the weld and the joint limits in one joint-space problem, MuJoCo's way: its pyramidal
-    /// friction cones, contact softness and margins, the object's six DoFs beside the arm's.
+    /// With the weld and the joint limits in one joint-space problem, MuJoCo's way: its contact points
+    /// (one per convex pair but boxes), pyramidal friction cones, contact softness and margins, the
+    /// object's six DoFs beside the arm's.
     WithWeld,
 }
 
@@ -1541,6 +1543,15 @@ impl Robot {
                 manifolds,
                 &mut None,
             );
+            // MuJoCo's collision gives a pair of boxes all of `mjc_BoxBox`'s points, and any other pair
+            // of convex geoms (meshes, the slide's cylinder) the one deepest point of `mjc_Convex`
+            // (without `mjENBL_MULTICCD`, which the Fetch tasks leave off).
+            let one_point = !(c1.shape().as_cuboid().is_some() && c2.shape().as_cuboid().is_some());
+            let deepest = manifolds
+                .iter()
+                .flat_map(|m| m.points.iter().map(|p| p.dist))
+                .fold(f32::INFINITY, f32::min);
+            let mut taken = false;
             for manifold in manifolds.iter() {
                 let pose1 = manifold.subshape_pos1().map_or(pose1, |s| pose1 * *s);
                 let pose2 = manifold.subshape_pos2().map_or(pose2, |s| pose2 * *s);
@@ -1551,9 +1562,10 @@ impl Robot {
                 let t2 = normal.cross(t1);
                 for point in &manifold.points {
                     let dist = point.dist;
-                    if dist >= margin {
+                    if dist >= margin || (one_point && (taken || dist > deepest)) {
                         continue;
                     }
+                    taken = one_point;
                     let p = (pose1 * point.local_p1 + pose2 * point.local_p2) * 0.5;
                     // The Jacobians of the normal, the two tangents and (with torsion) the spin about the normal.
                     let directions =
