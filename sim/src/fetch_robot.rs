@@ -1547,10 +1547,7 @@ impl Robot {
             // of convex geoms (meshes, the slide's cylinder) the one deepest point of `mjc_Convex`
             // (without `mjENBL_MULTICCD`, which the Fetch tasks leave off).
             let one_point = !(c1.shape().as_cuboid().is_some() && c2.shape().as_cuboid().is_some());
-            let deepest = manifolds
-                .iter()
-                .flat_map(|m| m.points.iter().map(|p| p.dist))
-                .fold(f32::INFINITY, f32::min);
+            let deepest = manifolds.iter().flat_map(|m| m.points.iter().map(|p| p.dist)).fold(f32::INFINITY, f32::min);
             let mut taken = false;
             for manifold in manifolds.iter() {
                 let pose1 = manifold.subshape_pos1().map_or(pose1, |s| pose1 * *s);
