@@ -431,8 +431,54 @@ struct CoupledScratch {
     ms: Vec<f64>,
     hess: Cholesky,
     manifolds: Vec<ContactManifold<(), ()>>,
+    /// Per convex pair (not two boxes), the direction its last contact test ended on, in the first
+    /// collider's frame ([`gap_along`]).
+    separating_axes: std::collections::HashMap<(ColliderHandle, ColliderHandle), Vector>,
     directions_j: [Vec<f64>; 4],
     acc: Vec<f64>,
+}
+
+/// How far beyond the contact margin a convex pair must be apart along its last separating axis for
+/// its contact test to be skipped: far above GJK's tolerance, so a skipped pair is one whose test would
+/// have given no point within the margin.
+const SEPARATION_SLACK: f32 = 1e-4;
+
+/// A lower bound on the distance between two convex shapes, `shape2` at `pos12` in `shape1`'s frame:
+/// their gap along the unit `axis` (in that frame, from 1 toward 2), negative where they overlap along
+/// it. Two support points, where the contact test runs GJK: most convex pairs of the Fetch scene
+/// (the arm's hulls near each other and the robot's body) stay apart step after step, and the axis
+/// their last test ended on still separates them.
+fn gap_along(axis: Vector, pos12: &Pose, shape1: &dyn Shape, shape2: &dyn Shape) -> f32 {
+    let (Some(g1), Some(g2)) = (shape1.as_support_map(), shape2.as_support_map()) else {
+        return f32::NEG_INFINITY;
+    };
+    g2.support_point(pos12, -axis).dot(axis) - g1.local_support_point(axis).dot(axis)
+}
+
+/// Keeps, of rapier's full manifolds of a pair, the points MuJoCo's collision gives it: every point of
+/// two boxes (`mjc_BoxBox`), the one deepest point of any other convex pair (`mjc_Convex` without
+/// `mjENBL_MULTICCD`, which the Fetch tasks leave off).
+fn keep_mujocos_points(manifolds: &mut [ContactManifold<(), ()>], both_boxes: bool) {
+    if both_boxes {
+        return;
+    }
+    let mut deepest: Option<(usize, usize, f32)> = None;
+    for (m, manifold) in manifolds.iter().enumerate() {
+        for (k, point) in manifold.points.iter().enumerate() {
+            if deepest.is_none_or(|(_, _, d)| point.dist < d) {
+                deepest = Some((m, k, point.dist));
+            }
+        }
+    }
+    for (m, manifold) in manifolds.iter_mut().enumerate() {
+        match deepest {
+            Some((dm, k, _)) if dm == m => {
+                manifold.points.swap(0, k);
+                manifold.points.truncate(1);
+            }
+            _ => manifold.points.clear(),
+        }
+    }
 }
 
 /// The arm's multibody, named by its first joint `root`: in `chain` when the robot integrates the arm,
@@ -1501,6 +1547,7 @@ impl Robot {
             None => *co.position(),
         };
         let manifolds = &mut s.manifolds;
+        let separating_axes = &mut s.separating_axes;
         let directions_j = &mut s.directions_j;
         for j in directions_j.iter_mut() {
             zeroed(j, nt);
@@ -1526,6 +1573,19 @@ impl Robot {
             // translational: the rotation weights do not enter.
             let tran = w1[0] + w2[0];
             let (pose1, pose2) = (collider_pose(c1), collider_pose(c2));
+            let pos12 = pose1.inv_mul(&pose2);
+            let both_boxes = c1.shape().as_cuboid().is_some() && c2.shape().as_cuboid().is_some();
+            // A convex pair still apart along its last separating axis has no point within the margin.
+            // (Two boxes are left to their own test, which is cheap: parry measures their points along
+            // a face or edge axis, on which they may lie closer than the distance.)
+            let key = (pair.collider1, pair.collider2);
+            if !both_boxes
+                && separating_axes
+                    .get(&key)
+                    .is_some_and(|&axis| gap_along(axis, &pos12, c1.shape(), c2.shape()) > margin + SEPARATION_SLACK)
+            {
+                continue;
+            }
             let gains = soft.gains(h);
             let mu = CoefficientCombineRule::combine(
                 c1.friction(),
@@ -1535,20 +1595,17 @@ impl Robot {
             );
             manifolds.clear();
             // Every pair of the Fetch scene is of convex shapes, which the default dispatcher supports.
-            let _ = DefaultQueryDispatcher.contact_manifolds(
-                &pose1.inv_mul(&pose2),
-                c1.shape(),
-                c2.shape(),
-                margin,
-                manifolds,
-                &mut None,
-            );
-            // MuJoCo's collision gives a pair of boxes all of `mjc_BoxBox`'s points, and any other pair
-            // of convex geoms (meshes, the slide's cylinder) the one deepest point of `mjc_Convex`
-            // (without `mjENBL_MULTICCD`, which the Fetch tasks leave off).
-            let one_point = !(c1.shape().as_cuboid().is_some() && c2.shape().as_cuboid().is_some());
-            let deepest = manifolds.iter().flat_map(|m| m.points.iter().map(|p| p.dist)).fold(f32::INFINITY, f32::min);
-            let mut taken = false;
+            let _ =
+                DefaultQueryDispatcher.contact_manifolds(&pos12, c1.shape(), c2.shape(), margin, manifolds, &mut None);
+            if !both_boxes {
+                // Each point lies at least the distance apart along the direction GJK ended on (the
+                // contact normal, or a separating axis where the pair is beyond the margin).
+                match manifolds.first() {
+                    Some(m) if m.local_n1.length_squared() > 0.5 => separating_axes.insert(key, m.local_n1),
+                    _ => separating_axes.remove(&key),
+                };
+            }
+            keep_mujocos_points(manifolds, both_boxes);
             for manifold in manifolds.iter() {
                 let pose1 = manifold.subshape_pos1().map_or(pose1, |s| pose1 * *s);
                 let pose2 = manifold.subshape_pos2().map_or(pose2, |s| pose2 * *s);
@@ -1559,10 +1616,9 @@ impl Robot {
                 let t2 = normal.cross(t1);
                 for point in &manifold.points {
                     let dist = point.dist;
-                    if dist >= margin || (one_point && (taken || dist > deepest)) {
+                    if dist >= margin {
                         continue;
                     }
-                    taken = one_point;
                     let p = (pose1 * point.local_p1 + pose2 * point.local_p2) * 0.5;
                     // The Jacobians of the normal, the two tangents and (with torsion) the spin about the normal.
                     let directions =
@@ -1726,6 +1782,8 @@ impl Robot {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rapier3d::parry::query::TrackedContact;
+    use rapier3d::parry::shape::PackedFeatureId;
 
     #[test]
     fn the_model_has_mujocos_arm() {
@@ -1737,6 +1795,54 @@ mod tests {
         assert!(m.links[m.dof_links[2]].limits.is_none(), "upperarm roll is continuous");
         assert_eq!(m.grip_site(), Vector::new(0.02, 0.0, 0.0));
         assert!((0..m.links.len()).filter(|&i| m.moves(i)).count() >= 10);
+    }
+
+    #[test]
+    fn a_gap_along_an_axis_bounds_the_distance_where_parrys_test_sees_an_overlap() {
+        // A finger box and the slide's puck from a slide episode: 2.7 mm apart (sampled), where
+        // parry's GJK reports the two overlapping by 0.9 mm.
+        let finger = Cuboid::new(Vector::new(0.0385, 0.007, 0.0135));
+        let puck = Cylinder::new(0.02, 0.025);
+        let pos12 = Pose::from_parts(
+            Vector::new(0.050832763, 0.021443319, 0.03462263),
+            Rotation::from_xyzw(0.5433677, -0.4583044, 0.41782054, 0.5658044),
+        );
+        let axis = Vector::new(0.20546292, 0.62806606, 0.7505452).normalize();
+        let gap = gap_along(axis, &pos12, &finger, &puck);
+        assert!(gap > 0.002 && gap < 0.00273, "gap {gap}");
+        // Along the axis the other way, or across it, they overlap.
+        assert!(gap_along(-axis, &pos12, &finger, &puck) < 0.0);
+        let mut manifolds: Vec<ContactManifold<(), ()>> = Vec::new();
+        let _ = DefaultQueryDispatcher.contact_manifolds(&pos12, &finger, &puck, 0.0, &mut manifolds, &mut None);
+        let deepest = manifolds.iter().flat_map(|m| m.points.iter().map(|p| p.dist)).fold(f32::INFINITY, f32::min);
+        assert!(
+            deepest < 0.0,
+            "parry's test now finds the pair apart ({deepest}): the separating axes only save time (docs/arm-physics.md)"
+        );
+    }
+
+    #[test]
+    fn mujocos_collision_keeps_every_point_of_two_boxes_and_the_deepest_of_other_pairs() {
+        let manifold = |dists: &[f32]| {
+            let mut m = ContactManifold::<(), ()>::new();
+            for &d in dists {
+                m.points.push(TrackedContact::new(
+                    Vector::ZERO,
+                    Vector::ZERO,
+                    PackedFeatureId::UNKNOWN,
+                    PackedFeatureId::UNKNOWN,
+                    d,
+                ));
+            }
+            m
+        };
+        let mut boxes = vec![manifold(&[0.001, -0.002, 0.0])];
+        keep_mujocos_points(&mut boxes, true);
+        assert_eq!(boxes[0].points.len(), 3);
+        let mut convex = vec![manifold(&[0.001, -0.002]), manifold(&[-0.003, -0.001, -0.003])];
+        keep_mujocos_points(&mut convex, false);
+        assert!(convex[0].points.is_empty());
+        assert_eq!(convex[1].points.iter().map(|p| p.dist).collect::<Vec<_>>(), [-0.003]);
     }
 
     #[test]
