@@ -63,6 +63,14 @@ def height_bands(successes: np.ndarray, heights: np.ndarray) -> list[str]:
     return lines
 
 
+def rapier_env(policy):
+    """`fetch_rapier`'s env of the policy's task, with the physics its run trained in."""
+    physics = {}
+    if policy.physics is not None:
+        physics = {"physics": policy.physics, "contacts": policy.contacts, "substeps": policy.substeps}
+    return gym.make(f"fetch_rapier/{policy.gym_id}", **physics)
+
+
 def main() -> None:
     """Parses the flags, runs the episodes and prints the results."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -83,11 +91,7 @@ def main() -> None:
 
     results = {}
     if args.rapier:
-        physics = {}
-        if policy.physics is not None:
-            physics = {"physics": policy.physics, "contacts": policy.contacts, "substeps": policy.substeps}
-        rapier = gym.make(f"fetch_rapier/{policy.gym_id}", **physics)
-        results["rapier"] = run_episodes(rapier, policy, args.episodes, args.seed, goal_task)
+        results["rapier"] = run_episodes(rapier_env(policy), policy, args.episodes, args.seed, goal_task)
 
     import gymnasium_robotics  # noqa: F401  (registers the MuJoCo Fetch tasks)
 

@@ -24,6 +24,7 @@ import gymnasium as gym
 import numpy as np
 
 import fetch_rapier
+from eval import rapier_env  # this folder's eval.py: the run's physics, as its --rapier line uses
 
 #: Seconds per env step in both simulators' Fetch tasks.
 STEP_S = 0.04
@@ -62,10 +63,7 @@ def main() -> None:
 
     gym.register_envs(gymnasium_robotics)
     mujoco_env = gym.make(policy.gym_id)
-    physics = {}
-    if policy.physics is not None:
-        physics = {"physics": policy.physics, "contacts": policy.contacts, "substeps": policy.substeps}
-    rapier_env = gym.make(f"fetch_rapier/{policy.gym_id}", **physics)
+    rapier = rapier_env(policy)
 
     strikes, successes, end_distances = [], [], []
     for i in range(args.episodes):
@@ -74,23 +72,23 @@ def main() -> None:
             obs_m = reset_like_rapier(mujoco_env)
         start = {"object_xy": [float(x) for x in obs_m["observation"][3:5]],
                  "goal": [float(x) for x in obs_m["desired_goal"]]}
-        obs_r, _ = rapier_env.reset(seed=args.seed + i, options=start)
+        obs_r, _ = rapier.reset(seed=args.seed + i, options=start)
         path_m, path_r = [obs_m["observation"][3:5]], [obs_r["observation"][3:5]]
         info_m, info_r = {}, {}
         for _ in range(mujoco_env.spec.max_episode_steps):
             action = policy(obs_m)
             obs_m, _, _, _, info_m = mujoco_env.step(action)
-            obs_r, _, _, _, info_r = rapier_env.step(action)
+            obs_r, _, _, _, info_r = rapier.step(action)
             path_m.append(obs_m["observation"][3:5])
             path_r.append(obs_r["observation"][3:5])
         path_m, path_r = np.array(path_m), np.array(path_r)
         successes.append((float(info_m.get("is_success", 0.0)), float(info_r.get("is_success", 0.0))))
         end_distances.append(float(np.linalg.norm(path_m[-1] - path_r[-1])))
-        moved = np.linalg.norm(path_m - path_m[0], axis=1)
+        moved = np.linalg.norm(path_m - path_m[0], axis=1) > 0.01
         last = len(path_m) - 1
-        if not (moved > 0.01).any() or int(np.argmax(moved > 0.01)) + 2 > last:
+        s = int(np.argmax(moved))
+        if not moved[s] or s + 2 > last:
             continue
-        s = int(np.argmax(moved > 0.01))
         v_m = (path_m[s + 2] - path_m[s]) / (2 * STEP_S)
         v_r = (path_r[s + 2] - path_r[s]) / (2 * STEP_S)
         later = min(s + 12, last)
