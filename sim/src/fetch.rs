@@ -915,7 +915,9 @@ impl FetchEnv {
             unreachable!("step_gripper runs the gripper drive")
         };
         let body = &scene.world.bodies[scene.gripper];
-        let target = body.translation() - body.linvel() * self.kinematics_age + displacement;
+        // Rotation-locked: only the translation ages.
+        let target =
+            lagged(*body.position(), body.linvel(), Vector::ZERO, self.kinematics_age).translation + displacement;
         if let Some(targets) = finger_targets {
             for i in 0..2 {
                 let damping = models().gripper.fingers[i].damping;
@@ -1399,8 +1401,9 @@ mod tests {
     }
 
     /// Settles `env`'s object at `[1.1, 0.6]` for 20 steps, launches it at `(vx, vy)` m/s and steps
-    /// `steps` times with zero actions: how far it went on the table (m) and how far it turned (rad).
-    fn launch(mut env: FetchEnv, (vx, vy): (f32, f32), steps: usize) -> (f32, f32) {
+    /// with zero actions: after each of `checkpoints` steps (in increasing order), how far it went on the
+    /// table (m) and how far it turned (rad).
+    fn launch(mut env: FetchEnv, (vx, vy): (f32, f32), checkpoints: &[usize]) -> Vec<(f32, f32)> {
         env.reset_to(Some(0), Some([1.1, 0.6]), None).unwrap();
         for _ in 0..20 {
             env.step(&[0.0; 4]);
@@ -1408,12 +1411,18 @@ mod tests {
         let start = env.object_pos().unwrap();
         let object = env.scene.object.unwrap();
         env.scene.world.bodies[object].set_linvel(Vector::new(vx, vy, 0.0), true);
-        for _ in 0..steps {
-            env.step(&[0.0; 4]);
+        let mut stepped = 0;
+        let mut out = Vec::with_capacity(checkpoints.len());
+        for &steps in checkpoints {
+            for _ in stepped..steps {
+                env.step(&[0.0; 4]);
+            }
+            stepped = steps;
+            let end = env.object_pos().unwrap();
+            let travelled = ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt();
+            out.push((travelled, env.scene.world.bodies[object].rotation().to_axis_angle().1));
         }
-        let end = env.object_pos().unwrap();
-        let travelled = ((end[0] - start[0]).powi(2) + (end[1] - start[1]).powi(2)).sqrt();
-        (travelled, env.scene.world.bodies[object].rotation().to_axis_angle().1)
+        out
     }
 
     #[test]
@@ -1428,10 +1437,9 @@ mod tests {
             let env = FetchEnv::with_physics(FetchTask::new(TaskKind::Slide), physics.clone());
             let mu = env.task().table_friction.max(env.task().object_friction);
             let coulomb = (v.0 * v.0 + v.1 * v.1) / (2.0 * mu * -GRAVITY);
-            let (after_1s, _) = launch(env, v, 25);
+            let path = launch(env, v, &[25, 100]);
+            let (after_1s, after_4s) = (path[0].0, path[1].0);
             assert!((after_1s - mujoco).abs() < 0.025, "v = {v:?}: {after_1s:.3} m after 1 s, MuJoCo {mujoco} m");
-            let env = FetchEnv::with_physics(FetchTask::new(TaskKind::Slide), physics.clone());
-            let (after_4s, _) = launch(env, v, 100);
             assert!(after_4s > coulomb + 0.05, "v = {v:?}: {after_4s:.3} m after 4 s, Coulomb {coulomb:.3} m");
         }
     }
@@ -1445,7 +1453,7 @@ mod tests {
         let physics = FetchPhysics { contacts: ContactSolve::WithWeld, ..FetchPhysics::arm() };
         for (v, mujoco) in [((1.0f32, 0.0f32), 0.045f32), ((FRAC_1_SQRT_2, FRAC_1_SQRT_2), 0.071)] {
             let env = FetchEnv::with_physics(FetchTask::new(TaskKind::Push), physics.clone());
-            let (travelled, tilt) = launch(env, v, 25);
+            let (travelled, tilt) = launch(env, v, &[25])[0];
             assert!((travelled - mujoco).abs() < 0.1 * mujoco, "v = {v:?}: {travelled:.4} m, MuJoCo {mujoco} m");
             assert!(tilt < 0.05, "v = {v:?}: the block turned {tilt:.3} rad");
         }
@@ -1464,7 +1472,7 @@ mod tests {
             for (vx, vy) in [(0.5f32, 0.0f32), (0.0, 1.0), (0.7, 0.7)] {
                 let env = FetchEnv::with_physics(FetchTask::new(TaskKind::Slide), physics.clone());
                 let mu = env.task().table_friction.max(env.task().object_friction);
-                let (travelled, _) = launch(env, (vx, vy), 50);
+                let (travelled, _) = launch(env, (vx, vy), &[50])[0];
                 let coulomb = (vx * vx + vy * vy) / (2.0 * mu * -GRAVITY);
                 assert!(
                     (travelled - coulomb).abs() < 0.01 * coulomb.max(0.2),

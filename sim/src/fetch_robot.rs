@@ -1561,17 +1561,7 @@ impl Robot {
             if matches!((s1, s2), (Side::Fixed, Side::Fixed)) || pair.manifolds().is_empty() {
                 continue;
             }
-            let solref = [(g1.solref[0] + g2.solref[0]) / 2.0, (g1.solref[1] + g2.solref[1]) / 2.0];
-            let solimp: [f32; 5] = std::array::from_fn(|k| (g1.solimp[k] + g2.solimp[k]) / 2.0);
-            let soft = SoftConstraint { solref, solimp };
             let margin = g1.margin.max(g2.margin);
-            let torsion = match (g1.torsion, g2.torsion) {
-                (None, None) => None,
-                (a, b) => Some(a.unwrap_or(0.005).max(b.unwrap_or(0.005))),
-            };
-            // MuJoCo's pyramid rows all take the regulariser of the first, whose diagApprox is
-            // translational: the rotation weights do not enter.
-            let tran = w1[0] + w2[0];
             let (pose1, pose2) = (collider_pose(c1), collider_pose(c2));
             let pos12 = pose1.inv_mul(&pose2);
             let both_boxes = c1.shape().as_cuboid().is_some() && c2.shape().as_cuboid().is_some();
@@ -1586,6 +1576,16 @@ impl Robot {
             {
                 continue;
             }
+            let solref = [(g1.solref[0] + g2.solref[0]) / 2.0, (g1.solref[1] + g2.solref[1]) / 2.0];
+            let solimp: [f32; 5] = std::array::from_fn(|k| (g1.solimp[k] + g2.solimp[k]) / 2.0);
+            let soft = SoftConstraint { solref, solimp };
+            let torsion = match (g1.torsion, g2.torsion) {
+                (None, None) => None,
+                (a, b) => Some(a.unwrap_or(0.005).max(b.unwrap_or(0.005))),
+            };
+            // MuJoCo's pyramid rows all take the regulariser of the first, whose diagApprox is
+            // translational: the rotation weights do not enter.
+            let tran = w1[0] + w2[0];
             let gains = soft.gains(h);
             let mu = CoefficientCombineRule::combine(
                 c1.friction(),
