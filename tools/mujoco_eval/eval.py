@@ -71,6 +71,24 @@ def rapier_env(policy):
     return gym.make(f"fetch_rapier/{policy.gym_id}", **physics)
 
 
+def mujoco_env(policy, multiccd: bool = False, elliptic: bool = False):
+    """gymnasium-robotics' MuJoCo env of the policy's task; `multiccd` and `elliptic` change two of MuJoCo's
+    contact options, for a diagnosis: multi-point convex collision and the elliptic friction cone."""
+    import gymnasium_robotics  # noqa: F401  (registers the MuJoCo Fetch tasks)
+
+    gym.register_envs(gymnasium_robotics)
+    env = gym.make(policy.gym_id)
+    if multiccd or elliptic:
+        import mujoco
+
+        options = env.unwrapped.model.opt
+        if multiccd:
+            options.enableflags |= mujoco.mjtEnableBit.mjENBL_MULTICCD
+        if elliptic:
+            options.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    return env
+
+
 def main() -> None:
     """Parses the flags, runs the episodes and prints the results."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -93,18 +111,8 @@ def main() -> None:
     if args.rapier:
         results["rapier"] = run_episodes(rapier_env(policy), policy, args.episodes, args.seed, goal_task)
 
-    import gymnasium_robotics  # noqa: F401  (registers the MuJoCo Fetch tasks)
-
-    gym.register_envs(gymnasium_robotics)
-    env = gym.make(policy.gym_id)
+    env = mujoco_env(policy, multiccd=args.multiccd, elliptic=args.elliptic)
     if args.multiccd or args.elliptic:
-        import mujoco
-
-        options = env.unwrapped.model.opt
-        if args.multiccd:
-            options.enableflags |= mujoco.mjtEnableBit.mjENBL_MULTICCD
-        if args.elliptic:
-            options.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
         print(f"mujoco contact options: multiccd {args.multiccd}, elliptic cones {args.elliptic}")
     results["mujoco"] = run_episodes(env, policy, args.episodes, args.seed, goal_task)
 

@@ -1,30 +1,40 @@
-"""Compares a slide (or push) policy's strikes in MuJoCo and here, on the same actions.
+"""Compares a slide (or push) policy's strikes in two rollouts of the same actions.
 
-    python tools/mujoco_eval/strike.py --run RUN_DIR [--episodes 100] [--seed 0] [--puck-reset rapier]
+    python tools/mujoco_eval/strike.py --run RUN_DIR [--episodes 100] [--seed 0]
+        [--reference mujoco|rapier] [--replay rapier|mujoco] [--shift METRES]
+        [--puck-reset rapier] [--multiccd] [--elliptic]
 
-Episode i runs the run's policy in gymnasium-robotics' task (reset with seed `seed + i`) and replays the
-same actions, open loop, in `fetch_rapier`'s env with the physics the run trained in, reset to MuJoCo's
-object position and goal. The strike is the first step at which MuJoCo's object has moved 1 cm; its
+Episode i runs the run's policy in the reference simulator (gymnasium-robotics' MuJoCo task by default,
+reset with seed `seed + i`) and replays the same actions, open loop, in the replay simulator
+(`fetch_rapier`'s env with the physics the run trained in, by default), reset to the reference's object
+position and goal. The strike is the first step at which the reference's object has moved 1 cm; its
 launch velocity is the object's mean velocity over the two steps after it (80 ms). Printed, as medians
-over the episodes with a strike: the launch speed in each simulator and their ratio (with its quartiles),
-the launch direction here minus MuJoCo's, the ratio of the distances travelled over the next 10 steps,
-the success of both rollouts, and the end distance between the two objects. So a closed-loop transfer
-gap can be split into the strike and the slide after it, on the states the policy itself visits.
+over the episodes with a strike: the launch speed in each rollout and their ratio (with its quartiles),
+the launch direction of the replay minus the reference's, how far apart the two grippers are at the step
+before the strike and how much their offsets from the object on the table differ, the ratio of the distances travelled over the
+next 10 steps, the success of both rollouts, and the end distance between the two objects. So a
+closed-loop transfer gap can be split into the strike and the slide after it, on the states the policy
+itself visits.
+
+`--shift METRES` starts the replay's object that far from the reference's, in a direction drawn per
+episode. With the replay in the reference's own simulator (`--reference mujoco --replay mujoco`, or both
+rapier), it measures how far a perturbation that small carries the object by the episode's end: the floor
+under any comparison of two simulators, episode by episode.
 
 `--puck-reset rapier` resets MuJoCo's object as `fetch_rapier` does (z 0.42 m, upright, at rest; MuJoCo's
 starts settled from its setup steps) before the policy's first action, to measure whether the start
-matters. The last line is `open_loop_end_distance_median_m: X`.
+matters. `--multiccd` and `--elliptic` set those MuJoCo contact options (see eval.py) in every MuJoCo
+rollout. The last line is `open_loop_end_distance_median_m: X`.
 """
 
 from __future__ import annotations
 
 import argparse
 
-import gymnasium as gym
 import numpy as np
 
 import fetch_rapier
-from eval import rapier_env  # this folder's eval.py: the run's physics, as its --rapier line uses
+from eval import mujoco_env, rapier_env  # this folder's eval.py: each simulator's env, as eval.py makes it
 
 #: Seconds per env step in both simulators' Fetch tasks.
 STEP_S = 0.04
@@ -44,77 +54,142 @@ def reset_like_rapier(env) -> dict:
     return u._get_obs()
 
 
+def start_of(obs: dict) -> dict:
+    """The object's position on the table and the goal of an observation, as `fetch_rapier`'s reset options."""
+    return {"object_xy": [float(x) for x in obs["observation"][3:5]],
+            "goal": [float(x) for x in obs["desired_goal"]]}
+
+
+def reset_to(simulator: str, env, seed: int, start: dict | None, like_rapier: bool) -> dict:
+    """Resets `env` with `seed`, then (where given) moves its object to `start`'s position and its goal to
+    `start`'s goal; `like_rapier` resets MuJoCo's object as fetch_rapier does."""
+    if simulator == "rapier":
+        obs, _ = env.reset(seed=seed)
+        # A reset with options, even to its own start, so that an unshifted replay starts identically.
+        return env.reset(seed=seed, options=start if start is not None else start_of(obs))[0]
+    obs, _ = env.reset(seed=seed)
+    if like_rapier:
+        obs = reset_like_rapier(env)
+    if start is not None:
+        import mujoco
+
+        u = env.unwrapped
+        qpos = u._utils.get_joint_qpos(u.model, u.data, "object0:joint").copy()
+        qpos[:2] = start["object_xy"]
+        u._utils.set_joint_qpos(u.model, u.data, "object0:joint", qpos)
+        u.goal = np.array(start["goal"], dtype=u.goal.dtype)
+        mujoco.mj_forward(u.model, u.data)
+        obs = u._get_obs()
+    return obs
+
+
 def main() -> None:
-    """Parses the flags, runs the episodes in both simulators and prints the comparison."""
+    """Parses the flags, runs the episodes in both rollouts and prints the comparison."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--run", required=True, help="run folder with config.json and checkpoint.safetensors")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed + i")
+    parser.add_argument("--reference", choices=["mujoco", "rapier"], default="mujoco",
+                        help="the simulator the policy runs in, closed loop")
+    parser.add_argument("--replay", choices=["rapier", "mujoco"], default="rapier",
+                        help="the simulator its actions are replayed in, open loop")
+    parser.add_argument("--shift", type=float, default=0.0,
+                        help="metres between the replay's object start and the reference's (default 0)")
     parser.add_argument("--puck-reset", choices=["mujoco", "rapier"], default="mujoco",
                         help="where MuJoCo's object starts: its own settled reset, or fetch_rapier's")
+    parser.add_argument("--multiccd", action="store_true", help="MuJoCo: multi-point convex collision (diagnosis)")
+    parser.add_argument("--elliptic", action="store_true", help="MuJoCo: elliptic friction cones (diagnosis)")
     args = parser.parse_args()
     if args.episodes < 1:
         parser.error("--episodes must be at least 1")
+    if not 0.0 <= args.shift <= 0.01:
+        parser.error(f"--shift {args.shift}: must lie between 0 and 0.01 m")
 
     policy = fetch_rapier.load_policy(args.run)
     if policy.task not in ("slide", "push"):
         parser.error(f"--run {args.run}: a {policy.task} run; strikes are measured for slide and push")
-    import gymnasium_robotics  # noqa: F401  (registers the MuJoCo Fetch tasks)
 
-    gym.register_envs(gymnasium_robotics)
-    mujoco_env = gym.make(policy.gym_id)
-    rapier = rapier_env(policy)
+    def make(simulator: str):
+        if simulator == "rapier":
+            return rapier_env(policy)
+        return mujoco_env(policy, multiccd=args.multiccd, elliptic=args.elliptic)
+
+    reference, replay = make(args.reference), make(args.replay)
+    like_rapier = args.puck_reset == "rapier"
+    rng = np.random.default_rng(args.seed)
 
     strikes, successes, end_distances = [], [], []
     for i in range(args.episodes):
-        obs_m, _ = mujoco_env.reset(seed=args.seed + i)
-        if args.puck_reset == "rapier":
-            obs_m = reset_like_rapier(mujoco_env)
-        start = {"object_xy": [float(x) for x in obs_m["observation"][3:5]],
-                 "goal": [float(x) for x in obs_m["desired_goal"]]}
-        obs_r, _ = rapier.reset(seed=args.seed + i, options=start)
-        path_m, path_r = [obs_m["observation"][3:5]], [obs_r["observation"][3:5]]
-        info_m, info_r = {}, {}
-        for _ in range(mujoco_env.spec.max_episode_steps):
-            action = policy(obs_m)
-            obs_m, _, _, _, info_m = mujoco_env.step(action)
-            obs_r, _, _, _, info_r = rapier.step(action)
-            path_m.append(obs_m["observation"][3:5])
-            path_r.append(obs_r["observation"][3:5])
-        path_m, path_r = np.array(path_m), np.array(path_r)
-        successes.append((float(info_m.get("is_success", 0.0)), float(info_r.get("is_success", 0.0))))
-        end_distances.append(float(np.linalg.norm(path_m[-1] - path_r[-1])))
-        moved = np.linalg.norm(path_m - path_m[0], axis=1) > 0.01
-        last = len(path_m) - 1
+        obs_a = reset_to(args.reference, reference, args.seed + i, None, like_rapier)
+        start = start_of(obs_a)
+        angle = rng.uniform(0.0, 2.0 * np.pi)
+        x, y = start["object_xy"]
+        start["object_xy"] = [x + args.shift * np.cos(angle), y + args.shift * np.sin(angle)]
+        obs_b = reset_to(args.replay, replay, args.seed + i, start, like_rapier)
+        path_a, path_b = [obs_a["observation"][3:5]], [obs_b["observation"][3:5]]
+        grip_a, grip_b = [obs_a["observation"][:3]], [obs_b["observation"][:3]]
+        info_a, info_b = {}, {}
+        for _ in range(reference.spec.max_episode_steps):
+            action = policy(obs_a)
+            obs_a, _, _, _, info_a = reference.step(action)
+            obs_b, _, _, _, info_b = replay.step(action)
+            path_a.append(obs_a["observation"][3:5])
+            path_b.append(obs_b["observation"][3:5])
+            grip_a.append(obs_a["observation"][:3])
+            grip_b.append(obs_b["observation"][:3])
+        path_a, path_b = np.array(path_a), np.array(path_b)
+        grip_a, grip_b = np.array(grip_a), np.array(grip_b)
+        successes.append((float(info_a.get("is_success", 0.0)), float(info_b.get("is_success", 0.0))))
+        end_distances.append(float(np.linalg.norm(path_a[-1] - path_b[-1])))
+        moved = np.linalg.norm(path_a - path_a[0], axis=1) > 0.01
+        last = len(path_a) - 1
         s = int(np.argmax(moved))
         if not moved[s] or s + 2 > last:
             continue
-        v_m = (path_m[s + 2] - path_m[s]) / (2 * STEP_S)
-        v_r = (path_r[s + 2] - path_r[s]) / (2 * STEP_S)
+        v_a = (path_a[s + 2] - path_a[s]) / (2 * STEP_S)
+        v_b = (path_b[s + 2] - path_b[s]) / (2 * STEP_S)
         later = min(s + 12, last)
-        travel_m = np.linalg.norm(path_m[later] - path_m[s + 2])
-        travel_r = np.linalg.norm(path_r[later] - path_r[s + 2])
-        turn = np.degrees(np.arctan2(v_r[1], v_r[0]) - np.arctan2(v_m[1], v_m[0]))
+        travel_a = np.linalg.norm(path_a[later] - path_a[s + 2])
+        travel_b = np.linalg.norm(path_b[later] - path_b[s + 2])
+        turn = np.degrees(np.arctan2(v_b[1], v_b[0]) - np.arctan2(v_a[1], v_a[0]))
         turn = (turn + 180.0) % 360.0 - 180.0
-        strikes.append((np.linalg.norm(v_m), np.linalg.norm(v_r), turn, travel_m, travel_r))
+        # Where the gripper met the object: the two rollouts' gripper positions, and the gripper's offset
+        # from the object, at the step before the object moved 1 cm.
+        hit = max(s - 1, 0)
+        grip_apart = np.linalg.norm(grip_b[hit] - grip_a[hit])
+        offset_a = grip_a[hit, :2] - path_a[hit]
+        offset_b = grip_b[hit, :2] - path_b[hit]
+        # The turn that the gripper's bearing to the object predicts, for a strike along that line.
+        bearing = np.degrees(np.arctan2(-offset_b[1], -offset_b[0]) - np.arctan2(-offset_a[1], -offset_a[0]))
+        bearing = (bearing + 180.0) % 360.0 - 180.0
+        strikes.append((np.linalg.norm(v_a), np.linalg.norm(v_b), turn, travel_a, travel_b, grip_apart,
+                        np.linalg.norm(offset_b - offset_a), bearing))
 
     success = np.array(successes)
+    a, b = f"reference {args.reference}", f"replay {args.replay}"
     print(f"run: {args.run} ({policy.task}, MuJoCo id {policy.gym_id}), episodes {args.episodes}, "
           f"seeds {args.seed}..{args.seed + args.episodes - 1}, puck reset: {args.puck_reset}")
-    print(f"mujoco_success_rate: {success[:, 0].mean():.3f}")
-    print(f"rapier_same_actions_success_rate: {success[:, 1].mean():.3f}")
+    print(f"{a}, {b}, replay's object shifted {args.shift:g} m; mujoco contact options: multiccd "
+          f"{args.multiccd}, elliptic cones {args.elliptic}")
+    print(f"reference_success_rate: {success[:, 0].mean():.3f}")
+    print(f"replay_same_actions_success_rate: {success[:, 1].mean():.3f}")
     if strikes:
         r = np.array(strikes)
         ratio = r[:, 1] / r[:, 0]
         moving = r[:, 3] > 1e-3
         print(f"episodes with a strike: {len(r)}")
-        print(f"launch speed median: mujoco {np.median(r[:, 0]):.3f} m/s, rapier {np.median(r[:, 1]):.3f} m/s; "
-              f"ratio rapier/mujoco median {np.median(ratio):.3f} (quartiles {np.percentile(ratio, 25):.3f}, "
+        print(f"launch speed median: {a} {np.median(r[:, 0]):.3f} m/s, {b} {np.median(r[:, 1]):.3f} m/s; "
+              f"ratio replay/reference median {np.median(ratio):.3f} (quartiles {np.percentile(ratio, 25):.3f}, "
               f"{np.percentile(ratio, 75):.3f})")
-        print(f"launch direction rapier minus mujoco: median {np.median(r[:, 2]):.2f} deg (quartiles "
+        print(f"launch direction replay minus reference: median {np.median(r[:, 2]):.2f} deg (quartiles "
               f"{np.percentile(r[:, 2], 25):.2f}, {np.percentile(r[:, 2], 75):.2f})")
+        print(f"at the strike, grippers apart: median {1e3 * np.median(r[:, 5]):.1f} mm; the gripper's offset "
+              f"from the object on the table, replay minus reference: median {1e3 * np.median(r[:, 6]):.1f} mm")
+        if len(r) > 2 and r[:, 2].std() > 0 and r[:, 7].std() > 0:
+            print(f"launch direction against the turn of the gripper's bearing to the object: correlation "
+                  f"{np.corrcoef(r[:, 2], r[:, 7])[0, 1]:.2f}")
         if moving.any():
-            print(f"distance over the next 10 steps, rapier/mujoco: median "
+            print(f"distance over the next 10 steps, replay/reference: median "
                   f"{np.median(r[moving, 4] / r[moving, 3]):.3f}")
     print(f"open_loop_end_distance_median_m: {np.median(end_distances):.4f}")
 
