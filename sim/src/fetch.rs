@@ -83,6 +83,9 @@ const BLOW_UP_DISTANCE: f32 = 20.0;
 const BLOW_UP_SPEED: f32 = 50.0;
 /// Gravity (m/s²), as MuJoCo's default.
 const GRAVITY: f32 = -9.81;
+/// Control steps the object rests on the table before its height is read as the goal height of on-table
+/// goals: gymnasium-robotics' `_env_setup` steps MuJoCo 10 times (0.4 s) before it reads `height_offset`.
+const SETTLE_STEPS: usize = 10;
 
 /// Which of the four Fetch tasks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -632,6 +635,8 @@ impl FetchEnv {
     pub fn with_physics(task: FetchTask, physics: FetchPhysics) -> Self {
         let object_model = model::rigid_from_urdf("object", task.object_urdf).expect("embedded object model is valid");
         let table_model = model::rigid_from_urdf("table", task.table_urdf).expect("embedded table model is valid");
+        // Where the object would rest if neither it nor the table gave; `settled_object_height` then lets
+        // the contact find its depth.
         let height_offset = task.table_center[2]
             + cuboid_half_extents(&table_model.collider)[2]
             + cuboid_half_extents(&object_model.collider)[2];
@@ -647,8 +652,24 @@ impl FetchEnv {
             object_model,
             table_model,
         };
+        if env.task.has_object {
+            env.height_offset = env.settled_object_height();
+        }
         env.reset(Some(0));
         env
+    }
+
+    /// The height of the object's centre once it rests on the table, as gymnasium-robotics measures its
+    /// `height_offset` (the goal height of on-table goals) in MuJoCo: placed on the table, left to settle
+    /// for [`SETTLE_STEPS`] zero-action steps, then read. It is lower than the shapes alone say by how far
+    /// the soft contact sinks the object, which for a puck resting on one point of its rim is millimetres
+    /// (docs/arm-physics.md): a goal height that the observation carries, so it must be the simulator's own.
+    fn settled_object_height(&mut self) -> f32 {
+        self.reset(Some(0));
+        for _ in 0..SETTLE_STEPS {
+            self.step(&[0.0; ACTION_DIM]);
+        }
+        self.object_pos().expect("the task has an object")[2]
     }
 
     /// The task's settings.
@@ -666,7 +687,9 @@ impl FetchEnv {
         self.goal
     }
 
-    /// Height of the object's centre resting on the table (the goal height of on-table goals).
+    /// Height of the object's centre resting on the table in this simulator (the goal height of on-table
+    /// goals, and where each episode's object starts), measured at construction as gymnasium-robotics
+    /// measures its own.
     pub fn height_offset(&self) -> f32 {
         self.height_offset
     }
@@ -1423,6 +1446,30 @@ mod tests {
             out.push((travelled, env.scene.world.bodies[object].rotation().to_axis_angle().1));
         }
         out
+    }
+
+    #[test]
+    fn on_table_goals_sit_where_the_object_rests_as_in_mujoco() {
+        // gymnasium-robotics' `height_offset`, read in MuJoCo after its setup settles the object: 0.4135 m
+        // for FetchSlide-v4's puck, which rests 6.5 mm deep on one point of its rim, and 0.4247 m for the
+        // block of FetchPush-v4 and FetchPickAndPlace-v4 (`tools/mujoco_traces`' traces carry it as the
+        // goal height).
+        for (kind, mujoco) in [(TaskKind::Slide, 0.4135f32), (TaskKind::Push, 0.4247), (TaskKind::PickAndPlace, 0.4247)]
+        {
+            let mut env = FetchEnv::new(kind);
+            let height = env.height_offset();
+            assert!((height - mujoco).abs() < 1.5e-3, "{kind:?}: goal height {height:.4} m, MuJoCo {mujoco} m");
+            let obs = env.reset(Some(3));
+            assert_eq!(obs.achieved_goal[2], height, "{kind:?}: the object starts at the goal height");
+            for _ in 0..20 {
+                env.step(&[0.0; ACTION_DIM]);
+            }
+            let rests = env.object_pos().unwrap()[2];
+            assert!(
+                (rests - height).abs() < 5e-4,
+                "{kind:?}: the object rests at {rests:.4} m, goals at {height:.4} m"
+            );
+        }
     }
 
     #[test]
