@@ -263,7 +263,8 @@ struct RunFlags {
     /// Run folder [runs/<task>-<seed>-<utc time>].
     #[arg(long, conflicts_with = "resume")]
     out: Option<PathBuf>,
-    /// Continue the run in this folder from its last checkpoint (other flags must agree with its config).
+    /// Continue the run in this folder from its last checkpoint. Other flags must agree with its config,
+    /// except its length: `--epochs` (`--steps` for half-cheetah) may extend a run, even a finished one.
     #[arg(long)]
     resume: Option<PathBuf>,
     /// Defaults to start from: `fast` (the HER authors' settings on the report's schedule, see the
@@ -342,8 +343,12 @@ struct EvalArgs {
     seed: u64,
 }
 
+/// The settings that only say how long a run trains: `--resume` may change them, since nothing else
+/// depends on them (a run extended from N to M epochs equals one started with M).
+const RUN_LENGTH: [&str; 2] = ["epochs", "steps"];
+
 /// Applies the given flags to `config`. With `strict`, a flag that differs from `config` is an error
-/// (resuming a run must not change it).
+/// (resuming a run must not change it), except the run's length ([`RUN_LENGTH`]).
 fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> Result<()> {
     // Flags a task does not use are refused rather than silently ignored.
     let goal_only = [
@@ -389,7 +394,7 @@ fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> Resu
     }
     if strict {
         let after = serde_json::to_value(&*config).map_err(|e| Error(e.to_string()))?;
-        for id in args.given() {
+        for id in args.given().into_iter().filter(|id| !RUN_LENGTH.contains(&id.as_str())) {
             let (old, new) = (setting_value(&before, &id), setting_value(&after, &id));
             if old != new {
                 return Err(Error(format!(
@@ -501,8 +506,9 @@ fn train_one(task: Task, args: TrainArgs, stop: &crate::train::StopSignal, seed:
             if config.task != task {
                 return Err(Error::file(dir, None, format!("is a {} run, not {task}", config.task)));
             }
+            let recorded = config.clone();
             apply_flags(&args, &mut config, true)?;
-            (run, config, true)
+            (run, config, Some(recorded))
         }
         None => {
             let preset = match args.run.preset {
@@ -519,17 +525,22 @@ fn train_one(task: Task, args: TrainArgs, stop: &crate::train::StopSignal, seed:
                 .out
                 .clone()
                 .unwrap_or_else(|| PathBuf::from("runs").join(format!("{task}-{}-{}", config.seed, utc_stamp())));
-            (RunDir::create(&out, &config)?, config, false)
+            (RunDir::create(&out, &config)?, config, None)
         }
     };
     let checkpoint = run.path().join(crate::io::checkpoint::CHECKPOINT_FILE);
     if !task.has_goals() {
         let mut trainer = crate::train::flat::FlatTrainer::new(config.clone(), HalfCheetahEnv::new);
-        if resuming {
+        if let Some(recorded) = resuming {
             if checkpoint.exists() {
                 trainer.restore(&checkpoint)?;
             }
+            let done = trainer.evaluations() * config.eval_every;
+            if config.steps < done {
+                return Err(Error(format!("--steps {}: the run has already trained {done} steps", config.steps)));
+            }
             run.truncate_progress(trainer.evaluations())?;
+            run.update_config(&config, &recorded)?;
         }
         println!("run: {}", run.path().display());
         let evaluations = config.steps / config.eval_every;
@@ -539,11 +550,16 @@ fn train_one(task: Task, args: TrainArgs, stop: &crate::train::StopSignal, seed:
         return result.and_then(|()| write_curve(&run)).map(|()| run.path().to_path_buf());
     }
     let mut trainer = crate::train::goal::HerTrainer::new(config.clone())?;
-    if resuming {
+    if let Some(recorded) = resuming {
         if checkpoint.exists() {
             trainer.restore(&checkpoint)?;
         }
+        if config.epochs < trainer.epoch() {
+            let done = trainer.epoch();
+            return Err(Error(format!("--epochs {}: the run has already trained {done} epochs", config.epochs)));
+        }
         run.truncate_progress(trainer.epoch())?;
+        run.update_config(&config, &recorded)?;
     }
     println!("run: {}", run.path().display());
     let mut progress = Progress::new(config.epochs, config.cycles_per_epoch, trainer.epoch());

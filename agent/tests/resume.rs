@@ -9,9 +9,13 @@ use std::time::{Duration, Instant};
 const AGENT: &str = env!("CARGO_BIN_EXE_agent");
 
 fn small_reach(out: &Path) -> Command {
+    small_reach_for(3, out)
+}
+
+fn small_reach_for(epochs: usize, out: &Path) -> Command {
     let mut cmd = Command::new(AGENT);
     cmd.stdout(std::process::Stdio::null());
-    cmd.args(["reach", "--epochs", "3", "--cycles", "3", "--episodes-per-cycle", "4", "--envs", "4"])
+    cmd.args(["reach", "--epochs", &epochs.to_string(), "--cycles", "3", "--episodes-per-cycle", "4", "--envs", "4"])
         .args(["--updates-per-episode", "5", "--random-steps", "200", "--batch-size", "32", "--hidden", "32,32"])
         .args(["--eval-episodes", "4", "--threads", "1", "--seed", "9", "--out"])
         .arg(out);
@@ -130,6 +134,31 @@ fn without_wall_time(rows: &[String]) -> Vec<String> {
 fn with_a_saved_buffer_a_resumed_run_equals_an_uninterrupted_one() {
     let dir = stopped_and_resumed_equals_uninterrupted("exact", "reach", small_reach, libc::SIGKILL, |_, _| {});
     std::fs::remove_dir_all(dir.parent().unwrap()).unwrap();
+}
+
+#[test]
+fn a_finished_run_extended_with_epochs_equals_one_started_that_long() {
+    let base = std::env::temp_dir().join(format!("agent-resume-extend-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let (long, extended) = (base.join("long"), base.join("extended"));
+    assert!(small_reach_for(4, &long).arg("--save-buffer").status().unwrap().success());
+    assert!(small_reach_for(3, &extended).arg("--save-buffer").status().unwrap().success());
+
+    let extend = |epochs: &str| {
+        Command::new(AGENT).args(["reach", "--resume"]).arg(&extended).args(["--epochs", epochs]).output().unwrap()
+    };
+    let out = extend("4");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(without_wall_time(&progress_rows(&long)), without_wall_time(&progress_rows(&extended)));
+    assert!(weights(&long) == weights(&extended), "final weights differ from the run started with --epochs 4");
+    assert_eq!(std::fs::read(long.join("config.json")).unwrap(), std::fs::read(extended.join("config.json")).unwrap());
+
+    // A length the run has already passed is refused, and the folder is left as it was.
+    let out = extend("2");
+    assert!(!out.status.success());
+    assert_eq!(String::from_utf8_lossy(&out.stderr).trim(), "error: --epochs 2: the run has already trained 4 epochs");
+    assert_eq!(progress_rows(&extended).len(), 4);
+    std::fs::remove_dir_all(&base).unwrap();
 }
 
 #[test]

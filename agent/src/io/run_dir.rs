@@ -101,9 +101,9 @@ impl RunDir {
             return Err(Error::file(path, None, "already holds a run (use --resume to continue it)"));
         }
         std::fs::create_dir_all(path).map_err(|e| Error::file(path, None, format!("cannot create: {e}")))?;
-        let json = serde_json::to_string_pretty(config).expect("config serialises");
-        write_atomic(&path.join(CONFIG_FILE), json.as_bytes())?;
-        Ok(RunDir { path: path.to_path_buf(), elapsed_before: 0.0 })
+        let run = RunDir { path: path.to_path_buf(), elapsed_before: 0.0 };
+        run.write_config(config)?;
+        Ok(run)
     }
 
     /// Opens an existing run: its configuration, and the folder positioned to continue after `epochs`
@@ -119,6 +119,20 @@ impl RunDir {
             }
         }
         Ok((RunDir { path: path.to_path_buf(), elapsed_before: 0.0 }, config))
+    }
+
+    /// Rewrites `config.json` where `config` differs from the `recorded` one (a resumed run given a new
+    /// length), so that `agent eval` and the next `--resume` read what the run now is.
+    pub fn update_config(&self, config: &TrainConfig, recorded: &TrainConfig) -> Result<()> {
+        if config == recorded {
+            return Ok(());
+        }
+        self.write_config(config)
+    }
+
+    fn write_config(&self, config: &TrainConfig) -> Result<()> {
+        let json = serde_json::to_string_pretty(config).expect("config serialises");
+        write_atomic(&self.path.join(CONFIG_FILE), json.as_bytes())
     }
 
     /// Keeps the first `rows` rows of `progress.csv` (those the checkpoint covers) and remembers their
