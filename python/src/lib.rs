@@ -351,13 +351,14 @@ fn goal_rewards(
 }
 
 /// The task settings the Python side needs for spaces and rendering: `(has_object, block_gripper,
-/// distance_threshold, table_center, table_urdf, object_urdf)`.
-type FetchFacts = (bool, bool, f32, [f32; 3], &'static str, &'static str);
+/// distance_threshold, height_offset, table_center, table_urdf, object_urdf)`; `height_offset` is where
+/// the object rests on the table, the height of on-table goals.
+type FetchFacts = (bool, bool, f32, f32, [f32; 3], &'static str, &'static str);
 
 /// The [`FetchFacts`] of an environment.
 fn fetch_facts(env: &FetchEnv) -> FetchFacts {
     let t = env.task();
-    (t.has_object, t.block_gripper, t.distance_threshold, t.table_center, t.table_urdf, t.object_urdf)
+    (t.has_object, t.block_gripper, t.distance_threshold, env.height_offset(), t.table_center, t.table_urdf, t.object_urdf)
 }
 
 /// One environment of a task (`reach`, `push`, `pick-place`, `slide` or `half-cheetah`).
@@ -456,8 +457,8 @@ impl SingleEnv {
         self.dims.max_episode_steps
     }
 
-    /// Fetch tasks: `(has_object, block_gripper, distance_threshold, table_center, table_urdf,
-    /// object_urdf)`; `None` for the half-cheetah.
+    /// Fetch tasks: `(has_object, block_gripper, distance_threshold, height_offset, table_center,
+    /// table_urdf, object_urdf)`; `None` for the half-cheetah.
     fn fetch_task(&self) -> Option<FetchFacts> {
         match &self.lock().sim {
             Sim::Fetch(env) => Some(fetch_facts(env)),

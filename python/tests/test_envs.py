@@ -104,6 +104,24 @@ def test_fetch_episode_truncates_at_50_and_reports_success():
     assert info["is_success"] == 1.0 and reward == 0.0
 
 
+#: gymnasium-robotics' ``height_offset`` of the object tasks (FetchSlide-v4's puck settles 6.5 mm into its
+#: table; the block 0.3 mm), read from its envs after their setup.
+MUJOCO_HEIGHT_OFFSET = {"push": 0.4247, "pick-place": 0.4247, "slide": 0.4135}
+
+
+@pytest.mark.parametrize("task", sorted(MUJOCO_HEIGHT_OFFSET))
+def test_height_offset_is_where_the_object_rests_and_on_table_goals_sit(task):
+    env = fetch_rapier.FetchRapierEnv(task)
+    assert env.height_offset == pytest.approx(MUJOCO_HEIGHT_OFFSET[task], abs=1e-3)
+    for seed in range(8):
+        obs, _ = env.reset(seed=seed)
+        assert obs["achieved_goal"][2] == pytest.approx(env.height_offset, abs=1e-6)
+        if task != "pick-place":
+            assert obs["desired_goal"][2] == pytest.approx(env.height_offset, abs=1e-6)
+        else:
+            assert obs["desired_goal"][2] >= env.height_offset - 1e-6
+
+
 def test_reset_options_prescribe_block_and_goal():
     env = gym.make("fetch_rapier/FetchPickAndPlace-v4")
     obs, _ = env.reset(seed=1, options={"object_xy": [1.25, 0.70], "goal": [1.3, 0.8, 0.6]})

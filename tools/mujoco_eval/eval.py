@@ -1,6 +1,7 @@
 """Evaluates a policy trained by the `agent` binary in gymnasium-robotics' MuJoCo task.
 
     python tools/mujoco_eval/eval.py --run RUN_DIR [--episodes 100] [--seed 0] [--rapier] [--multiccd] [--elliptic]
+        [--goal-z METRES]
 
 The run folder is loaded by `fetch_rapier.load_policy` (the package's one loader: the agent crate's own
 actor code), and the policy drives MuJoCo's env of the run's task (`FetchReach-v4`, `FetchPush-v4`,
@@ -16,6 +17,12 @@ number: multi-point convex collision (`mjENBL_MULTICCD`; by default a convex pai
 cylinder puck on its box table touches at one point, and the puck rests 6.5 mm deep and creeps) and the
 elliptic friction cone (the default pyramidal one is weaker along diagonals). With both, MuJoCo's puck
 slides as Coulomb friction says, as rapier's does (`tools/mujoco_traces/object_slide.py`).
+
+`--goal-z METRES`, also a diagnosis, moves MuJoCo's goals that lie on the table (at its `height_offset`)
+to that height: the goal's height is part of the observation, so a policy trained on goals at another
+height reads an input it never saw. (Before the rapier tasks measured their own resting height, their slide
+goals sat at the shapes' 0.42 m against MuJoCo's 0.4135; `--goal-z 0.42` showed that this was the whole
+transfer gap of those policies.)
 """
 
 from __future__ import annotations
@@ -89,6 +96,22 @@ def mujoco_env(policy, multiccd: bool = False, elliptic: bool = False):
     return env
 
 
+class OnTableGoalHeight(gym.Wrapper):
+    """Moves each episode's goal to height `z` where the task put it on the table (at `height_offset`)."""
+
+    def __init__(self, env, z: float):
+        super().__init__(env)
+        self.z = z
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        u = self.env.unwrapped
+        if abs(float(u.goal[2]) - float(u.height_offset)) < 1e-9:
+            u.goal[2] = self.z
+            obs = u._get_obs()
+        return obs, info
+
+
 def main() -> None:
     """Parses the flags, runs the episodes and prints the results."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -98,9 +121,13 @@ def main() -> None:
     parser.add_argument("--rapier", action="store_true", help="also run the episodes in fetch_rapier's env")
     parser.add_argument("--multiccd", action="store_true", help="MuJoCo: multi-point convex collision (diagnosis)")
     parser.add_argument("--elliptic", action="store_true", help="MuJoCo: elliptic friction cones (diagnosis)")
+    parser.add_argument("--goal-z", type=float, metavar="METRES",
+                        help="MuJoCo: on-table goals at this height instead of the task's (diagnosis)")
     args = parser.parse_args()
     if args.episodes < 1:
         parser.error("--episodes must be at least 1")
+    if args.goal_z is not None and not 0.3 <= args.goal_z <= 0.6:
+        parser.error(f"--goal-z {args.goal_z}: must lie between 0.3 and 0.6 m, near the table's top (0.4 m)")
 
     policy = fetch_rapier.load_policy(args.run)
     goal_task = policy.task != "half-cheetah"
@@ -114,6 +141,11 @@ def main() -> None:
     env = mujoco_env(policy, multiccd=args.multiccd, elliptic=args.elliptic)
     if args.multiccd or args.elliptic:
         print(f"mujoco contact options: multiccd {args.multiccd}, elliptic cones {args.elliptic}")
+    if args.goal_z is not None:
+        if not goal_task or not env.unwrapped.has_object:
+            parser.error(f"--goal-z: a {policy.task} run has no goals on the table")
+        env = OnTableGoalHeight(env, args.goal_z)
+        print(f"mujoco on-table goals at z {args.goal_z:g} m (the task's {env.unwrapped.height_offset:.4f})")
     results["mujoco"] = run_episodes(env, policy, args.episodes, args.seed, goal_task)
 
     for name, (returns, successes, heights) in results.items():

@@ -21,8 +21,8 @@ episode. With the replay in the reference's own simulator (`--reference mujoco -
 rapier), it measures how far a perturbation that small carries the object by the episode's end: the floor
 under any comparison of two simulators, episode by episode.
 
-`--puck-reset rapier` resets MuJoCo's object as `fetch_rapier` does (z 0.42 m, upright, at rest; MuJoCo's
-starts settled from its setup steps) before the policy's first action, to measure whether the start
+`--puck-reset rapier` resets MuJoCo's object as `fetch_rapier` does (at fetch_rapier's `height_offset`,
+upright, at rest; MuJoCo's starts settled from its setup steps) before the policy's first action, to measure whether the start
 matters. `--multiccd` and `--elliptic` set those MuJoCo contact options (see eval.py) in every MuJoCo
 rollout. The last line is `open_loop_end_distance_median_m: X`.
 """
@@ -40,47 +40,36 @@ from eval import mujoco_env, rapier_env  # this folder's eval.py: each simulator
 STEP_S = 0.04
 
 
-def reset_like_rapier(env) -> dict:
-    """Puts MuJoCo's object where fetch_rapier's reset does: 0.42 m high, upright, at rest."""
-    import mujoco
-
-    u = env.unwrapped
-    qpos = u._utils.get_joint_qpos(u.model, u.data, "object0:joint").copy()
-    qpos[2] = 0.42
-    qpos[3:] = [1.0, 0.0, 0.0, 0.0]
-    u._utils.set_joint_qpos(u.model, u.data, "object0:joint", qpos)
-    u._utils.set_joint_qvel(u.model, u.data, "object0:joint", np.zeros(6))
-    mujoco.mj_forward(u.model, u.data)
-    return u._get_obs()
-
-
 def start_of(obs: dict) -> dict:
     """The object's position on the table and the goal of an observation, as `fetch_rapier`'s reset options."""
     return {"object_xy": [float(x) for x in obs["observation"][3:5]],
             "goal": [float(x) for x in obs["desired_goal"]]}
 
 
-def reset_to(simulator: str, env, seed: int, start: dict | None, like_rapier: bool) -> dict:
+def reset_to(simulator: str, env, seed: int, start: dict | None, rapier_start_z: float | None) -> dict:
     """Resets `env` with `seed`, then (where given) moves its object to `start`'s position and its goal to
-    `start`'s goal; `like_rapier` resets MuJoCo's object as fetch_rapier does."""
+    `start`'s goal. `rapier_start_z` (MuJoCo only) starts MuJoCo's object as fetch_rapier's reset does:
+    at that height, upright, at rest, rather than settled by gymnasium-robotics' setup steps."""
+    obs, _ = env.reset(seed=seed)
     if simulator == "rapier":
-        obs, _ = env.reset(seed=seed)
         # A reset with options, even to its own start, so that an unshifted replay starts identically.
         return env.reset(seed=seed, options=start if start is not None else start_of(obs))[0]
-    obs, _ = env.reset(seed=seed)
-    if like_rapier:
-        obs = reset_like_rapier(env)
-    if start is not None:
-        import mujoco
+    if start is None and rapier_start_z is None:
+        return obs
+    import mujoco
 
-        u = env.unwrapped
-        qpos = u._utils.get_joint_qpos(u.model, u.data, "object0:joint").copy()
+    u = env.unwrapped
+    qpos = u._utils.get_joint_qpos(u.model, u.data, "object0:joint").copy()
+    if rapier_start_z is not None:
+        qpos[2] = rapier_start_z
+        qpos[3:] = [1.0, 0.0, 0.0, 0.0]
+        u._utils.set_joint_qvel(u.model, u.data, "object0:joint", np.zeros(6))
+    if start is not None:
         qpos[:2] = start["object_xy"]
-        u._utils.set_joint_qpos(u.model, u.data, "object0:joint", qpos)
         u.goal = np.array(start["goal"], dtype=u.goal.dtype)
-        mujoco.mj_forward(u.model, u.data)
-        obs = u._get_obs()
-    return obs
+    u._utils.set_joint_qpos(u.model, u.data, "object0:joint", qpos)
+    mujoco.mj_forward(u.model, u.data)
+    return u._get_obs()
 
 
 def main() -> None:
@@ -115,30 +104,29 @@ def main() -> None:
         return mujoco_env(policy, multiccd=args.multiccd, elliptic=args.elliptic)
 
     reference, replay = make(args.reference), make(args.replay)
-    like_rapier = args.puck_reset == "rapier"
+    rapier_start_z = rapier_env(policy).unwrapped.height_offset if args.puck_reset == "rapier" else None
     rng = np.random.default_rng(args.seed)
 
     strikes, successes, end_distances = [], [], []
     for i in range(args.episodes):
-        obs_a = reset_to(args.reference, reference, args.seed + i, None, like_rapier)
+        obs_a = reset_to(args.reference, reference, args.seed + i, None, rapier_start_z)
         start = start_of(obs_a)
         angle = rng.uniform(0.0, 2.0 * np.pi)
         x, y = start["object_xy"]
         start["object_xy"] = [x + args.shift * np.cos(angle), y + args.shift * np.sin(angle)]
-        obs_b = reset_to(args.replay, replay, args.seed + i, start, like_rapier)
-        path_a, path_b = [obs_a["observation"][3:5]], [obs_b["observation"][3:5]]
-        grip_a, grip_b = [obs_a["observation"][:3]], [obs_b["observation"][:3]]
+        obs_b = reset_to(args.replay, replay, args.seed + i, start, rapier_start_z)
+        seen_a, seen_b = [obs_a["observation"]], [obs_b["observation"]]
         info_a, info_b = {}, {}
         for _ in range(reference.spec.max_episode_steps):
             action = policy(obs_a)
             obs_a, _, _, _, info_a = reference.step(action)
             obs_b, _, _, _, info_b = replay.step(action)
-            path_a.append(obs_a["observation"][3:5])
-            path_b.append(obs_b["observation"][3:5])
-            grip_a.append(obs_a["observation"][:3])
-            grip_b.append(obs_b["observation"][:3])
-        path_a, path_b = np.array(path_a), np.array(path_b)
-        grip_a, grip_b = np.array(grip_a), np.array(grip_b)
+            seen_a.append(obs_a["observation"])
+            seen_b.append(obs_b["observation"])
+        # Observation columns 0-2 are the gripper's position, 3-5 the object's.
+        seen_a, seen_b = np.array(seen_a), np.array(seen_b)
+        path_a, path_b = seen_a[:, 3:5], seen_b[:, 3:5]
+        grip_a, grip_b = seen_a[:, :3], seen_b[:, :3]
         successes.append((float(info_a.get("is_success", 0.0)), float(info_b.get("is_success", 0.0))))
         end_distances.append(float(np.linalg.norm(path_a[-1] - path_b[-1])))
         moved = np.linalg.norm(path_a - path_a[0], axis=1) > 0.01

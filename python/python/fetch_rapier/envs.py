@@ -99,14 +99,15 @@ class FetchRapierEnv(gym.Env):
         self.contacts = self._core.contacts
         #: rapier steps per action: ``substeps``, or the physics model's default when it is None.
         self.substeps = self._core.substeps
-        has_object, block_gripper, threshold, table_center, table_urdf, object_urdf = self._core.fetch_task()
+        facts = self._core.fetch_task()
+        has_object, block_gripper, threshold, height_offset, table_center, table_urdf, object_urdf = facts
         self.has_object = has_object
         self.block_gripper = block_gripper
         self.distance_threshold = float(threshold)
         self._scene = render.FetchScene(task, has_object, table_center, table_urdf, object_urdf)
-        #: Height of the object's centre resting on the table (gymnasium-robotics' ``height_offset``): the
-        #: height of on-table goals.
-        self.height_offset = float(self._scene.table_center[2] + self._scene.table_half[2] + self._scene.object_half[2])
+        #: Height of the object's centre resting on the table, measured as gymnasium-robotics measures its
+        #: ``height_offset`` (after the object settles): the height of on-table goals.
+        self.height_offset = float(height_offset)
         box = lambda n: spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)  # noqa: E731
         self.observation_space = spaces.Dict(
             {"observation": box(self._core.obs_dim), "achieved_goal": box(3), "desired_goal": box(3)}
