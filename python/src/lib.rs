@@ -358,7 +358,15 @@ type FetchFacts = (bool, bool, f32, f32, [f32; 3], &'static str, &'static str);
 /// The [`FetchFacts`] of an environment.
 fn fetch_facts(env: &FetchEnv) -> FetchFacts {
     let t = env.task();
-    (t.has_object, t.block_gripper, t.distance_threshold, env.height_offset(), t.table_center, t.table_urdf, t.object_urdf)
+    (
+        t.has_object,
+        t.block_gripper,
+        t.distance_threshold,
+        env.height_offset(),
+        t.table_center,
+        t.table_urdf,
+        t.object_urdf,
+    )
 }
 
 /// One environment of a task (`reach`, `push`, `pick-place`, `slide` or `half-cheetah`).
