@@ -1,7 +1,7 @@
 """Evaluates a policy trained by the `agent` binary in gymnasium-robotics' MuJoCo task.
 
-    python tools/mujoco_eval/eval.py --run RUN_DIR [--episodes 100] [--seed 0] [--rapier] [--multiccd] [--elliptic]
-        [--goal-z METRES]
+    python tools/mujoco_eval/eval.py --run RUN_DIR [--episodes 100] [--seed 0] [--rapier [--substeps N]]
+        [--multiccd] [--elliptic] [--goal-z METRES]
 
 The run folder is loaded by `fetch_rapier.load_policy` (the package's one loader: the agent crate's own
 actor code), and the policy drives MuJoCo's env of the run's task (`FetchReach-v4`, `FetchPush-v4`,
@@ -9,7 +9,8 @@ actor code), and the policy drives MuJoCo's env of the run's task (`FetchReach-v
 with seed `seed + i` and runs the task's 50 steps; success is `info["is_success"]` at the last step, as
 `agent eval` counts it. Pick-and-place also prints the success by the goal's height above the table
 (on the table, 0-0.15, 0.15-0.30, 0.30-0.45 m), as `agent eval` does. `--rapier` first runs the same
-episodes in `fetch_rapier`'s env, with the physics the run trained in, for a side-by-side line. The last line is `mujoco_success_rate: X`
+episodes in `fetch_rapier`'s env, with the physics the run trained in (`--substeps N`, a diagnosis, changes
+its rapier steps per action), for a side-by-side line. The last line is `mujoco_success_rate: X`
 (`mujoco_mean_return: X` for the half-cheetah).
 
 `--multiccd` and `--elliptic` change two of MuJoCo's contact options for a diagnosis, never for a headline
@@ -70,11 +71,14 @@ def height_bands(successes: np.ndarray, heights: np.ndarray) -> list[str]:
     return lines
 
 
-def rapier_env(policy):
-    """`fetch_rapier`'s env of the policy's task, with the physics its run trained in."""
+def rapier_env(policy, substeps: int | None = None):
+    """`fetch_rapier`'s env of the policy's task, with the physics its run trained in; `substeps`, for a
+    diagnosis, overrides the rapier steps per action it trained with."""
     physics = {}
     if policy.physics is not None:
         physics = {"physics": policy.physics, "contacts": policy.contacts, "substeps": policy.substeps}
+    if substeps is not None:
+        physics["substeps"] = substeps
     return gym.make(f"fetch_rapier/{policy.gym_id}", **physics)
 
 
@@ -121,11 +125,15 @@ def main() -> None:
     parser.add_argument("--rapier", action="store_true", help="also run the episodes in fetch_rapier's env")
     parser.add_argument("--multiccd", action="store_true", help="MuJoCo: multi-point convex collision (diagnosis)")
     parser.add_argument("--elliptic", action="store_true", help="MuJoCo: elliptic friction cones (diagnosis)")
+    parser.add_argument("--substeps", type=int, metavar="N",
+                        help="with --rapier: rapier steps per action instead of the run's (diagnosis)")
     parser.add_argument("--goal-z", type=float, metavar="METRES",
                         help="MuJoCo: on-table goals at this height instead of the task's (diagnosis)")
     args = parser.parse_args()
     if args.episodes < 1:
         parser.error("--episodes must be at least 1")
+    if args.substeps is not None and (args.substeps < 1 or not args.rapier):
+        parser.error(f"--substeps {args.substeps}: must be a positive integer, and applies with --rapier")
     if args.goal_z is not None and not 0.3 <= args.goal_z <= 0.6:
         parser.error(f"--goal-z {args.goal_z}: must lie between 0.3 and 0.6 m, near the table's top (0.4 m)")
 
@@ -136,7 +144,9 @@ def main() -> None:
 
     results = {}
     if args.rapier:
-        results["rapier"] = run_episodes(rapier_env(policy), policy, args.episodes, args.seed, goal_task)
+        if args.substeps is not None:
+            print(f"rapier substeps: {args.substeps} (the run's {policy.substeps})")
+        results["rapier"] = run_episodes(rapier_env(policy, args.substeps), policy, args.episodes, args.seed, goal_task)
 
     env = mujoco_env(policy, multiccd=args.multiccd, elliptic=args.elliptic)
     if args.multiccd or args.elliptic:

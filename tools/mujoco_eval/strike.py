@@ -2,7 +2,7 @@
 
     python tools/mujoco_eval/strike.py --run RUN_DIR [--episodes 100] [--seed 0]
         [--reference mujoco|rapier] [--replay rapier|mujoco] [--shift METRES]
-        [--puck-reset rapier] [--multiccd] [--elliptic]
+        [--puck-reset rapier] [--multiccd] [--elliptic] [--substeps N]
 
 Episode i runs the run's policy in the reference simulator (gymnasium-robotics' MuJoCo task by default,
 reset with seed `seed + i`) and replays the same actions, open loop, in the replay simulator
@@ -10,6 +10,7 @@ reset with seed `seed + i`) and replays the same actions, open loop, in the repl
 position and goal. The strike is the first step at which the reference's object has moved 1 cm; its
 launch velocity is the object's mean velocity over the two steps after it (80 ms). Printed, as medians
 over the episodes with a strike: the launch speed in each rollout and their ratio (with its quartiles),
+the gripper's speed on the table over the step into the strike and the launch's ratio to it,
 the launch direction of the replay minus the reference's, how far apart the two grippers are at the step
 before the strike and how much their offsets from the object on the table differ, the ratio of the distances travelled over the
 next 10 steps, the success of both rollouts, and the end distance between the two objects. So a
@@ -24,7 +25,7 @@ under any comparison of two simulators, episode by episode.
 `--puck-reset rapier` resets MuJoCo's object as `fetch_rapier` does (at fetch_rapier's `height_offset`,
 upright, at rest; MuJoCo's starts settled from its setup steps) before the policy's first action, to measure whether the start
 matters. `--multiccd` and `--elliptic` set those MuJoCo contact options (see eval.py) in every MuJoCo
-rollout. The last line is `open_loop_end_distance_median_m: X`.
+rollout; `--substeps N` the rapier steps per action of every fetch_rapier rollout. The last line is `open_loop_end_distance_median_m: X`.
 """
 
 from __future__ import annotations
@@ -88,9 +89,13 @@ def main() -> None:
                         help="where MuJoCo's object starts: its own settled reset, or fetch_rapier's")
     parser.add_argument("--multiccd", action="store_true", help="MuJoCo: multi-point convex collision (diagnosis)")
     parser.add_argument("--elliptic", action="store_true", help="MuJoCo: elliptic friction cones (diagnosis)")
+    parser.add_argument("--substeps", type=int, metavar="N",
+                        help="fetch_rapier: rapier steps per action instead of the run's (diagnosis)")
     args = parser.parse_args()
     if args.episodes < 1:
         parser.error("--episodes must be at least 1")
+    if args.substeps is not None and args.substeps < 1:
+        parser.error(f"--substeps {args.substeps}: must be a positive integer")
     if not 0.0 <= args.shift <= 0.01:
         parser.error(f"--shift {args.shift}: must lie between 0 and 0.01 m")
 
@@ -100,11 +105,11 @@ def main() -> None:
 
     def make(simulator: str):
         if simulator == "rapier":
-            return rapier_env(policy)
+            return rapier_env(policy, args.substeps)
         return mujoco_env(policy, multiccd=args.multiccd, elliptic=args.elliptic)
 
     reference, replay = make(args.reference), make(args.replay)
-    rapier_start_z = rapier_env(policy).unwrapped.height_offset if args.puck_reset == "rapier" else None
+    rapier_start_z = rapier_env(policy, args.substeps).unwrapped.height_offset if args.puck_reset == "rapier" else None
     rng = np.random.default_rng(args.seed)
 
     strikes, successes, end_distances = [], [], []
@@ -150,15 +155,19 @@ def main() -> None:
         # The turn that the gripper's bearing to the object predicts, for a strike along that line.
         bearing = np.degrees(np.arctan2(-offset_b[1], -offset_b[0]) - np.arctan2(-offset_a[1], -offset_a[0]))
         bearing = (bearing + 180.0) % 360.0 - 180.0
+        # The gripper's speed on the table over the step into the strike: what the puck is hit with.
+        before = max(hit - 1, 0)
+        hit_a = np.linalg.norm(grip_a[hit, :2] - grip_a[before, :2]) / STEP_S
+        hit_b = np.linalg.norm(grip_b[hit, :2] - grip_b[before, :2]) / STEP_S
         strikes.append((np.linalg.norm(v_a), np.linalg.norm(v_b), turn, travel_a, travel_b, grip_apart,
-                        np.linalg.norm(offset_b - offset_a), bearing))
+                        np.linalg.norm(offset_b - offset_a), bearing, hit_a, hit_b))
 
     success = np.array(successes)
     a, b = f"reference {args.reference}", f"replay {args.replay}"
     print(f"run: {args.run} ({policy.task}, MuJoCo id {policy.gym_id}), episodes {args.episodes}, "
           f"seeds {args.seed}..{args.seed + args.episodes - 1}, puck reset: {args.puck_reset}")
     print(f"{a}, {b}, replay's object shifted {args.shift:g} m; mujoco contact options: multiccd "
-          f"{args.multiccd}, elliptic cones {args.elliptic}")
+          f"{args.multiccd}, elliptic cones {args.elliptic}; rapier substeps {args.substeps or policy.substeps}")
     print(f"reference_success_rate: {success[:, 0].mean():.3f}")
     print(f"replay_same_actions_success_rate: {success[:, 1].mean():.3f}")
     if strikes:
@@ -169,6 +178,12 @@ def main() -> None:
         print(f"launch speed median: {a} {np.median(r[:, 0]):.3f} m/s, {b} {np.median(r[:, 1]):.3f} m/s; "
               f"ratio replay/reference median {np.median(ratio):.3f} (quartiles {np.percentile(ratio, 25):.3f}, "
               f"{np.percentile(ratio, 75):.3f})")
+        hitting = r[:, 8] > 1e-3
+        if hitting.any():
+            print(f"gripper speed into the strike: median {a} {np.median(r[hitting, 8]):.3f} m/s, {b} "
+                  f"{np.median(r[hitting, 9]):.3f} m/s; ratio replay/reference median "
+                  f"{np.median(r[hitting, 9] / r[hitting, 8]):.3f}; launch over gripper speed, replay/reference "
+                  f"median {np.median((r[hitting, 1] / r[hitting, 9]) / (r[hitting, 0] / r[hitting, 8])):.3f}")
         print(f"launch direction replay minus reference: median {np.median(r[:, 2]):.2f} deg (quartiles "
               f"{np.percentile(r[:, 2], 25):.2f}, {np.percentile(r[:, 2], 75):.2f})")
         print(f"at the strike, grippers apart: median {1e3 * np.median(r[:, 5]):.1f} mm; the gripper's offset "
