@@ -7,25 +7,25 @@
 Episode i runs the run's policy in the reference simulator (gymnasium-robotics' MuJoCo task by default,
 reset with seed `seed + i`) and replays the same actions, open loop, in the replay simulator
 (`fetch_rapier`'s env with the physics the run trained in, by default), reset to the reference's object
-position and goal. The strike is the first step at which the reference's object has moved 1 cm; its
-launch velocity is the object's mean velocity over the two steps after it (80 ms). Printed, as medians
-over the episodes with a strike: the launch speed in each rollout and their ratio (with its quartiles),
-the gripper's speed on the table over the step into the strike and the launch's ratio to it,
-the launch direction of the replay minus the reference's, how far apart the two grippers are at the step
-before the strike and how much their offsets from the object on the table differ, the ratio of the distances travelled over the
-next 10 steps, the success of both rollouts, and the end distance between the two objects. So a
-closed-loop transfer gap can be split into the strike and the slide after it, on the states the policy
-itself visits.
+position and goal. The strike is the first step at which the reference's object has moved 1 cm; its launch
+velocity is the object's mean velocity over the two steps after it (80 ms). Printed, as medians over the
+episodes with a strike: the launch speed in each rollout and their ratio (with its quartiles), the gripper's
+speed on the table over the step into the strike and the launch's ratio to it, the launch direction of the
+replay minus the reference's, how far apart the two grippers are at the step before the strike and how much
+their offsets from the object on the table differ, the ratio of the distances travelled over the next 10
+steps, the success of both rollouts, and the end distance between the two objects. So a closed-loop transfer
+gap can be split into the strike and the slide after it, on the states the policy itself visits.
 
-`--shift METRES` starts the replay's object that far from the reference's, in a direction drawn per
-episode. With the replay in the reference's own simulator (`--reference mujoco --replay mujoco`, or both
-rapier), it measures how far a perturbation that small carries the object by the episode's end: the floor
-under any comparison of two simulators, episode by episode.
+`--shift METRES` starts the replay's object that far from the reference's, in a direction drawn per episode.
+With the replay in the reference's own simulator (`--reference mujoco --replay mujoco`, or both rapier), it
+measures how far a perturbation that small carries the object by the episode's end: the floor under any
+comparison of two simulators, episode by episode.
 
 `--puck-reset rapier` resets MuJoCo's object as `fetch_rapier` does (at fetch_rapier's `height_offset`,
-upright, at rest; MuJoCo's starts settled from its setup steps) before the policy's first action, to measure whether the start
-matters. `--multiccd` and `--elliptic` set those MuJoCo contact options (see eval.py) in every MuJoCo
-rollout; `--substeps N` the rapier steps per action of every fetch_rapier rollout. The last line is `open_loop_end_distance_median_m: X`.
+upright, at rest; MuJoCo's starts settled from its setup steps) before the policy's first action, to measure
+whether the start matters. `--multiccd` and `--elliptic` set those MuJoCo contact options (see eval.py) in
+every MuJoCo rollout; `--substeps N` the rapier steps per action of every fetch_rapier rollout. The last
+line is `open_loop_end_distance_median_m: X`.
 """
 
 from __future__ import annotations
