@@ -178,7 +178,7 @@ def main() -> None:
         print(f"launch speed median: {a} {np.median(r[:, 0]):.3f} m/s, {b} {np.median(r[:, 1]):.3f} m/s; "
               f"ratio replay/reference median {np.median(ratio):.3f} (quartiles {np.percentile(ratio, 25):.3f}, "
               f"{np.percentile(ratio, 75):.3f})")
-        hitting = r[:, 8] > 1e-3
+        hitting = (r[:, 8] > 1e-3) & (r[:, 9] > 1e-3)
         if hitting.any():
             print(f"gripper speed into the strike: median {a} {np.median(r[hitting, 8]):.3f} m/s, {b} "
                   f"{np.median(r[hitting, 9]):.3f} m/s; ratio replay/reference median "
