@@ -3,7 +3,7 @@
 //! physics change that makes the match worse fails here.
 
 use agent::check::crosscheck::{FetchComparison, compare_all_fetch};
-use sim::{ContactSolve, FetchPhysics};
+use sim::{ContactSolve, Env, FetchEnv, FetchPhysics, Named, TaskKind};
 use std::path::Path;
 
 fn comparisons_with(physics: FetchPhysics) -> Vec<FetchComparison> {
@@ -209,4 +209,29 @@ fn pushes_replay_close_to_mujoco() {
 #[test]
 fn a_block_at_rest_sits_where_mujocos_does() {
     blocks_rest_where_mujocos_do(&comparisons(), "single body");
+}
+
+#[test]
+fn on_table_goals_sit_where_the_object_rests_as_in_mujoco() {
+    // gymnasium-robotics' `height_offset`, read in MuJoCo after its setup settles the object, as
+    // tools/mujoco_traces/record.py wrote it: 0.4135 m for FetchSlide-v4's puck, which rests 6.5 mm deep on one
+    // point of its rim, and 0.4247 m for the block of FetchPush-v4 and FetchPickAndPlace-v4.
+    let facts: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mujoco/facts.json"))
+            .expect("facts.json is there"),
+    )
+    .expect("facts.json is JSON");
+    for kind in [TaskKind::Slide, TaskKind::Push, TaskKind::PickAndPlace] {
+        let mujoco = facts["fetch"][kind.name()]["height_offset"].as_f64().expect("object tasks have a height") as f32;
+        let mut env = FetchEnv::new(kind);
+        let height = env.height_offset();
+        assert!((height - mujoco).abs() < 1.5e-3, "{kind:?}: goal height {height:.4} m, MuJoCo {mujoco:.4} m");
+        let obs = env.reset(Some(3));
+        assert_eq!(obs.achieved_goal[2], height, "{kind:?}: the object starts at the goal height");
+        for _ in 0..20 {
+            env.step(&[0.0; 4]);
+        }
+        let rests = env.object_pos().unwrap()[2];
+        assert!((rests - height).abs() < 5e-4, "{kind:?}: the object rests at {rests:.4} m, goals at {height:.4} m");
+    }
 }

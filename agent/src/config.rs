@@ -147,7 +147,7 @@ pub struct TrainConfig {
     pub grasped_starts: f32,
     /// Goal tasks: draw replayed episodes by the rank of how rare their achieved-goal trajectory is,
     /// with weight `rank^X` (MEP's rank-based prioritisation, Zhao, Sun and Tresp 2019, is X = 1; 0
-    /// draws uniformly, as HER does). The fast preset uses 1 for push and 0 for the other tasks. See
+    /// draws uniformly, as HER does). The fast preset uses 1 for push and slide and 0 for the other tasks. See
     /// `HerBuffer::refresh_priorities`.
     #[serde(default)]
     #[arg(long, required = false, value_name = "X")]
@@ -298,10 +298,11 @@ impl TrainConfig {
                 // and `--stop-at-success` stops on one reading. 500 episodes cost 2.3 % of an epoch.
                 config.eval_episodes = 500;
             }
-            if task == Task::Push {
-                // With uniform replay seed 0 sat near a still block's 0.03 for 9 epochs and read 0.36 at
-                // epoch 14; drawing the rare episodes (those in which the block moved) more often, seeds
-                // 0, 1 and 2 read 0.95 or more at epochs 8, 7 and 8 (docs/results.md, Push).
+            if task == Task::Push || task == Task::Slide {
+                // With uniform replay push's seed 0 sat near a still block's 0.03 for 9 epochs and read
+                // 0.36 at epoch 14; drawing the rare episodes (those in which the block moved) more often,
+                // seeds 0, 1 and 2 read 0.95 or more at epochs 8, 7 and 8 (docs/results.md, Push). Every
+                // slide run in docs/results.md since 2026-12-18 drew them so too.
                 config.rarity_priority = 1.0;
             }
             config.batch_size = 256;

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import warnings
 
 import gymnasium as gym
@@ -10,7 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import fetch_rapier
-from conftest import run_agent
+from conftest import REPO, run_agent
 
 FETCH_IDS = [i for i in fetch_rapier.ENV_IDS if "Fetch" in i]
 ALL_IDS = list(fetch_rapier.ENV_IDS)
@@ -104,9 +105,13 @@ def test_fetch_episode_truncates_at_50_and_reports_success():
     assert info["is_success"] == 1.0 and reward == 0.0
 
 
-#: gymnasium-robotics' ``height_offset`` of the object tasks (FetchSlide-v4's puck settles 6.5 mm into its
-#: table; the block 0.3 mm), read from its envs after their setup.
-MUJOCO_HEIGHT_OFFSET = {"push": 0.4247, "pick-place": 0.4247, "slide": 0.4135}
+#: gymnasium-robotics' ``height_offset`` of the object tasks, read from its envs after their setup by
+#: ``tools/mujoco_traces/record.py`` (FetchSlide-v4's puck settles 6.5 mm into its table; the block 0.3 mm).
+MUJOCO_HEIGHT_OFFSET = {
+    task: facts["height_offset"]
+    for task, facts in json.loads((REPO / "tests/data/mujoco/facts.json").read_text())["fetch"].items()
+    if facts["has_object"]
+}
 
 
 @pytest.mark.parametrize("task", sorted(MUJOCO_HEIGHT_OFFSET))

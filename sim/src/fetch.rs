@@ -1449,30 +1449,6 @@ mod tests {
     }
 
     #[test]
-    fn on_table_goals_sit_where_the_object_rests_as_in_mujoco() {
-        // gymnasium-robotics' `height_offset`, read in MuJoCo after its setup settles the object: 0.4135 m
-        // for FetchSlide-v4's puck, which rests 6.5 mm deep on one point of its rim, and 0.4247 m for the
-        // block of FetchPush-v4 and FetchPickAndPlace-v4 (`tools/mujoco_traces`' traces carry it as the
-        // goal height).
-        for (kind, mujoco) in [(TaskKind::Slide, 0.4135f32), (TaskKind::Push, 0.4247), (TaskKind::PickAndPlace, 0.4247)]
-        {
-            let mut env = FetchEnv::new(kind);
-            let height = env.height_offset();
-            assert!((height - mujoco).abs() < 1.5e-3, "{kind:?}: goal height {height:.4} m, MuJoCo {mujoco} m");
-            let obs = env.reset(Some(3));
-            assert_eq!(obs.achieved_goal[2], height, "{kind:?}: the object starts at the goal height");
-            for _ in 0..20 {
-                env.step(&[0.0; ACTION_DIM]);
-            }
-            let rests = env.object_pos().unwrap()[2];
-            assert!(
-                (rests - height).abs() < 5e-4,
-                "{kind:?}: the object rests at {rests:.4} m, goals at {height:.4} m"
-            );
-        }
-    }
-
-    #[test]
     fn a_launched_puck_slides_as_mujocos_when_contacts_are_solved_with_the_weld() {
         // MuJoCo's FetchSlide-v4 puck launched from rest (`tools/mujoco_traces/object_slide.py`, its
         // default contacts): how far it has slid after 1 s, and that it still creeps after 4 s where

@@ -109,7 +109,13 @@ def main() -> None:
         return mujoco_env(policy, multiccd=args.multiccd, elliptic=args.elliptic)
 
     reference, replay = make(args.reference), make(args.replay)
-    rapier_start_z = rapier_env(policy, args.substeps).unwrapped.height_offset if args.puck_reset == "rapier" else None
+    rapier_start_z = None
+    if args.puck_reset == "rapier":
+        # fetch_rapier's resting height, from whichever side already is a fetch_rapier env.
+        rapier_side = {args.reference: reference, args.replay: replay}.get("rapier")
+        if rapier_side is None:
+            rapier_side = rapier_env(policy, args.substeps)
+        rapier_start_z = rapier_side.unwrapped.height_offset
     rng = np.random.default_rng(args.seed)
 
     strikes, successes, end_distances = [], [], []
