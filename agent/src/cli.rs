@@ -390,7 +390,7 @@ fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> Resu
         config.contacts = sim::FetchPhysics::of_model(config.physics).contacts;
     }
     if !strict && args.gives("physics") && !args.gives("substeps") {
-        config.substeps = Some(sim::FetchPhysics::of_model(config.physics).substeps);
+        config.substeps = Some(crate::config::default_substeps(config.task, config.physics));
     }
     if strict {
         let after = serde_json::to_value(&*config).map_err(|e| Error(e.to_string()))?;

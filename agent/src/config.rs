@@ -166,14 +166,28 @@ pub struct TrainConfig {
     #[arg(long, required = false, value_name = "SOLVE", value_parser = parse_contacts)]
     pub contacts: sim::ContactSolve,
     /// Goal tasks: physics steps per action, each of 40 ms / N. MuJoCo's Fetch tasks take 20 of 2 ms,
-    /// which replay closer to MuJoCo and step about half as fast (docs/arm-physics.md); the
-    /// single-body model takes 4. A `config.json` without it ran its model's default.
+    /// which replay closer to MuJoCo and step about half as fast (docs/arm-physics.md): the arm
+    /// takes 10, except on slide, whose strike is chaotic, where it takes MuJoCo's 20; the single-body
+    /// model takes 4. A `config.json` without it ran its model's default.
     #[serde(default)]
     #[arg(long, required = false, value_name = "N")]
     pub substeps: Option<usize>,
     /// TD3 (or DDPG) hyper-parameters.
     #[command(flatten)]
     pub td3: Td3Config,
+}
+
+/// The physics steps per action a new run of `task` on `model` takes: the model's, except slide on the
+/// arm, which takes MuJoCo's 20 steps of 2 ms. Slide's puck carries any error of the strike across the
+/// table: at 4 ms the arm brings the gripper into the strike 1.7-1.9 % faster than MuJoCo's does, at 2 ms
+/// as fast, and three seeds trained at 2 ms each succeed here more often than at 4 ms, for about 1.3 times
+/// the wall time (docs/results.md, "Slide at MuJoCo's 2 ms step, three seeds").
+pub(crate) fn default_substeps(task: Task, model: sim::PhysicsModel) -> usize {
+    if task == Task::Slide && model == sim::PhysicsModel::Arm {
+        20
+    } else {
+        sim::FetchPhysics::of_model(model).substeps
+    }
 }
 
 /// The physics of runs saved before `physics` existed, which all trained on the single-body model.
@@ -270,7 +284,7 @@ impl TrainConfig {
             rarity_priority: 0.0,
             physics: sim::PhysicsModel::Arm,
             contacts: sim::ContactSolve::WithWeld,
-            substeps: Some(sim::FetchPhysics::arm().substeps),
+            substeps: Some(default_substeps(task, sim::PhysicsModel::Arm)),
             td3: Td3Config::default(),
         };
         if preset == Preset::Fast && task == Task::Reach {
@@ -454,12 +468,15 @@ mod tests {
 
     #[test]
     fn substeps_are_saved_and_older_configs_take_their_models_default() {
+        // Slide takes MuJoCo's 2 ms on the arm, the other tasks the arm's 4 ms.
+        assert_eq!(TrainConfig::for_task(Task::PickPlace).substeps, Some(sim::FetchPhysics::arm().substeps));
         let mut config = TrainConfig::for_task(Task::Slide);
-        assert_eq!(config.substeps, Some(sim::FetchPhysics::arm().substeps));
-        config.substeps = Some(20);
+        assert_eq!(config.substeps, Some(20));
         assert_eq!(config.fetch_physics().substeps, 20);
+        config.substeps = Some(5);
+        assert_eq!(config.fetch_physics().substeps, 5);
         let mut json = serde_json::to_value(&config).unwrap();
-        assert_eq!(json["substeps"], 20);
+        assert_eq!(json["substeps"], 5);
         json.as_object_mut().unwrap().remove("substeps");
         json["physics"] = "gripper".into();
         json["contacts"] = "rapier".into();
