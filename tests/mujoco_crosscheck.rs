@@ -228,8 +228,9 @@ fn on_table_goals_sit_where_the_object_rests_as_in_mujoco() {
         assert!((height - mujoco).abs() < 1.5e-3, "{kind:?}: goal height {height:.4} m, MuJoCo {mujoco:.4} m");
         let obs = env.reset(Some(3));
         assert_eq!(obs.achieved_goal[2], height, "{kind:?}: the object starts at the goal height");
+        let still = vec![0.0; env.action_dim()];
         for _ in 0..20 {
-            env.step(&[0.0; 4]);
+            env.step(&still);
         }
         let rests = env.object_pos().unwrap()[2];
         assert!((rests - height).abs() < 5e-4, "{kind:?}: the object rests at {rests:.4} m, goals at {height:.4} m");

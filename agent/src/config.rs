@@ -147,8 +147,8 @@ pub struct TrainConfig {
     pub grasped_starts: f32,
     /// Goal tasks: draw replayed episodes by the rank of how rare their achieved-goal trajectory is,
     /// with weight `rank^X` (MEP's rank-based prioritisation, Zhao, Sun and Tresp 2019, is X = 1; 0
-    /// draws uniformly, as HER does). The fast preset uses 1 for push and slide and 0 for the other tasks. See
-    /// `HerBuffer::refresh_priorities`.
+    /// draws uniformly, as HER does). The fast preset uses 1 for push and slide and 0 for the other
+    /// tasks. See `HerBuffer::refresh_priorities`.
     #[serde(default)]
     #[arg(long, required = false, value_name = "X")]
     pub rarity_priority: f32,
