@@ -180,8 +180,9 @@ struct PhysicsArg {
     /// arm, rapier on the single-body model]
     #[arg(long, value_name = "SOLVE", value_parser = crate::config::parse_contacts)]
     contacts: Option<sim::ContactSolve>,
-    /// Physics steps per action, each of 40 ms / N (MuJoCo's Fetch tasks: 20 of 2 ms) [default: 10 on the
-    /// arm, 4 on the single-body model]
+    /// Physics steps per action, each of 40 ms / N (MuJoCo's Fetch tasks: 20 of 2 ms) [default: the task's,
+    /// 10 on the arm (slide: 20), 4 on the single-body model; `crosscheck` replays every trace at the
+    /// model's]
     #[arg(long, value_name = "N")]
     substeps: Option<usize>,
 }
@@ -197,9 +198,11 @@ impl PhysicsArg {
         }
     }
 
-    /// A Fetch task with this physics.
+    /// A Fetch task with this physics, stepped as the task trains unless `--substeps` says otherwise.
     fn env(&self, kind: TaskKind) -> Result<FetchEnv, Error> {
-        Ok(FetchEnv::with_physics(sim::FetchTask::new(kind), self.physics()?))
+        let physics = self.physics()?;
+        let physics = if self.substeps.is_some() { physics } else { physics.for_task(kind) };
+        Ok(FetchEnv::with_physics(sim::FetchTask::new(kind), physics))
     }
 }
 

@@ -177,16 +177,12 @@ pub struct TrainConfig {
     pub td3: Td3Config,
 }
 
-/// The physics steps per action a new run of `task` on `model` takes: the model's, except slide on the
-/// arm, which takes MuJoCo's 20 steps of 2 ms. Slide's puck carries any error of the strike across the
-/// table: at 4 ms the arm brings the gripper into the strike 1.7-1.9 % faster than MuJoCo's does, at 2 ms
-/// as fast, and three seeds trained at 2 ms each succeed here more often than at 4 ms, for about 1.3 times
-/// the wall time (docs/results.md, "Slide at MuJoCo's 2 ms step, three seeds").
+/// The physics steps per action a new run of `task` on `model` takes: the task's on a Fetch task
+/// ([`sim::FetchPhysics::default_substeps`], MuJoCo's 20 for slide on the arm), the model's otherwise.
 pub(crate) fn default_substeps(task: Task, model: sim::PhysicsModel) -> usize {
-    if task == Task::Slide && model == sim::PhysicsModel::Arm {
-        20
-    } else {
-        sim::FetchPhysics::of_model(model).substeps
+    match task.fetch() {
+        Some(kind) => sim::FetchPhysics::default_substeps(kind, model),
+        None => sim::FetchPhysics::of_model(model).substeps,
     }
 }
 

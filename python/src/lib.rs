@@ -85,7 +85,8 @@ enum Task {
 impl Task {
     /// Parses `reach`, `push`, `pick-place`, `slide` or `half-cheetah`, and the Fetch tasks' `physics`
     /// (`arm`, the default, or `gripper`) and `contacts` (`with-weld`, the arm's default, or `rapier`),
-    /// and `substeps` (rapier steps per action; the model's default), which the half-cheetah does not take.
+    /// and `substeps` (rapier steps per action; the task's default, as the binary trains it), which the
+    /// half-cheetah does not take.
     fn parse(name: &str, physics: Option<&str>, contacts: Option<&str>, substeps: Option<usize>) -> PyResult<Task> {
         if name == CHEETAH {
             return match (physics, contacts, substeps) {
@@ -108,7 +109,7 @@ impl Task {
             None => FetchPhysics::of_model(model).contacts,
             Some(c) => c.parse::<ContactSolve>().map_err(|e| PyValueError::new_err(format!("contacts: {e}")))?,
         };
-        let mut physics = FetchPhysics::of_model_with(model, solve).map_err(PyValueError::new_err)?;
+        let mut physics = FetchPhysics::of_model_with(model, solve).map_err(PyValueError::new_err)?.for_task(kind);
         if let Some(n) = substeps {
             physics = physics.with_substeps(n).map_err(|e| PyValueError::new_err(format!("substeps {e}")))?;
         }
@@ -412,8 +413,9 @@ impl SingleEnv {
     /// A new environment of `task`, reset with seed 0; `physics` is what moves the Fetch gripper
     /// (`arm`, the simulated 7-joint arm and the default, or `gripper`: the single-body approximation),
     /// `contacts` how its contacts are solved (`with-weld`, the arm's default, or `rapier`, the
-    /// single-body model's), `substeps` the rapier steps per action (None: the model's; MuJoCo's 2 ms
-    /// steps are 20).
+    /// single-body model's), `substeps` the rapier steps per action (None: the task's, as the binary
+    /// trains it: 10 on the arm, 20 for slide on the arm, 4 on the single-body model; MuJoCo's 2 ms steps
+    /// are 20).
     #[new]
     #[pyo3(signature = (task, physics=None, contacts=None, substeps=None))]
     fn new(task: &str, physics: Option<&str>, contacts: Option<&str>, substeps: Option<usize>) -> PyResult<Self> {
@@ -827,7 +829,11 @@ impl Policy {
             )));
         }
         let loaded = no_panic("load_policy", || {
-            let config = agent::io::run_dir::read_config(&run_dir).map_err(|e| e.to_string())?;
+            let mut config = agent::io::run_dir::read_config(&run_dir).map_err(|e| e.to_string())?;
+            if config.task != agent::Task::HalfCheetah {
+                // Runs saved before the setting name none: they stepped as their physics model did then.
+                config.substeps = Some(config.fetch_physics().substeps);
+            }
             let config_json = serde_json::to_string(&config).map_err(|e| e.to_string())?;
             // The agent crate's own run-folder loaders, as `agent eval` uses them.
             if config.task == agent::Task::HalfCheetah {

@@ -238,17 +238,19 @@ def test_contacts_solved_with_the_weld_step_as_agent_rollout_does(tmp_path):
 
 
 def test_substeps_step_as_agent_rollout_does(tmp_path):
-    # substeps=20 (MuJoCo's 2 ms) is the binary's `--substeps 20`: the same trace from the same actions, and
-    # a different one from the default 10 steps of 4 ms.
-    assert gym.make("fetch_rapier/FetchSlide-v4").unwrapped.substeps == 10
+    # Unset, substeps is the task's, as the binary trains it: MuJoCo's 20 steps of 2 ms for slide on the arm,
+    # 10 of 4 ms on the other tasks. `substeps=N` is the binary's `--substeps N`: the same trace from the same
+    # actions, and a different one at another step length.
+    assert gym.make("fetch_rapier/FetchSlide-v4").unwrapped.substeps == 20
+    assert gym.make("fetch_rapier/FetchPush-v4").unwrapped.substeps == 10
     assert gym.make("fetch_rapier/FetchSlide-v4", physics="gripper").unwrapped.substeps == 4
     actions = np.tile(np.array([[0.6, 0.2, -0.3, 0.0]], dtype=np.float32), (10, 1))
-    trace = agent_rollout_observations(tmp_path, actions, "--env", "slide", "--substeps", "20", "--seed", "4")
-    rows = {n: gym_observations(gym.make("fetch_rapier/FetchSlide-v4", substeps=n), 4, actions) for n in (20, None)}
-    fine = rows[20].astype(np.float32)
-    np.testing.assert_allclose(fine, trace, rtol=1e-6, atol=1e-7)
-    assert not np.allclose(fine, rows[None].astype(np.float32), atol=1e-5), "two step lengths"
-    vector = gym.make_vec("fetch_rapier/FetchSlide-v4", num_envs=2, substeps=20)
+    rows = {n: gym_observations(gym.make("fetch_rapier/FetchSlide-v4", substeps=n), 4, actions) for n in (None, 10)}
+    for n, flags in ((None, ()), (10, ("--substeps", "10"))):
+        trace = agent_rollout_observations(tmp_path, actions, "--env", "slide", *flags, "--seed", "4")
+        np.testing.assert_allclose(rows[n].astype(np.float32), trace, rtol=1e-6, atol=1e-7)
+    assert not np.allclose(rows[None].astype(np.float32), rows[10].astype(np.float32), atol=1e-5), "two step lengths"
+    vector = gym.make_vec("fetch_rapier/FetchSlide-v4", num_envs=2)
     obs, _ = vector.reset(seed=[4, 5])
     obs, *_ = vector.step(np.stack([actions[0], actions[0]]))
-    np.testing.assert_array_equal(obs["observation"][0], rows[20][1])
+    np.testing.assert_array_equal(obs["observation"][0], rows[None][1])

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 import struct
 
 import gymnasium as gym
@@ -153,10 +154,18 @@ def test_policy_runs_in_any_env_with_the_same_spaces(reach_run):
     assert state is None and actions.shape == (4,)
 
 
-def test_policy_names_the_physics_it_was_trained_in(reach_run):
+def test_policy_names_the_physics_it_was_trained_in(reach_run, tmp_path):
     policy = fetch_rapier.load_policy(reach_run)
     assert policy.physics == "arm", "runs train on the simulated arm by default"
     assert policy.contacts == "with-weld", "its contacts solved with the weld by default"
+    assert policy.substeps == 10, "reach trains at the arm's 10 steps of 4 ms"
+    # A run saved before `substeps` existed names none: it stepped as its physics model did then.
+    for name in ("config.json", "checkpoint.safetensors"):
+        shutil.copy(reach_run / name, tmp_path / name)
+    config = json.loads((tmp_path / "config.json").read_text())
+    del config["substeps"]
+    (tmp_path / "config.json").write_text(json.dumps(config))
+    assert fetch_rapier.load_policy(tmp_path).substeps == 10
     env = gym.make(f"fetch_rapier/{policy.gym_id}", physics=policy.physics, contacts=policy.contacts)
     obs, _ = env.reset(seed=0)
     assert policy(obs).shape == (4,)

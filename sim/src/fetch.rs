@@ -457,6 +457,20 @@ impl FetchPhysics {
         Ok(FetchPhysics { substeps, ..self })
     }
 
+    /// The rapier steps per action a `kind` task takes on `model` unless told otherwise: the model's,
+    /// except slide on the arm, which takes MuJoCo's 20 of 2 ms. Slide's puck carries any error of the
+    /// strike across the table, and at 4 ms the arm brings the gripper into the strike slightly faster
+    /// than MuJoCo's does (docs/results.md, "Slide at MuJoCo's 2 ms step, three seeds").
+    pub fn default_substeps(kind: TaskKind, model: PhysicsModel) -> usize {
+        if kind == TaskKind::Slide && model == PhysicsModel::Arm { 20 } else { FetchPhysics::of_model(model).substeps }
+    }
+
+    /// These physics with the steps per action a `kind` task takes unless told otherwise
+    /// ([`FetchPhysics::default_substeps`]).
+    pub fn for_task(self, kind: TaskKind) -> Self {
+        FetchPhysics { substeps: FetchPhysics::default_substeps(kind, self.model), ..self }
+    }
+
     /// The simulated arm ([`PhysicsModel::Arm`]): steps of 4 ms; before each, MuJoCo's weld, joint
     /// limits and contacts are solved in one joint-space problem ([`Robot::apply_constraints`],
     /// [`ContactSolve::WithWeld`]). With [`ContactSolve::Rapier`] rapier's solver takes the contacts

@@ -63,8 +63,9 @@ class FetchRapierEnv(gym.Env):
     faster), as the ``agent`` binary's ``--physics``; ``contacts`` how the contacts are solved:
     ``"with-weld"`` (in one problem with the arm's weld, MuJoCo's way; the arm's default) or ``"rapier"``
     (rapier's solver; the single-body model's default and only one), as its ``--contacts``; ``substeps``
-    the rapier steps per action, each of 40 ms / ``substeps`` (``None``: the model's, 10 on the arm; 20 are
-    MuJoCo's 2 ms), as its ``--substeps``.
+    the rapier steps per action, each of 40 ms / ``substeps`` (``None``: the task's, as the binary trains it: 10
+    on the arm, 20 for slide on the arm, 4 on the single-body model; 20 are MuJoCo's 2 ms), as its
+    ``--substeps``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
@@ -97,7 +98,7 @@ class FetchRapierEnv(gym.Env):
         self._core = _core.SingleEnv(task, physics, contacts, None if substeps is None else int(substeps))
         #: How the contacts are solved: ``contacts``, or the physics model's default when it is None.
         self.contacts = self._core.contacts
-        #: rapier steps per action: ``substeps``, or the physics model's default when it is None.
+        #: rapier steps per action: ``substeps``, or the task's default when it is None.
         self.substeps = self._core.substeps
         facts = self._core.fetch_task()
         has_object, block_gripper, threshold, height_offset, table_center, table_urdf, object_urdf = facts

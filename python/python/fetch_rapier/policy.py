@@ -55,9 +55,9 @@ class Policy:
 
     @property
     def substeps(self) -> int | None:
-        """rapier steps per action in training (``None`` for the half-cheetah, and for runs saved before the
-        setting, which took their physics model's default): pass it to ``gym.make(..., substeps=...)``
-        beside :attr:`physics`."""
+        """rapier steps per action in training (``None`` for the half-cheetah; runs saved before the setting
+        stepped as their physics model did then): pass it to ``gym.make(..., substeps=...)`` beside
+        :attr:`physics`."""
         return None if self.task == "half-cheetah" else self.config.get("substeps")
 
     @property
