@@ -3,14 +3,14 @@
 //! takes about 10 s).
 
 use agent::GoalAgent;
-use sim::{Env, FetchEnv};
+use sim::{Env, FetchEnv, FetchTask};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let run = std::env::args().nth(1).ok_or("usage: act RUN_DIR")?;
     let config = agent::io::run_dir::read_config(run.as_ref())?;
     let (agent, kind) = GoalAgent::from_run(run.as_ref(), &config)?;
-    // The physics the run trained in (the simulated arm unless it says `gripper`).
-    let mut env = FetchEnv::with_model(kind, config.physics);
+    // The physics the run trained in: its model, contact solve and steps per action.
+    let mut env = FetchEnv::with_physics(FetchTask::new(kind), config.fetch_physics());
     let mut successes = 0;
     let episodes = 10;
     for seed in 0..episodes {

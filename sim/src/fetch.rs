@@ -635,14 +635,15 @@ fn collider_for(shape: &PlacedShape) -> ColliderBuilder {
 }
 
 impl FetchEnv {
-    /// The task with the default physics, the simulated arm ([`FetchPhysics::default`]).
+    /// The task on the simulated arm, stepped as it trains ([`FetchEnv::with_model`]).
     pub fn new(kind: TaskKind) -> Self {
-        Self::with_physics(FetchTask::new(kind), FetchPhysics::default())
+        Self::with_model(kind, PhysicsModel::Arm)
     }
 
-    /// The task with the physics of `model` ([`FetchPhysics::of_model`]).
+    /// The task with the physics of `model` ([`FetchPhysics::of_model`]) at the task's steps per action
+    /// ([`FetchPhysics::default_substeps`]: MuJoCo's 2 ms for slide on the arm).
     pub fn with_model(kind: TaskKind, model: PhysicsModel) -> Self {
-        Self::with_physics(FetchTask::new(kind), FetchPhysics::of_model(model))
+        Self::with_physics(FetchTask::new(kind), FetchPhysics::of_model(model).for_task(kind))
     }
 
     /// A task with explicit physics settings.
