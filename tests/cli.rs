@@ -259,3 +259,39 @@ fn contacts_with_the_weld_need_the_arm() {
     let message = usage_error(&["crosscheck", "--contacts", "glue"]);
     assert!(message.contains("unknown contact solve 'glue' (expected one of: rapier, with-weld)"), "{message}");
 }
+
+#[test]
+fn the_best_scoring_epoch_is_kept_beside_the_last() {
+    let dir = scratch("best");
+    let out = dir.join("run");
+    let tiny = ["--epochs", "3", "--cycles", "1", "--episodes-per-cycle", "4", "--envs", "4", "--eval-episodes", "10"];
+    let mut args = vec!["agent", "reach", "--seed", "3", "--random-steps", "200", "--threads", "1"];
+    args.extend(["--out", out.to_str().unwrap()]);
+    args.extend(tiny);
+    run(args).unwrap();
+    // The latest of the highest success rates in progress.csv, as openai/baselines' HER keeps its best policy.
+    let progress = fs::read_to_string(out.join("progress.csv")).unwrap();
+    let success: Vec<f64> = progress.lines().skip(1).map(|l| l.split(',').nth(3).unwrap().parse().unwrap()).collect();
+    let top = success.iter().cloned().fold(f64::MIN, f64::max);
+    let best_epoch = success.iter().rposition(|&s| s == top).unwrap() + 1;
+    assert!(best_epoch < success.len(), "this seed's best epoch is not its last: {success:?}");
+    let recorded = |file: &str| agent::io::checkpoint::read_best(&out.join(file)).unwrap().unwrap();
+    let best = recorded("best.safetensors");
+    assert_eq!((best.epoch, best.score), (best_epoch, top));
+    // The last checkpoint names the best epoch too, so that a resumed run goes on comparing against it.
+    assert_eq!(recorded("checkpoint.safetensors"), best);
+    let tail = |file: &str| fs::read(out.join(file)).map(|b| b[b.len() - 4096..].to_vec()).unwrap();
+    assert!(tail("best.safetensors") != tail("checkpoint.safetensors"), "the best epoch's tensors are its own");
+
+    run(["agent", "eval", "--run", out.to_str().unwrap(), "--checkpoint", "best", "--episodes", "2"]).unwrap();
+    fs::remove_file(out.join("best.safetensors")).unwrap();
+    assert_eq!(
+        failure(&["eval", "--run", out.to_str().unwrap(), "--checkpoint", "best"]),
+        format!(
+            "{}: has no best.safetensors (runs trained before it existed have only checkpoint.safetensors)",
+            out.display()
+        )
+    );
+    let message = usage_error(&["eval", "--run", out.to_str().unwrap(), "--checkpoint", "first"]);
+    assert!(message.contains("invalid value 'first' for '--checkpoint <CHECKPOINT>'"), "{message}");
+}

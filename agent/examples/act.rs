@@ -3,12 +3,14 @@
 //! takes about 10 s).
 
 use agent::GoalAgent;
+use agent::io::checkpoint::Checkpoint;
 use sim::{Env, FetchEnv, FetchTask};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let run = std::env::args().nth(1).ok_or("usage: act RUN_DIR")?;
     let config = agent::io::run_dir::read_config(run.as_ref())?;
-    let (agent, kind) = GoalAgent::from_run(run.as_ref(), &config)?;
+    // The policy where training stands; `Checkpoint::Best` loads the best-scoring epoch's.
+    let (agent, kind) = GoalAgent::from_run(run.as_ref(), &config, Checkpoint::Last)?;
     // The physics the run trained in: its model, contact solve and steps per action.
     let mut env = FetchEnv::with_physics(FetchTask::new(kind), config.fetch_physics());
     let mut successes = 0;

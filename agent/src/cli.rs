@@ -6,6 +6,7 @@ use crate::config::Task;
 use crate::config::TrainConfig;
 use crate::config::{flag_of, setting_args, setting_value};
 use crate::error::{Error, Result};
+use crate::io::checkpoint::Checkpoint;
 use crate::io::csv::{Table, read_actions};
 use crate::io::run_dir::{Progress, RunDir, read_config};
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -136,6 +137,9 @@ struct ReplayArgs {
     /// Run folder whose policy to roll out.
     #[arg(long, conflicts_with = "trace")]
     run: Option<PathBuf>,
+    /// With --run: the policy where training stands (last) or that of the best-scoring epoch (best).
+    #[arg(long, value_enum, default_value_t, requires = "run")]
+    checkpoint: Checkpoint,
     /// Episodes to roll out with --run.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
     episodes: u64,
@@ -338,6 +342,11 @@ struct EvalArgs {
     /// Run folder holding config.json and checkpoint.safetensors.
     #[arg(long)]
     run: PathBuf,
+    /// The policy where training stands (last: checkpoint.safetensors) or that of the epoch whose
+    /// evaluation scored highest (best: best.safetensors; that score is biased upward by the choice, so
+    /// evaluate it on fresh seeds, as the default --seed does).
+    #[arg(long, value_enum, default_value_t)]
+    checkpoint: Checkpoint,
     /// Episodes to evaluate.
     #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
     episodes: u64,
@@ -589,14 +598,26 @@ const GOAL_HEIGHT_BANDS: [f32; 5] = [0.0, 0.001, 0.15, 0.30, 0.4501];
 
 fn eval(args: EvalArgs) -> Result<()> {
     let config = read_config(&args.run)?;
+    if args.checkpoint == Checkpoint::Best {
+        let path = Checkpoint::Best.path_in(&args.run)?;
+        if let Some(best) = crate::io::checkpoint::read_best(&path)? {
+            let score = if config.task.has_goals() { "success_rate" } else { "mean_return" };
+            println!(
+                "checkpoint: {} of epoch {}, chosen on the training's evaluation episodes ({score} {:.3} there)",
+                path.display(),
+                best.epoch,
+                best.score
+            );
+        }
+    }
     if !config.task.has_goals() {
-        let td3 = crate::train::flat::policy_from_run(&args.run, &config)?;
+        let td3 = crate::train::flat::policy_from_run(&args.run, &config, args.checkpoint)?;
         let mean_return = crate::train::flat::evaluate(&td3, &HalfCheetahEnv::new, args.episodes as usize, args.seed);
         println!("episodes: {}", args.episodes);
         println!("mean_return: {mean_return:.3}");
         return Ok(());
     }
-    let (agent, kind) = crate::train::goal::GoalAgent::from_run(&args.run, &config)?;
+    let (agent, kind) = crate::train::goal::GoalAgent::from_run(&args.run, &config, args.checkpoint)?;
     let physics = config.fetch_physics();
     let probe = FetchEnv::with_physics(sim::FetchTask::new(kind), physics.clone());
     let threads = all_cores();
@@ -871,7 +892,7 @@ fn replay(args: ReplayArgs) -> Result<()> {
     let data = match (&args.run, &args.trace) {
         (Some(run), _) => {
             let config = read_config(run)?;
-            let (agent, kind) = crate::train::goal::GoalAgent::from_run(run, &config)?;
+            let (agent, kind) = crate::train::goal::GoalAgent::from_run(run, &config, args.checkpoint)?;
             if let Some(env) = args.env
                 && env.fetch() != Some(kind)
             {

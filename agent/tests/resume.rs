@@ -63,7 +63,12 @@ fn stop_after_first_epoch(mut cmd: Command, signal: i32) -> std::process::ExitSt
 }
 
 fn weights(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let bytes = std::fs::read(dir.join("checkpoint.safetensors")).unwrap();
+    weights_in(dir, "checkpoint.safetensors")
+}
+
+/// The tensors of checkpoint `file` in run folder `dir`, by name.
+fn weights_in(dir: &Path, file: &str) -> Vec<(String, Vec<u8>)> {
+    let bytes = std::fs::read(dir.join(file)).unwrap();
     let tensors = safetensors::SafeTensors::deserialize(&bytes).unwrap();
     let mut names: Vec<String> = tensors.names().into_iter().map(str::to_string).collect();
     names.sort();
@@ -99,6 +104,9 @@ fn stopped_and_resumed_equals_uninterrupted(
     resume(task, &resumed);
     assert_eq!(without_wall_time(&progress_rows(&whole)), without_wall_time(&progress_rows(&resumed)));
     assert!(weights(&whole) == weights(&resumed), "final weights differ from the uninterrupted run's");
+    // The best epoch's checkpoint too: the resumed run compares against the score it stopped with.
+    let best = |dir: &Path| weights_in(dir, "best.safetensors");
+    assert!(best(&whole) == best(&resumed), "best checkpoints differ from the uninterrupted run's");
     resumed
 }
 

@@ -78,7 +78,7 @@ fn no_panic<T>(what: &str, f: impl FnOnce() -> Result<T, String>) -> Result<T, F
 /// A parsed task name, with its Fetch physics (what moves the gripper, how its contacts are solved).
 #[derive(Debug, Clone, PartialEq)]
 enum Task {
-    Fetch(TaskKind, FetchPhysics),
+    Fetch(TaskKind, Box<FetchPhysics>),
     Cheetah,
 }
 
@@ -113,13 +113,13 @@ impl Task {
         if let Some(n) = substeps {
             physics = physics.with_substeps(n).map_err(|e| PyValueError::new_err(format!("substeps {e}")))?;
         }
-        Ok(Task::Fetch(kind, physics))
+        Ok(Task::Fetch(kind, Box::new(physics)))
     }
 
     fn build(&self) -> Sim {
         match self {
             Task::Fetch(kind, physics) => {
-                Sim::Fetch(Box::new(FetchEnv::with_physics(FetchTask::new(*kind), physics.clone())))
+                Sim::Fetch(Box::new(FetchEnv::with_physics(FetchTask::new(*kind), (**physics).clone())))
             }
             Task::Cheetah => Sim::Cheetah(Box::new(HalfCheetahEnv::new())),
         }
@@ -807,9 +807,13 @@ pub struct Policy {
 
 #[pymethods]
 impl Policy {
-    /// Loads the run folder `run_dir`.
+    /// Loads the run folder `run_dir`: its `checkpoint` `"last"` (`checkpoint.safetensors`, where
+    /// training stands) or `"best"` (`best.safetensors`, the epoch whose evaluation scored highest).
     #[new]
-    fn new(run_dir: PathBuf) -> PyResult<Self> {
+    #[pyo3(signature = (run_dir, checkpoint="last"))]
+    fn new(run_dir: PathBuf, checkpoint: &str) -> PyResult<Self> {
+        let which: agent::io::checkpoint::Checkpoint =
+            checkpoint.parse().map_err(|e: String| PyValueError::new_err(format!("checkpoint: {e}")))?;
         if !run_dir.is_dir() {
             return Err(PyFileNotFoundError::new_err(format!("{}: no such run folder", run_dir.display())));
         }
@@ -820,13 +824,8 @@ impl Policy {
                 run_dir.display()
             )));
         }
-        let checkpoint = run_dir.join(agent::io::checkpoint::CHECKPOINT_FILE);
-        if !checkpoint.is_file() {
-            return Err(PyFileNotFoundError::new_err(format!(
-                "{}: the run has no {} yet (no epoch finished)",
-                run_dir.display(),
-                agent::io::checkpoint::CHECKPOINT_FILE
-            )));
+        if let Err(e) = which.path_in(&run_dir) {
+            return Err(PyFileNotFoundError::new_err(e.to_string()));
         }
         let loaded = no_panic("load_policy", || {
             let mut config = agent::io::run_dir::read_config(&run_dir).map_err(|e| e.to_string())?;
@@ -837,11 +836,11 @@ impl Policy {
             let config_json = serde_json::to_string(&config).map_err(|e| e.to_string())?;
             // The agent crate's own run-folder loaders, as `agent eval` uses them.
             if config.task == agent::Task::HalfCheetah {
-                let td3 = agent::train::flat::policy_from_run(&run_dir, &config).map_err(|e| e.to_string())?;
+                let td3 = agent::train::flat::policy_from_run(&run_dir, &config, which).map_err(|e| e.to_string())?;
                 let (obs_dim, action_dim) = (td3.obs_dim, td3.action_dim);
                 return Ok((config.task.to_string(), obs_dim, action_dim, config_json, Actor::Flat(Box::new(td3))));
             }
-            let (goal_agent, kind) = agent::GoalAgent::from_run(&run_dir, &config).map_err(|e| e.to_string())?;
+            let (goal_agent, kind) = agent::GoalAgent::from_run(&run_dir, &config, which).map_err(|e| e.to_string())?;
             let probe = FetchEnv::new(kind);
             let (obs_dim, action_dim) = (probe.observation_dim(), probe.action_dim());
             Ok((config.task.to_string(), obs_dim, action_dim, config_json, Actor::Goal(Box::new(goal_agent))))

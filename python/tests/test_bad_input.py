@@ -113,8 +113,13 @@ def test_policy_bad_input(tmp_path, reach_run):
     partial = tmp_path / "partial"
     partial.mkdir()
     shutil.copy(reach_run / "config.json", partial / "config.json")
-    with pytest.raises(FileNotFoundError, match="has no checkpoint.safetensors yet"):
+    with pytest.raises(FileNotFoundError, match="has no checkpoint yet"):
         fetch_rapier.load_policy(partial)
+    shutil.copy(reach_run / "checkpoint.safetensors", partial / "checkpoint.safetensors")
+    with pytest.raises(FileNotFoundError, match="has no best.safetensors"):
+        fetch_rapier.load_policy(partial, checkpoint="best")
+    with pytest.raises(ValueError, match=r"unknown checkpoint 'first' \(expected one of: last, best\)"):
+        fetch_rapier.load_policy(reach_run, checkpoint="first")
     (partial / "checkpoint.safetensors").write_bytes(b"\x10\x00\x00\x00\x00\x00\x00\x00{not json}")
     with pytest.raises(ValueError, match="not a valid safetensors file"):
         fetch_rapier.load_policy(partial)

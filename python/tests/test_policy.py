@@ -169,3 +169,21 @@ def test_policy_names_the_physics_it_was_trained_in(reach_run, tmp_path):
     env = gym.make(f"fetch_rapier/{policy.gym_id}", physics=policy.physics, contacts=policy.contacts)
     obs, _ = env.reset(seed=0)
     assert policy(obs).shape == (4,)
+
+
+def test_best_checkpoint_reproduces_agent_eval(tmp_path):
+    # Seed 3 of this tiny reach run scores 0, 0.1, 0 on its three epochs: its best epoch is not its last.
+    run = tmp_path / "reach"
+    run_agent(
+        "reach", "--seed", "3", "--epochs", "3", "--cycles", "1", "--episodes-per-cycle", "4", "--envs", "4",
+        "--eval-episodes", "10", "--random-steps", "200", "--threads", "1", "--out", str(run),
+    )
+    out = run_agent("eval", "--run", str(run), "--checkpoint", "best", "--episodes", "20", "--seed", "500")
+    assert re.search(r"^checkpoint: .*best\.safetensors of epoch 2, chosen on the training's evaluation", out, re.M), out
+    best = fetch_rapier.load_policy(run, checkpoint="best")
+    assert best.checkpoint == "best" and "checkpoint='best'" in repr(best)
+    printed = {k: float(v) for k, v in re.findall(r"^(mean_return|success_rate): (\S+)$", out, re.M)}
+    assert python_eval(best, "fetch_rapier/FetchReach-v4", 20, seed=500) == printed
+    last = fetch_rapier.load_policy(run)
+    obs, _ = gym.make("fetch_rapier/FetchReach-v4").reset(seed=0)
+    assert not np.array_equal(best(obs), last(obs)), "epoch 2's policy acts otherwise than epoch 3's"

@@ -1,11 +1,13 @@
 """Evaluates a policy trained by the `agent` binary in gymnasium-robotics' MuJoCo task.
 
-    python tools/mujoco_eval/eval.py --run RUN_DIR [--episodes 100] [--seed 0] [--rapier [--substeps N]]
-        [--multiccd] [--elliptic] [--goal-z METRES]
+    python tools/mujoco_eval/eval.py --run RUN_DIR [--checkpoint last|best] [--episodes 100] [--seed 0]
+        [--rapier [--substeps N]] [--multiccd] [--elliptic] [--goal-z METRES]
 
 The run folder is loaded by `fetch_rapier.load_policy` (the package's one loader: the agent crate's own
-actor code), and the policy drives MuJoCo's env of the run's task (`FetchReach-v4`, `FetchPush-v4`,
-`FetchPickAndPlace-v4`, `FetchSlide-v4`; `HalfCheetah-v5` for a half-cheetah run). Episode i is reset
+actor code): its last checkpoint, or with `--checkpoint best` the epoch whose evaluation scored highest
+in training (chosen on those evaluation episodes; MuJoCo's episodes are fresh to it). The policy drives
+MuJoCo's env of the run's task (`FetchReach-v4`, `FetchPush-v4`, `FetchPickAndPlace-v4`, `FetchSlide-v4`;
+`HalfCheetah-v5` for a half-cheetah run). Episode i is reset
 with seed `seed + i` and runs the task's 50 steps; success is `info["is_success"]` at the last step, as
 `agent eval` counts it. Pick-and-place also prints the success by the goal's height above the table
 (on the table, 0-0.15, 0.15-0.30, 0.30-0.45 m), as `agent eval` does. `--rapier` first runs the same
@@ -120,6 +122,8 @@ def main() -> None:
     """Parses the flags, runs the episodes and prints the results."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--run", required=True, help="run folder with config.json and checkpoint.safetensors")
+    parser.add_argument("--checkpoint", choices=["last", "best"], default="last",
+                        help="where training stands (last) or the best-scoring epoch's policy (best)")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed + i")
     parser.add_argument("--rapier", action="store_true", help="also run the episodes in fetch_rapier's env")
@@ -137,9 +141,9 @@ def main() -> None:
     if args.goal_z is not None and not 0.3 <= args.goal_z <= 0.6:
         parser.error(f"--goal-z {args.goal_z}: must lie between 0.3 and 0.6 m, near the table's top (0.4 m)")
 
-    policy = fetch_rapier.load_policy(args.run)
+    policy = fetch_rapier.load_policy(args.run, checkpoint=args.checkpoint)
     goal_task = policy.task != "half-cheetah"
-    print(f"run: {args.run} ({policy.task}, MuJoCo id {policy.gym_id})")
+    print(f"run: {args.run} ({policy.task}, MuJoCo id {policy.gym_id}, {args.checkpoint} checkpoint)")
     print(f"episodes: {args.episodes}, seeds {args.seed}..{args.seed + args.episodes - 1}")
 
     results = {}

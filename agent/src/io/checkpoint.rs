@@ -15,6 +15,93 @@ use std::path::Path;
 /// File name of the checkpoint inside a run folder.
 pub const CHECKPOINT_FILE: &str = "checkpoint.safetensors";
 
+/// File name of the best evaluation's checkpoint inside a run folder: the agent as it stood after the
+/// epoch (or, for the half-cheetah, the evaluation) that scored highest, the latest of equal scores, as
+/// openai/baselines' HER keeps `policy_best.pkl`. Its `epoch` and `score` metadata say which and how well;
+/// the score comes from the training's own evaluation episodes, so it overstates what fresh episodes give.
+pub const BEST_FILE: &str = "best.safetensors";
+
+/// Which of a run folder's checkpoints to load.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Checkpoint {
+    /// checkpoint.safetensors: where training stands (the last epoch's end, or where Ctrl-C stopped it).
+    #[default]
+    Last,
+    /// best.safetensors: the epoch whose evaluation scored highest, the latest of equal scores.
+    Best,
+}
+
+impl Checkpoint {
+    /// The file inside a run folder.
+    pub fn file_name(self) -> &'static str {
+        match self {
+            Checkpoint::Last => CHECKPOINT_FILE,
+            Checkpoint::Best => BEST_FILE,
+        }
+    }
+
+    /// This checkpoint of `run`, or the error that says why the run has none.
+    pub fn path_in(self, run: &Path) -> Result<std::path::PathBuf> {
+        let path = run.join(self.file_name());
+        if path.exists() {
+            return Ok(path);
+        }
+        if self == Checkpoint::Best && run.join(CHECKPOINT_FILE).exists() {
+            let why = format!("has no {BEST_FILE} (runs trained before it existed have only {CHECKPOINT_FILE})");
+            return Err(Error::file(run, None, why));
+        }
+        Err(Error::file(run, None, "has no checkpoint yet (no epoch finished)"))
+    }
+}
+
+/// Parses `last` or `best`, as the command line's `--checkpoint` does (for callers without clap).
+impl std::str::FromStr for Checkpoint {
+    type Err = String;
+    fn from_str(name: &str) -> std::result::Result<Self, String> {
+        <Self as clap::ValueEnum>::from_str(name, false)
+            .map_err(|_| format!("unknown checkpoint '{name}' (expected one of: last, best)"))
+    }
+}
+
+/// The epoch and score a best checkpoint records ([`BEST_FILE`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BestScore {
+    /// Epoch (for the half-cheetah, evaluation) after which it was written.
+    pub epoch: usize,
+    /// Its evaluation's score: success rate for the goal tasks, mean return for the half-cheetah.
+    pub score: f64,
+}
+
+impl BestScore {
+    /// Whether `score` at a later epoch replaces this one (the latest of equal scores wins).
+    pub fn replaced_by(best: Option<BestScore>, score: f64) -> bool {
+        best.is_none_or(|b| score >= b.score)
+    }
+
+    /// Adds the `best_epoch` and `best_score` keys to a checkpoint's metadata.
+    pub fn record(best: Option<BestScore>, metadata: &mut Metadata) {
+        if let Some(b) = best {
+            metadata.insert("best_epoch".into(), b.epoch.to_string());
+            metadata.insert("best_score".into(), format!("{:?}", b.score));
+        }
+    }
+
+    /// Reads what [`BestScore::record`] wrote (none in checkpoints written before it existed).
+    pub fn read(path: &Path, metadata: &Metadata) -> Result<Option<BestScore>> {
+        if !metadata.contains_key("best_score") {
+            return Ok(None);
+        }
+        Ok(Some(BestScore { epoch: meta(path, metadata, "best_epoch")?, score: meta(path, metadata, "best_score")? }))
+    }
+}
+
+/// The best epoch and score a checkpoint file records (a best checkpoint records its own).
+pub fn read_best(path: &Path) -> Result<Option<BestScore>> {
+    let bytes = std::fs::read(path).map_err(|e| Error::file(path, None, format!("cannot read checkpoint: {e}")))?;
+    let (_, metadata) = parse(path, &bytes)?;
+    BestScore::read(path, &metadata)
+}
+
 /// Everything a checkpoint holds besides the tensors: counters and generator states, as JSON strings.
 pub type Metadata = HashMap<String, String>;
 

@@ -1,4 +1,4 @@
-//! A run folder (`config.json`, `progress.csv`, `checkpoint.safetensors`) and what a person watching a run
+//! A run folder (`config.json`, `progress.csv`, `checkpoint.safetensors`, `best.safetensors`) and what a person watching a run
 //! sees: a progress bar with ETA on a terminal, plain log lines otherwise, and one summary line per epoch.
 
 use crate::config::TrainConfig;

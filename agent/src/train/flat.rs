@@ -5,7 +5,7 @@
 
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
-use crate::io::checkpoint::{self, AgentState};
+use crate::io::checkpoint::{self, AgentState, BestScore, Checkpoint};
 use crate::io::run_dir::{Progress, RunDir, UpdateTotals, weights_finite};
 use crate::learn::td3::{Batch, Td3};
 use crate::replay::TransitionBuffer;
@@ -18,17 +18,14 @@ use std::time::Instant;
 /// Evaluation episodes use seeds from here on, disjoint from training.
 const EVAL_SEED_BASE: u64 = 1 << 40;
 
-/// The trained TD3 agent of a half-cheetah run folder (`config.json` and `checkpoint.safetensors`).
-pub fn policy_from_run_dir(run: &std::path::Path) -> Result<Td3> {
-    policy_from_run(run, &crate::io::run_dir::read_config(run)?)
+/// The trained TD3 agent of a half-cheetah run folder (`config.json` and the `which` checkpoint).
+pub fn policy_from_run_dir(run: &std::path::Path, which: Checkpoint) -> Result<Td3> {
+    policy_from_run(run, &crate::io::run_dir::read_config(run)?, which)
 }
 
 /// [`policy_from_run_dir`] with the run's `config.json` already read.
-pub fn policy_from_run(run: &std::path::Path, config: &TrainConfig) -> Result<Td3> {
-    let checkpoint = run.join(checkpoint::CHECKPOINT_FILE);
-    if !checkpoint.exists() {
-        return Err(Error::file(run, None, "has no checkpoint yet (no epoch finished)"));
-    }
+pub fn policy_from_run(run: &std::path::Path, config: &TrainConfig, which: Checkpoint) -> Result<Td3> {
+    let checkpoint = which.path_in(run)?;
     let env = sim::HalfCheetahEnv::new();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
     let mut td3 = Td3::new(env.observation_dim(), env.action_dim(), config.td3.clone(), &mut rng);
@@ -76,6 +73,8 @@ pub struct FlatTrainer<E: Env<Observation = Vec<f32>>, F: Fn() -> E> {
     evaluations: usize,
     /// Wall time of the run when its checkpoint was written (resumed runs continue the clock).
     wall_at_checkpoint: Option<f64>,
+    /// The evaluation with the highest mean return so far, kept in `best.safetensors`.
+    best: Option<BestScore>,
 }
 
 impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
@@ -101,6 +100,7 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
             updates: 0,
             evaluations: 0,
             wall_at_checkpoint: None,
+            best: None,
         }
     }
 
@@ -127,6 +127,7 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
         );
         m.insert("episode_steps".into(), self.episode_steps.to_string());
         m.insert("wall_s".into(), format!("{wall:?}"));
+        BestScore::record(self.best, &mut m);
         m
     }
 
@@ -143,6 +144,7 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
         (self.evaluations, self.env_steps, self.episodes, self.updates, self.rng) =
             (epoch, env_steps, episodes, updates, rng);
         self.wall_at_checkpoint = Some(checkpoint::meta(path, &metadata, "wall_s")?);
+        self.best = BestScore::read(path, &metadata)?;
         self.episode_steps = 0;
         self.obs = self.env.reset(Some(self.config.seed.wrapping_add(self.episodes)));
         let buffer = path.with_file_name(checkpoint::BUFFER_FILE);
@@ -200,6 +202,12 @@ impl<E: Env<Observation = Vec<f32>>, F: Fn() -> E> FlatTrainer<E, F> {
                         "training diverged before evaluation {} (non-finite loss or weights); the last checkpoint is kept",
                         self.evaluations
                     )));
+                }
+                if BestScore::replaced_by(self.best, mean_return) {
+                    self.best = Some(BestScore { epoch: self.evaluations, score: mean_return });
+                    // Written before the checkpoint that names it, so that one never points past it.
+                    let state = AgentState { td3: &self.td3, normalizers: vec![] };
+                    checkpoint::save(&run.path().join(checkpoint::BEST_FILE), &state, self.metadata(wall))?;
                 }
                 let state = AgentState { td3: &self.td3, normalizers: vec![] };
                 let buffer = self.config.save_buffer.then_some(&self.buffer);

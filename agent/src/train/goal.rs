@@ -9,7 +9,7 @@
 use crate::check::expert::grasp_start;
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
-use crate::io::checkpoint::{self, AgentState};
+use crate::io::checkpoint::{self, AgentState, Checkpoint};
 use crate::io::run_dir::{Progress, RunDir, UpdateTotals, weights_finite};
 use crate::learn::normalizer::Normalizer;
 use crate::learn::td3::{Batch, Td3};
@@ -85,17 +85,14 @@ impl GoalAgent {
         AgentState { td3: &self.td3, normalizers: vec![("obs", &self.obs_norm), ("goal", &self.goal_norm)] }
     }
 
-    /// The trained agent of a run folder (`config.json` and `checkpoint.safetensors`), with its task.
-    pub fn from_run_dir(run: &std::path::Path) -> Result<(Self, TaskKind)> {
-        Self::from_run(run, &crate::io::run_dir::read_config(run)?)
+    /// The trained agent of a run folder (`config.json` and the `which` checkpoint), with its task.
+    pub fn from_run_dir(run: &std::path::Path, which: Checkpoint) -> Result<(Self, TaskKind)> {
+        Self::from_run(run, &crate::io::run_dir::read_config(run)?, which)
     }
 
     /// [`GoalAgent::from_run_dir`] with the run's `config.json` already read.
-    pub fn from_run(run: &std::path::Path, config: &TrainConfig) -> Result<(Self, TaskKind)> {
-        let checkpoint = run.join(checkpoint::CHECKPOINT_FILE);
-        if !checkpoint.exists() {
-            return Err(Error::file(run, None, "has no checkpoint yet (no epoch finished)"));
-        }
+    pub fn from_run(run: &std::path::Path, config: &TrainConfig, which: Checkpoint) -> Result<(Self, TaskKind)> {
+        let checkpoint = which.path_in(run)?;
         let kind =
             config.task.fetch().ok_or_else(|| Error::file(run, None, "is a half-cheetah run, not a goal task"))?;
         let probe = FetchEnv::new(kind);
@@ -299,6 +296,8 @@ pub struct HerTrainer {
     epoch_unstable: usize,
     /// Wall time of the run when its checkpoint was written (resumed runs continue the clock).
     wall_at_checkpoint: Option<f64>,
+    /// The epoch whose evaluation scored highest so far, kept in `best.safetensors`.
+    best: Option<checkpoint::BestScore>,
     profile: Profile,
 }
 
@@ -351,6 +350,7 @@ impl HerTrainer {
             epoch_totals: UpdateTotals::default(),
             epoch_unstable: 0,
             wall_at_checkpoint: None,
+            best: None,
             profile: Profile::default(),
             config,
         })
@@ -481,6 +481,7 @@ impl HerTrainer {
         m.insert("epoch_unstable".into(), self.epoch_unstable.to_string());
         m.insert("epoch_totals".into(), serde_json::to_string(&self.epoch_totals).expect("totals serialise"));
         m.insert("wall_s".into(), format!("{wall:?}"));
+        checkpoint::BestScore::record(self.best, &mut m);
         m
     }
 
@@ -558,6 +559,12 @@ impl HerTrainer {
                     self.epoch - 1
                 )));
             }
+            if checkpoint::BestScore::replaced_by(self.best, success) {
+                self.best = Some(checkpoint::BestScore { epoch: self.epoch, score: success });
+                // Written before the checkpoint that names it, so that one never points past it.
+                let (best, metadata) = (run.path().join(checkpoint::BEST_FILE), self.metadata(wall));
+                timed(&mut self.profile.checkpoint, || checkpoint::save(&best, &self.agent.state(), metadata))?;
+            }
             self.save(run, wall)?;
             run.append_progress(&row)?;
             progress.epoch_done(self.epoch, self.config.epochs, success, mean_return, self.env_steps, wall, unstable);
@@ -592,6 +599,7 @@ impl HerTrainer {
                 return Err(Error::file(path, None, "checkpoint's position lies past the end of its epoch"));
             }
         }
+        self.best = checkpoint::BestScore::read(path, &metadata)?;
         let buffer = path.with_file_name(checkpoint::BUFFER_FILE);
         if self.config.save_buffer && buffer.exists() {
             checkpoint::load_buffer(&buffer, &mut self.buffer)?;

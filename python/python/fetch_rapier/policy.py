@@ -24,10 +24,15 @@ class Policy:
     actions of the matching shape. Observations may be float64 (as Gymnasium's and MuJoCo's are): they
     are rounded to float32, the precision the networks run in."""
 
-    def __init__(self, run_dir: str | os.PathLike):
-        """Loads ``run_dir`` (``config.json`` and ``checkpoint.safetensors``)."""
+    def __init__(self, run_dir: str | os.PathLike, checkpoint: str = "last"):
+        """Loads ``run_dir``: its ``config.json`` and, by ``checkpoint``, ``checkpoint.safetensors``
+        (``"last"``: where training stands) or ``best.safetensors`` (``"best"``: the epoch whose
+        evaluation scored highest; that score was chosen on the training's own evaluation episodes, so it
+        overstates what fresh episodes give)."""
         self.run_dir = os.fspath(run_dir)
-        self._core = _core.Policy(self.run_dir)
+        #: Which checkpoint was loaded: ``"last"`` or ``"best"``.
+        self.checkpoint = checkpoint
+        self._core = _core.Policy(self.run_dir, checkpoint)
         #: The run's configuration (``config.json``).
         self.config: dict[str, Any] = json.loads(self._core.config_json)
 
@@ -101,14 +106,16 @@ class Policy:
 
     def __repr__(self) -> str:
         """The run folder and task."""
-        return f"Policy({self.run_dir!r}, task={self.task!r})"
+        return f"Policy({self.run_dir!r}, task={self.task!r}, checkpoint={self.checkpoint!r})"
 
 
-def load_policy(run_dir: str | os.PathLike) -> Policy:
-    """Loads the policy of an ``agent`` run folder (``config.json`` and ``checkpoint.safetensors``).
+def load_policy(run_dir: str | os.PathLike, checkpoint: str = "last") -> Policy:
+    """Loads the policy of an ``agent`` run folder: ``config.json`` and ``checkpoint.safetensors``, or
+    with ``checkpoint="best"`` ``best.safetensors`` (see :class:`Policy`).
 
     Raises:
-        FileNotFoundError: the folder, its config.json or its checkpoint is missing.
-        ValueError: the config or checkpoint is malformed or does not fit the task.
+        FileNotFoundError: the folder, its config.json or the checkpoint is missing.
+        ValueError: ``checkpoint`` is neither ``"last"`` nor ``"best"``, or the config or checkpoint is
+            malformed or does not fit the task.
     """
-    return Policy(run_dir)
+    return Policy(run_dir, checkpoint)
