@@ -571,6 +571,9 @@ struct Scene {
     fingers: [RigidBodyHandle; 2],
     object: Option<RigidBodyHandle>,
     drive: Drive,
+    /// Whether the state has blown up (gone non-finite, or flung past [`BLOW_UP_DISTANCE`] or
+    /// [`BLOW_UP_SPEED`]): the episode is unstable, and the physics stands still until the next reset.
+    blown_up: bool,
 }
 
 /// What moves the gripper ([`PhysicsModel`]).
@@ -918,11 +921,12 @@ impl FetchEnv {
     }
 
     fn is_unstable(&self) -> bool {
-        self.scene.world.bodies.iter().any(|(_, b)| {
-            let p = b.translation();
-            let v = b.linvel();
-            !(p.is_finite() && v.is_finite()) || p.length() > BLOW_UP_DISTANCE || v.length() > BLOW_UP_SPEED
-        })
+        self.scene.blown_up
+            || self.scene.world.bodies.iter().any(|(_, b)| {
+                let p = b.translation();
+                let v = b.linvel();
+                !(p.is_finite() && v.is_finite()) || p.length() > BLOW_UP_DISTANCE || v.length() > BLOW_UP_SPEED
+            })
     }
 
     fn distance(a: &[f32], b: &[f32]) -> f32 {
@@ -940,7 +944,11 @@ impl FetchEnv {
         let h = scene.world.integration_parameters.dt / scene.world.integration_parameters.num_solver_iterations as f32;
         for _ in 0..self.physics.substeps {
             let physics = &self.physics;
-            robot.apply_constraints(&mut scene.world, &physics.weld, &physics.joint_limits, h, scene.object);
+            if !robot.apply_constraints(&mut scene.world, &physics.weld, &physics.joint_limits, h, scene.object) {
+                // The state has gone non-finite: the step ends here, and `is_unstable` says so.
+                scene.blown_up = true;
+                break;
+            }
             scene.world.step();
             robot.integrate_positions(&mut scene.world, h);
         }
@@ -1113,7 +1121,7 @@ fn build_scene(
             co.set_solver_groups(InteractionGroups::none());
         }
     }
-    Scene { world, gripper, fingers, object, drive }
+    Scene { world, gripper, fingers, object, drive, blown_up: false }
 }
 
 /// The single-body approximation's gripper and fingers ([`PhysicsModel::Gripper`]).
@@ -1264,6 +1272,7 @@ impl Env for FetchEnv {
             fingers.map(|q| (q + a[3]).clamp(0.0, FINGER_CTRL_MAX))
         });
         match self.scene.drive {
+            _ if self.scene.blown_up => {}
             Drive::Arm(_) => self.step_arm(displacement, finger_targets),
             Drive::Gripper { .. } => self.step_gripper(displacement, finger_targets),
         }
@@ -1271,6 +1280,7 @@ impl Env for FetchEnv {
         self.elapsed_steps += 1;
         let observation = self.observe();
         let unstable = self.is_unstable();
+        self.scene.blown_up = unstable;
         let reward = self.compute_reward(&observation.achieved_goal, &observation.desired_goal);
         let is_success =
             Self::distance(&observation.achieved_goal, &observation.desired_goal) < self.task.distance_threshold;
@@ -1385,6 +1395,20 @@ mod tests {
         env.scene.world.bodies[block].set_linvel(Vector::new(1000.0, 0.0, 0.0), true);
         let step = env.step(&[0.0; 4]);
         assert!(step.info.unstable && step.terminated);
+        // A state gone non-finite inside the arm's solve (seen once in a slide run, in the 40th epoch)
+        // ends the step and is flagged, rather than failing to factor the joint-space inertia, under
+        // either contact solve.
+        for contacts in [ContactSolve::WithWeld, ContactSolve::Rapier] {
+            let physics = FetchPhysics::of_model_with(PhysicsModel::Arm, contacts).unwrap();
+            let mut env = FetchEnv::with_physics(FetchTask::new(TaskKind::Slide), physics);
+            env.reset(Some(0));
+            let Drive::Arm(robot) = &mut env.scene.drive else { unreachable!("the arm drives") };
+            robot.multibody_mut(&mut env.scene.world).generalized_velocity_mut()[3] = f32::NAN;
+            let step = env.step(&[0.0; 4]);
+            assert!(step.info.unstable && step.terminated, "{contacts:?}");
+            // Stepped on regardless (a lockstep rollout does), it stays flagged and stands still.
+            assert!(env.step(&[1.0; 4]).info.unstable, "{contacts:?}");
+        }
         // NaN actions are treated as zero instead of poisoning the state.
         env.reset(Some(0));
         let step = env.step(&[f32::NAN, 0.0, 0.0, f32::NAN]);

@@ -1059,7 +1059,7 @@ impl Robot {
         arm_multibody(self.chain.as_ref(), world, self.root_joint)
     }
 
-    fn multibody_mut<'a>(&'a mut self, world: &'a mut PhysicsWorld) -> &'a mut Multibody {
+    pub(crate) fn multibody_mut<'a>(&'a mut self, world: &'a mut PhysicsWorld) -> &'a mut Multibody {
         let joints = self.chain.as_mut().map_or(&mut world.multibody_joints, |c| &mut c.joints);
         joints.get_mut(self.root_joint).expect("root joint exists").0
     }
@@ -1133,6 +1133,9 @@ impl Robot {
     /// [`Robot::integrate_positions`] moves it by after rapier's step. It reads the multibody's link
     /// poses and Jacobians as they are: every step ends in `forward_kinematics` (rapier's integration, or
     /// [`Robot::integrate_positions`]), as does [`Robot::insert`], so they are not recomputed.
+    ///
+    /// Returns false, leaving the velocities as they were, when a state gone non-finite (a blow-up of
+    /// the solve, which the task flags as unstable) leaves no positive definite system to solve.
     pub fn apply_constraints(
         &mut self,
         world: &mut PhysicsWorld,
@@ -1140,13 +1143,14 @@ impl Robot {
         limits: &SoftConstraint,
         h: f32,
         object: Option<RigidBodyHandle>,
-    ) {
+    ) -> bool {
         let mut scratch = std::mem::take(&mut self.scratch);
-        self.solve_constraints(world, weld, limits, h, object, &mut scratch);
+        let solved = self.solve_constraints(world, weld, limits, h, object, &mut scratch);
         self.scratch = scratch;
+        solved
     }
 
-    /// [`Robot::apply_constraints`] in the buffers `s`.
+    /// [`Robot::apply_constraints`] in the buffers `s`; false when the state has gone non-finite.
     fn solve_constraints(
         &mut self,
         world: &mut PhysicsWorld,
@@ -1155,7 +1159,7 @@ impl Robot {
         h: f32,
         object: Option<RigidBodyHandle>,
         s: &mut ConstraintScratch,
-    ) {
+    ) -> bool {
         let gravity = world.gravity;
         let mb = self.multibody(world);
         let bodies = &world.bodies;
@@ -1246,7 +1250,10 @@ impl Robot {
             force[d] = 0.0;
             actuator[d] = 0.0;
         }
-        assert!(s.inertia.factor_from(m, n), "the joint-space inertia is positive definite");
+        // Positive definite in any finite state; a state gone non-finite (a solver blow-up) ends the solve.
+        if !s.inertia.factor_from(m, n) {
+            return false;
+        }
         let chol = &s.inertia;
         s.a0.clear();
         s.a0.extend_from_slice(force);
@@ -1313,7 +1320,10 @@ impl Robot {
         }
 
         if self.contacts == ContactSolve::WithWeld {
-            let dv_object = self.coupled_solve(world, mb, rows, spare, m, a0, v, h, object, &mut s.coupled);
+            let Some(dv_object) = self.coupled_solve(world, mb, rows, spare, m, a0, v, h, object, &mut s.coupled)
+            else {
+                return false;
+            };
             let dv = &s.coupled.acc;
             // MuJoCo's Euler step, implicit in the joint damping: `v + h (M + h D)⁻¹ (F + Jᵀ f)`, with
             // `F` the smooth force above (actuators included) and `Jᵀ f = M dv`.
@@ -1327,7 +1337,9 @@ impl Robot {
                     mh[i * n + i] += h as f64 * mb.damping()[i] as f64;
                 }
             }
-            assert!(s.damped.factor_from(mh, n), "M + h D is positive definite");
+            if !s.damped.factor_from(mh, n) {
+                return false;
+            }
             s.damped.solve(total);
             let mut vel = self.multibody_mut(world).generalized_velocity_mut();
             for c in 0..n {
@@ -1340,7 +1352,7 @@ impl Robot {
                 rb.set_linvel(rb.linvel() + lin, true);
                 rb.set_angvel(rb.angvel() + ang, true);
             }
-            return;
+            return true;
         }
         // X = M⁻¹ Jᵀ, A = J X; solve (A + R) f = aref - J a0 over the active rows (MuJoCo's soft
         // constraints are exact there: equality rows always, a limit while it pushes).
@@ -1371,7 +1383,8 @@ impl Robot {
                 }
                 sys[p * k + p] += rows[i].r;
             }
-            Cholesky::new(sys, k).expect("A + R is positive definite").solve(&mut rhs);
+            let Some(system) = Cholesky::new(sys, k) else { return false };
+            system.solve(&mut rhs);
             f.iter_mut().for_each(|x| *x = 0.0);
             for (p, &i) in idx.iter().enumerate() {
                 f[i] = rhs[p];
@@ -1406,7 +1419,9 @@ impl Robot {
         for i in 0..n {
             mh[i * n + i] += h as f64 * mb.damping()[i] as f64;
         }
-        assert!(s.damped.factor_from(mh, n), "M + h D is positive definite");
+        if !s.damped.factor_from(mh, n) {
+            return false;
+        }
         s.damped.solve(total);
         let v_end: Vec<f64> = (0..n).map(|c| v[c] + h as f64 * total[c]).collect();
         let lin =
@@ -1430,6 +1445,7 @@ impl Robot {
             let damping = (share / (h as f64 * (1.0 - share))) as f32;
             joint.set_motor(axis, 0.0, targets[k], 0.0, damping);
         }
+        true
     }
 
     /// Moves the arm by `h` seconds at the joint velocities [`Robot::apply_constraints`] left, after
@@ -1463,7 +1479,7 @@ impl Robot {
     /// sits midway between the two surfaces. Their `solref`/`solimp` are the two geoms' mean,
     /// their margin the larger, their `diagApprox` and regulariser MuJoCo's (`mj_diagApprox`,
     /// `mj_makeImpedance`). Solved in MuJoCo's primal form by Newton's method. Returns the constraint
-    /// acceleration of the arm's DoFs and of the object.
+    /// acceleration of the arm's DoFs and of the object, or `None` when the state has gone non-finite.
     #[allow(clippy::too_many_arguments)]
     fn coupled_solve(
         &self,
@@ -1477,7 +1493,7 @@ impl Robot {
         h: f32,
         object: Option<RigidBodyHandle>,
         s: &mut CoupledScratch,
-    ) -> [f32; 6] {
+    ) -> Option<[f32; 6]> {
         let bodies = &world.bodies;
         let n = v_arm.len();
         let no = if object.is_some() { 6 } else { 0 };
@@ -1727,7 +1743,9 @@ impl Robot {
             for (s, g) in step.iter_mut().zip(grad.iter()) {
                 *s = -g;
             }
-            assert!(hess.factor(), "M + Jᵀ D J is positive definite");
+            if !hess.factor() {
+                return None;
+            }
             hess.solve(step);
             // Exact line search on the piecewise quadratic: 1-D Newton from alpha = 1.
             for (i, j) in js.iter_mut().enumerate() {
@@ -1769,7 +1787,7 @@ impl Robot {
             object_acc[k] = acc[n + k] as f32;
         }
         acc.truncate(n);
-        object_acc
+        Some(object_acc)
     }
 
     /// Drives the fingers like MuJoCo's position actuators: force `kp (target - q)`.
