@@ -10,6 +10,7 @@ use crate::check::expert::grasp_start;
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
 use crate::io::checkpoint::{self, AgentState, Checkpoint};
+use crate::io::csv::Table;
 use crate::io::run_dir::{Progress, RunDir, UpdateTotals, weights_finite};
 use crate::learn::normalizer::Normalizer;
 use crate::learn::td3::{Batch, Td3};
@@ -20,7 +21,7 @@ use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use sim::fetch::ACTION_DIM;
-use sim::{Env, FetchEnv, FetchPhysics, FetchTask, GoalObservation, TaskKind};
+use sim::{Env, FetchEnv, FetchPhysics, FetchTask, GoalObservation, Named, TaskKind};
 use std::time::Instant;
 
 /// The trained policy: TD3's actor behind the observation and goal normalisers.
@@ -117,7 +118,38 @@ struct Worker {
     rng: Xoshiro256PlusPlus,
     obs: GoalObservation,
     episode: Episode,
-    unstable: bool,
+    /// This episode's reset seed, and whether it began from a grasped start.
+    seed: u64,
+    grasped: bool,
+    /// The step (from 0) at which the physics blew up, if it did.
+    blown_up_at: Option<usize>,
+}
+
+/// A training episode whose physics blew up, dropped from the replay buffer and kept as the actions that
+/// lead there: `agent rollout --seed SEED --actions FILE` replays it open-loop from the same reset.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BlownUpEpisode {
+    /// The episode's index in the run.
+    pub index: u64,
+    /// Its reset seed.
+    pub seed: u64,
+    /// Whether it began from a grasped start (driven there first, so the reset alone does not reach it).
+    pub grasped: bool,
+    /// Its actions up to and including the step that blew up, `ACTION_DIM` per step.
+    pub actions: Vec<f32>,
+}
+
+impl BlownUpEpisode {
+    /// Writes the actions as an `agent rollout --actions` file (`a0..a3`, one row per step) into `dir`,
+    /// named by the episode's index; returns its path.
+    pub fn write_actions(&self, dir: &std::path::Path) -> Result<std::path::PathBuf> {
+        std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, None, format!("cannot create folder: {e}")))?;
+        let mut table = Table::new((0..ACTION_DIM).map(|i| format!("a{i}")).collect());
+        table.rows = self.actions.chunks_exact(ACTION_DIM).map(|a| a.iter().map(|&x| f64::from(x)).collect()).collect();
+        let path = dir.join(format!("episode-{}.csv", self.index));
+        table.write(&path)?;
+        Ok(path)
+    }
 }
 
 /// How one evaluation episode ended.
@@ -298,8 +330,13 @@ pub struct HerTrainer {
     wall_at_checkpoint: Option<f64>,
     /// The epoch whose evaluation scored highest so far, kept in `best.safetensors`.
     best: Option<checkpoint::BestScore>,
+    /// The last collection's blown-up episodes, not yet reported.
+    blown_up: Vec<BlownUpEpisode>,
     profile: Profile,
 }
+
+/// Folder of a run folder that holds its blown-up episodes' actions ([`BlownUpEpisode`]).
+pub const BLOWN_UP_DIR: &str = "blown-up";
 
 /// The reset seed of training episode `index` of a run (SplitMix64 of both, so nearby seeds and indices
 /// give unrelated episodes).
@@ -331,7 +368,9 @@ impl HerTrainer {
                     rng: Xoshiro256PlusPlus::seed_from_u64(0),
                     obs,
                     episode: Episode::default(),
-                    unstable: false,
+                    seed: 0,
+                    grasped: false,
+                    blown_up_at: None,
                 }
             })
             .collect();
@@ -351,6 +390,7 @@ impl HerTrainer {
             epoch_unstable: 0,
             wall_at_checkpoint: None,
             best: None,
+            blown_up: Vec::new(),
             profile: Profile::default(),
             config,
         })
@@ -377,16 +417,18 @@ impl HerTrainer {
             w.obs = w.env.reset(Some(seed));
             w.rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
             // Drawn only when the option is on, so runs without it keep their exploration streams.
-            if grasped_starts > 0.0 && w.rng.random::<f32>() < grasped_starts {
+            w.seed = seed;
+            w.grasped = grasped_starts > 0.0 && w.rng.random::<f32>() < grasped_starts;
+            if w.grasped {
                 w.obs = grasp_start(&mut w.env, w.obs.clone());
             }
             w.episode.clear();
-            w.unstable = false;
+            w.blown_up_at = None;
             w.episode.obs.extend_from_slice(&w.obs.observation);
             w.episode.achieved.extend_from_slice(&w.obs.achieved_goal);
         });
         let mut policy_time = 0.0;
-        for _ in 0..horizon {
+        for t in 0..horizon {
             let means = if random {
                 Vec::new()
             } else {
@@ -406,7 +448,9 @@ impl HerTrainer {
                     }
                 });
                 let step = w.env.step(&action);
-                w.unstable |= step.info.unstable;
+                if step.info.unstable && w.blown_up_at.is_none() {
+                    w.blown_up_at = Some(t);
+                }
                 w.episode.goals.extend_from_slice(&w.obs.desired_goal);
                 w.episode.actions.extend_from_slice(&action);
                 w.episode.obs.extend_from_slice(&step.observation.observation);
@@ -421,10 +465,16 @@ impl HerTrainer {
         let storage_start = Instant::now();
         let mut unstable = 0;
         let mut relabelled = GoalBatch::default();
-        for w in &mut self.workers {
-            if w.unstable {
-                // A physics blow-up never enters the replay buffer.
+        for (i, w) in self.workers.iter_mut().enumerate() {
+            if let Some(t) = w.blown_up_at {
+                // A physics blow-up never enters the replay buffer; its actions are kept to replay it.
                 unstable += 1;
+                self.blown_up.push(BlownUpEpisode {
+                    index: first_episode + i as u64,
+                    seed: w.seed,
+                    grasped: w.grasped,
+                    actions: w.episode.actions[..(t + 1) * ACTION_DIM].to_vec(),
+                });
             } else {
                 self.buffer.store(&w.episode);
                 self.buffer.sample_latest(self.config.her_k, &w.env, &mut self.rng, &mut relabelled);
@@ -437,6 +487,28 @@ impl HerTrainer {
         self.buffer.refresh_priorities(self.config.rarity_priority);
         self.profile.storage += storage_start.elapsed().as_secs_f64();
         unstable
+    }
+
+    /// Writes a blown-up episode's actions into the run folder; returns the line that says how to replay it.
+    fn report_blown_up(&self, run: &RunDir, episode: &BlownUpEpisode) -> Result<String> {
+        let path = episode.write_actions(&run.path().join(BLOWN_UP_DIR))?;
+        let physics = &self.physics;
+        let mut line = format!(
+            "episode {} blew up in step {} and was dropped; replay it with `agent rollout --env {} --seed {} \
+             --physics {} --contacts {} --substeps {} --actions {} --out trace.csv`",
+            episode.index,
+            episode.actions.len() / ACTION_DIM,
+            self.config.task,
+            episode.seed,
+            self.config.physics.name(),
+            physics.contacts.name(),
+            physics.substeps,
+            path.display()
+        );
+        if episode.grasped {
+            line.push_str(" (it began from a grasped start, which the reset alone does not reach)");
+        }
+        Ok(line)
     }
 
     /// Runs `n` optimisation steps.
@@ -531,6 +603,9 @@ impl HerTrainer {
         while self.epoch < self.config.epochs {
             while self.epoch_collects < collects_per_epoch {
                 self.epoch_unstable += self.collect();
+                for episode in std::mem::take(&mut self.blown_up) {
+                    progress.message(&self.report_blown_up(run, &episode)?);
+                }
                 let totals = self.optimise(updates, &mut sample, &mut batch, &mut inputs);
                 self.epoch_totals.merge(&totals);
                 self.epoch_collects += 1;
@@ -630,6 +705,36 @@ impl HerTrainer {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_blown_up_episode_is_kept_as_the_rollout_that_replays_it() {
+        let dir = std::env::temp_dir().join(format!("agent-blown-up-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut config = TrainConfig::for_task(crate::Task::Slide);
+        config.envs = 1;
+        let trainer = HerTrainer::new(config.clone()).unwrap();
+        let run = RunDir::create(&dir.join("run"), &config).unwrap();
+        let actions: Vec<f32> = (0..3 * ACTION_DIM).map(|i| (i as f32 * 0.737).sin()).collect();
+        let episode = BlownUpEpisode { index: 12, seed: episode_seed(0, 12), grasped: false, actions: actions.clone() };
+        let line = trainer.report_blown_up(&run, &episode).unwrap();
+        let file = dir.join("run").join(BLOWN_UP_DIR).join("episode-12.csv");
+        assert_eq!(crate::io::csv::read_actions(&file, ACTION_DIM).unwrap().concat(), actions, "bit for bit");
+        // The printed command replays it in the run's physics: the same states as the training env.
+        let trace = dir.join("trace.csv");
+        let command = line.split('`').nth(1).unwrap().replace("trace.csv", trace.to_str().unwrap());
+        crate::cli::run(command.split_whitespace()).unwrap();
+        let table = Table::read(&trace, false).unwrap();
+        let mut env = FetchEnv::with_physics(FetchTask::new(TaskKind::Slide), config.fetch_physics());
+        env.reset(Some(episode.seed));
+        for (row, action) in table.rows[1..].iter().zip(actions.chunks_exact(ACTION_DIM)) {
+            let obs = env.step(action).observation.observation;
+            let first = table.column_index("obs_0").unwrap();
+            let replayed: Vec<f32> = row[first..first + obs.len()].iter().map(|&x| x as f32).collect();
+            assert_eq!(replayed, obs);
+        }
+        assert_eq!(table.rows.len(), 4, "the reset and three steps");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     fn episode(success: bool, goal_height: f32) -> EvalEpisode {
         let value = if success { -8.0 } else { -48.0 };
