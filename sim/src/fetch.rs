@@ -1271,10 +1271,11 @@ impl Env for FetchEnv {
             let fingers = self.finger_positions();
             fingers.map(|q| (q + a[3]).clamp(0.0, FINGER_CTRL_MAX))
         });
-        match self.scene.drive {
-            _ if self.scene.blown_up => {}
-            Drive::Arm(_) => self.step_arm(displacement, finger_targets),
-            Drive::Gripper { .. } => self.step_gripper(displacement, finger_targets),
+        if !self.scene.blown_up {
+            match self.scene.drive {
+                Drive::Arm(_) => self.step_arm(displacement, finger_targets),
+                Drive::Gripper { .. } => self.step_gripper(displacement, finger_targets),
+            }
         }
         self.kinematics_age = self.task.observation_lag();
         self.elapsed_steps += 1;

@@ -165,10 +165,22 @@ pub fn append_row(path: &Path, header: &[&str], row: &[f64]) -> Result<()> {
     result.map_err(|e| Error::file(path, None, format!("cannot append: {e}")))
 }
 
+/// The columns of an actions file: `a0..a{dim-1}`.
+fn action_columns(dim: usize) -> Vec<String> {
+    (0..dim).map(|i| format!("a{i}")).collect()
+}
+
+/// Writes `actions` (`dim` per step, row after row) as the actions file [`read_actions`] reads, atomically.
+pub fn write_actions(path: &Path, actions: &[f32], dim: usize) -> Result<()> {
+    let mut table = Table::new(action_columns(dim));
+    table.rows = actions.chunks_exact(dim).map(|a| a.iter().map(|&x| f64::from(x)).collect()).collect();
+    table.write(path)
+}
+
 /// Reads an actions file: header `a0,...,a{dim-1}`, one row per step, finite numbers.
 pub fn read_actions(path: &Path, dim: usize) -> Result<Vec<Vec<f32>>> {
     let table = Table::read(path, false)?;
-    let expected: Vec<String> = (0..dim).map(|i| format!("a{i}")).collect();
+    let expected = action_columns(dim);
     if table.columns != expected {
         return Err(Error::file(
             path,

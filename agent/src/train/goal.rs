@@ -10,7 +10,6 @@ use crate::check::expert::grasp_start;
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
 use crate::io::checkpoint::{self, AgentState, Checkpoint};
-use crate::io::csv::Table;
 use crate::io::run_dir::{Progress, RunDir, UpdateTotals, weights_finite};
 use crate::learn::normalizer::Normalizer;
 use crate::learn::td3::{Batch, Td3};
@@ -144,10 +143,8 @@ impl BlownUpEpisode {
     /// named by the episode's index; returns its path.
     pub fn write_actions(&self, dir: &std::path::Path) -> Result<std::path::PathBuf> {
         std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, None, format!("cannot create folder: {e}")))?;
-        let mut table = Table::new((0..ACTION_DIM).map(|i| format!("a{i}")).collect());
-        table.rows = self.actions.chunks_exact(ACTION_DIM).map(|a| a.iter().map(|&x| f64::from(x)).collect()).collect();
         let path = dir.join(format!("episode-{}.csv", self.index));
-        table.write(&path)?;
+        crate::io::csv::write_actions(&path, &self.actions, ACTION_DIM)?;
         Ok(path)
     }
 }
@@ -416,8 +413,8 @@ impl HerTrainer {
             let seed = episode_seed(run_seed, first_episode + i as u64);
             w.obs = w.env.reset(Some(seed));
             w.rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
-            // Drawn only when the option is on, so runs without it keep their exploration streams.
             w.seed = seed;
+            // Drawn only when the option is on, so runs without it keep their exploration streams.
             w.grasped = grasped_starts > 0.0 && w.rng.random::<f32>() < grasped_starts;
             if w.grasped {
                 w.obs = grasp_start(&mut w.env, w.obs.clone());
@@ -723,7 +720,7 @@ mod tests {
         let trace = dir.join("trace.csv");
         let command = line.split('`').nth(1).unwrap().replace("trace.csv", trace.to_str().unwrap());
         crate::cli::run(command.split_whitespace()).unwrap();
-        let table = Table::read(&trace, false).unwrap();
+        let table = crate::io::csv::Table::read(&trace, false).unwrap();
         let mut env = FetchEnv::with_physics(FetchTask::new(TaskKind::Slide), config.fetch_physics());
         env.reset(Some(episode.seed));
         for (row, action) in table.rows[1..].iter().zip(actions.chunks_exact(ACTION_DIM)) {
