@@ -1466,8 +1466,13 @@ mod tests {
     /// Settles `env`'s object at `[1.1, 0.6]` for 20 steps, launches it at `(vx, vy)` m/s and steps
     /// with zero actions: after each of `checkpoints` steps (in increasing order), how far it went on the
     /// table (m) and how far it turned (rad).
-    fn launch(mut env: FetchEnv, (vx, vy): (f32, f32), checkpoints: &[usize]) -> Vec<(f32, f32)> {
-        env.reset_to(Some(0), Some([1.1, 0.6]), None).unwrap();
+    fn launch(env: FetchEnv, v: (f32, f32), checkpoints: &[usize]) -> Vec<(f32, f32)> {
+        launch_from(env, [1.1, 0.6], v, checkpoints)
+    }
+
+    /// [`launch`] from `start` on the table.
+    fn launch_from(mut env: FetchEnv, start: [f32; 2], (vx, vy): (f32, f32), checkpoints: &[usize]) -> Vec<(f32, f32)> {
+        env.reset_to(Some(0), Some(start), None).unwrap();
         for _ in 0..20 {
             env.step(&[0.0; 4]);
         }
@@ -1488,22 +1493,44 @@ mod tests {
         out
     }
 
+    /// MuJoCo's FetchSlide-v4 puck rests on one point of its rim (one contact point per convex pair)
+    /// and, once friction has slowed it, rocks on that point and creeps on where Coulomb's law would have
+    /// stopped it. One launch of it is chaotic: a micrometre changes where it ends by centimetres. So
+    /// the two simulators are held to the means of an ensemble, `tools/mujoco_traces/object_slide.py
+    /// --ensemble`: 45 launches from (1.6, 0.75) at 0.3-0.7 m/s in nine directions, in MuJoCo 3.3.7 on
+    /// average 0.1861 m slid after 1 s and a creep of 22.2 mm over the next second. At MuJoCo's 2 ms
+    /// step (slide's default on the arm) and at the arm's 4 ms.
     #[test]
-    fn a_launched_puck_slides_as_mujocos_when_contacts_are_solved_with_the_weld() {
-        // MuJoCo's FetchSlide-v4 puck launched from rest (`tools/mujoco_traces/object_slide.py`, its
-        // default contacts): how far it has slid after 1 s, and that it still creeps after 4 s where
-        // Coulomb's law would have stopped it. Its one contact point per convex pair (the cylinder on the
-        // table's box) rocks the puck and lets it creep; solved with the weld the collision is MuJoCo's.
-        let physics = FetchPhysics { contacts: ContactSolve::WithWeld, ..FetchPhysics::arm() };
-        let launches = [((0.2f32, 0.0f32), 0.080f32), ((0.5, 0.0), 0.155), ((1.0, 0.0), 0.512), ((0.7, 0.7), 0.641)];
-        for (v, mujoco) in launches {
-            let env = FetchEnv::with_physics(FetchTask::new(TaskKind::Slide), physics.clone());
-            let mu = env.task().table_friction.max(env.task().object_friction);
-            let coulomb = (v.0 * v.0 + v.1 * v.1) / (2.0 * mu * -GRAVITY);
-            let path = launch(env, v, &[25, 100]);
-            let (after_1s, after_4s) = (path[0].0, path[1].0);
-            assert!((after_1s - mujoco).abs() < 0.025, "v = {v:?}: {after_1s:.3} m after 1 s, MuJoCo {mujoco} m");
-            assert!(after_4s > coulomb + 0.05, "v = {v:?}: {after_4s:.3} m after 4 s, Coulomb {coulomb:.3} m");
+    fn launched_pucks_creep_on_as_mujocos_after_friction_stops_them() {
+        let (mujoco_1s, mujoco_creep) = (0.1861f32, 0.0222f32);
+        for substeps in [20, 10] {
+            let physics = FetchPhysics { contacts: ContactSolve::WithWeld, ..FetchPhysics::arm() }
+                .with_substeps(substeps)
+                .unwrap();
+            let mut sums = (0.0f32, 0.0f32);
+            let mut n = 0.0f32;
+            for speed in [0.3f32, 0.4, 0.5, 0.6, 0.7] {
+                for k in 0..9 {
+                    let a = (-110.0f32 + 27.5 * k as f32).to_radians();
+                    let env = FetchEnv::with_physics(FetchTask::new(TaskKind::Slide), physics.clone());
+                    let path = launch_from(env, [1.6, 0.75], (speed * a.cos(), speed * a.sin()), &[25, 50]);
+                    sums.0 += path[0].0;
+                    sums.1 += path[1].0 - path[0].0;
+                    n += 1.0;
+                }
+            }
+            let (after_1s, creep) = (sums.0 / n, sums.1 / n);
+            eprintln!(
+                "{substeps} substeps: {after_1s:.4} m after 1 s on average, a creep of {creep:.4} m from 1 s to 2 s"
+            );
+            assert!(
+                (after_1s - mujoco_1s).abs() < 0.005,
+                "{substeps} substeps: {after_1s:.4} m after 1 s on average, MuJoCo {mujoco_1s} m"
+            );
+            assert!(
+                (creep - mujoco_creep).abs() < 0.006,
+                "{substeps} substeps: a creep of {creep:.4} m on average from 1 s to 2 s, MuJoCo {mujoco_creep} m"
+            );
         }
     }
 

@@ -481,6 +481,65 @@ fn keep_mujocos_points(manifolds: &mut [ContactManifold<(), ()>], both_boxes: bo
     }
 }
 
+/// One contact point: its position (midway between the two surfaces), the normal from the first shape
+/// toward the second, and the signed distance along it (negative when they overlap).
+#[derive(Clone, Copy, Debug)]
+struct PointContact {
+    point: Vector,
+    normal: Vector,
+    dist: f32,
+}
+
+/// The contact of a cylinder's cap rim with a face of a box, from the true cylinder: the rim point
+/// deepest toward the face, as MuJoCo's convex collision finds it. parry approximates a cylinder's cap
+/// by a square turned toward the contact normal, and for a puck tilted by milliradians (where the rim's
+/// depths differ by micrometres) the corner it returns wanders around the rim from step to step: a puck
+/// rocking on its rim point precessed where MuJoCo's rocks in a plane (docs/arm-physics.md). `None`
+/// unless `shape1` and `shape2` are a cylinder and a cuboid (either order) with the cylinder's axis
+/// within 30 degrees of the face's normal and its deepest rim point over the face.
+fn cylinder_cap_on_box_face(
+    shape1: &dyn Shape,
+    pose1: &Pose,
+    shape2: &dyn Shape,
+    pose2: &Pose,
+) -> Option<PointContact> {
+    let (cylinder, cylinder_pose, cuboid, box_pose, box_first) = match (shape1.as_cylinder(), shape2.as_cuboid()) {
+        (Some(c), Some(b)) => (c, pose1, b, pose2, false),
+        _ => (shape2.as_cylinder()?, pose2, shape1.as_cuboid()?, pose1, true),
+    };
+    let to_box = box_pose.inverse();
+    let half = cuboid.half_extents;
+    // The face the cylinder's centre lies farthest beyond.
+    let centre = to_box * cylinder_pose.translation;
+    let k = (0..3).max_by(|&a, &b| (centre[a].abs() - half[a]).total_cmp(&(centre[b].abs() - half[b])))?;
+    let mut face_normal = Vector::ZERO;
+    face_normal[k] = centre[k].signum();
+    let outward = box_pose.rotation * face_normal;
+    // rapier's cylinders stand along their local y.
+    let axis = cylinder_pose.rotation * Vector::Y;
+    let along = -outward.dot(axis);
+    // The direction toward the face across the axis, made normal to the axis again (f32 rounding), and
+    // none for a cap within 10 µrad of flat: its rim is level to a quarter of a micrometre.
+    let radial = -outward - axis * along;
+    let radial = radial - axis * radial.dot(axis);
+    if along.abs() < 0.866 || radial.length() < 1e-5 {
+        return None;
+    }
+    let deepest = cylinder_pose.translation
+        + axis * (cylinder.half_height * along.signum())
+        + radial * (cylinder.radius / radial.length());
+    let local = to_box * deepest;
+    if (0..3).any(|j| j != k && local[j].abs() > half[j]) {
+        return None;
+    }
+    let dist = local[k] * face_normal[k] - half[k];
+    Some(PointContact {
+        point: deepest - outward * (dist * 0.5),
+        normal: if box_first { outward } else { -outward },
+        dist,
+    })
+}
+
 /// The arm's multibody, named by its first joint `root`: in `chain` when the robot integrates the arm,
 /// else in the world.
 fn arm_multibody<'a>(
@@ -1622,10 +1681,17 @@ impl Robot {
                 };
             }
             keep_mujocos_points(manifolds, both_boxes);
-            for manifold in manifolds.iter() {
+            let cap_contact = cylinder_cap_on_box_face(c1.shape(), &pose1, c2.shape(), &pose2);
+            for manifold in manifolds.iter_mut() {
                 let pose1 = manifold.subshape_pos1().map_or(pose1, |s| pose1 * *s);
                 let pose2 = manifold.subshape_pos2().map_or(pose2, |s| pose2 * *s);
-                let normal = (pose1.rotation * manifold.local_n1).normalize();
+                let mut normal = (pose1.rotation * manifold.local_n1).normalize();
+                if let (Some(cap), Some(point)) = (cap_contact, manifold.points.first_mut()) {
+                    normal = cap.normal;
+                    point.dist = cap.dist;
+                    point.local_p1 = pose1.inverse() * cap.point;
+                    point.local_p2 = pose2.inverse() * cap.point;
+                }
                 // MuJoCo's contact frame (`mju_makeFrame`): the first tangent is y (or z) made normal.
                 let seed = if normal.y.abs() < 0.5 { Vector::Y } else { Vector::Z };
                 let t1 = (seed - normal * normal.dot(seed)).normalize();

@@ -1,8 +1,8 @@
 """Compares a slide (or push) policy's strikes in two rollouts of the same actions.
 
-    python tools/mujoco_eval/strike.py --run RUN_DIR [--episodes 100] [--seed 0]
+    python tools/mujoco_eval/strike.py --run RUN_DIR [--checkpoint last|best] [--episodes 100] [--seed 0]
         [--reference mujoco|rapier] [--replay rapier|mujoco] [--shift METRES]
-        [--puck-reset rapier] [--multiccd] [--elliptic] [--substeps N]
+        [--puck-reset rapier] [--multiccd] [--elliptic] [--substeps N] [--closed-loop]
 
 Episode i runs the run's policy in the reference simulator (gymnasium-robotics' MuJoCo task by default,
 reset with seed `seed + i`) and replays the same actions, open loop, in the replay simulator
@@ -16,6 +16,14 @@ their offsets from the object on the table differ, the ratio of the distances tr
 steps, the success of both rollouts, and the end distance between the two objects. So a closed-loop transfer
 gap can be split into the strike and the slide after it, on the states the policy itself visits.
 
+`--closed-loop` runs the policy in the replay simulator too, on the replay's own observations, from the
+reference's start: so the two success rates are the policy's in each simulator on the same starts, and the
+landings show whether one simulator's pucks stop short of the goal more often than the other's.
+
+For each rollout it also prints where the object came to rest against the goal, along the line from the
+object's start to the goal (positive past the goal) and across it, and how many of the failures ended
+short of the goal and how many past it.
+
 `--shift METRES` starts the replay's object that far from the reference's, in a direction drawn per episode.
 With the replay in the reference's own simulator (`--reference mujoco --replay mujoco`, or both rapier), it
 measures how far a perturbation that small carries the object by the episode's end: the floor under any
@@ -25,7 +33,7 @@ comparison of two simulators, episode by episode.
 upright, at rest; MuJoCo's starts settled from its setup steps) before the policy's first action, to measure
 whether the start matters. `--multiccd` and `--elliptic` set those MuJoCo contact options (see eval.py) in
 every MuJoCo rollout; `--substeps N` the rapier steps per action of every fetch_rapier rollout. The last
-line is `open_loop_end_distance_median_m: X`.
+line is `open_loop_end_distance_median_m: X` (`closed_loop_...` with `--closed-loop`).
 """
 
 from __future__ import annotations
@@ -73,16 +81,29 @@ def reset_to(simulator: str, env, seed: int, start: dict | None, rapier_start_z:
     return u._get_obs()
 
 
+def landing(path: np.ndarray, goal: list) -> tuple[float, float]:
+    """Where the object's path ended against the goal, on the table: along the line from the object's start
+    to the goal (positive past the goal) and across it (positive to the line's left)."""
+    line = np.asarray(goal[:2]) - path[0]
+    unit = line / max(np.linalg.norm(line), 1e-9)
+    miss = path[-1] - np.asarray(goal[:2])
+    return float(miss @ unit), float(unit[0] * miss[1] - unit[1] * miss[0])
+
+
 def main() -> None:
     """Parses the flags, runs the episodes in both rollouts and prints the comparison."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--run", required=True, help="run folder with config.json and checkpoint.safetensors")
+    parser.add_argument("--checkpoint", choices=["last", "best"], default="last",
+                        help="where training stands (last) or the best-scoring epoch's policy (best)")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed + i")
     parser.add_argument("--reference", choices=["mujoco", "rapier"], default="mujoco",
                         help="the simulator the policy runs in, closed loop")
     parser.add_argument("--replay", choices=["rapier", "mujoco"], default="rapier",
                         help="the simulator its actions are replayed in, open loop")
+    parser.add_argument("--closed-loop", action="store_true",
+                        help="run the policy in the replay simulator too, closed loop, instead of replaying actions")
     parser.add_argument("--shift", type=float, default=0.0,
                         help="metres between the replay's object start and the reference's (default 0)")
     parser.add_argument("--puck-reset", choices=["mujoco", "rapier"], default="mujoco",
@@ -99,7 +120,7 @@ def main() -> None:
     if not 0.0 <= args.shift <= 0.01:
         parser.error(f"--shift {args.shift}: must lie between 0 and 0.01 m")
 
-    policy = fetch_rapier.load_policy(args.run)
+    policy = fetch_rapier.load_policy(args.run, checkpoint=args.checkpoint)
     if policy.task not in ("slide", "push"):
         parser.error(f"--run {args.run}: a {policy.task} run; strikes are measured for slide and push")
 
@@ -118,7 +139,7 @@ def main() -> None:
         rapier_start_z = rapier_side.unwrapped.height_offset
     rng = np.random.default_rng(args.seed)
 
-    strikes, successes, end_distances = [], [], []
+    strikes, successes, end_distances, landings = [], [], [], []
     for i in range(args.episodes):
         obs_a = reset_to(args.reference, reference, args.seed + i, None, rapier_start_z)
         start = start_of(obs_a)
@@ -130,8 +151,9 @@ def main() -> None:
         info_a, info_b = {}, {}
         for _ in range(reference.spec.max_episode_steps):
             action = policy(obs_a)
+            action_b = policy(obs_b) if args.closed_loop else action
             obs_a, _, _, _, info_a = reference.step(action)
-            obs_b, _, _, _, info_b = replay.step(action)
+            obs_b, _, _, _, info_b = replay.step(action_b)
             seen_a.append(obs_a["observation"])
             seen_b.append(obs_b["observation"])
         # Observation columns 0-2 are the gripper's position, 3-5 the object's.
@@ -140,6 +162,7 @@ def main() -> None:
         grip_a, grip_b = seen_a[:, :3], seen_b[:, :3]
         successes.append((float(info_a.get("is_success", 0.0)), float(info_b.get("is_success", 0.0))))
         end_distances.append(float(np.linalg.norm(path_a[-1] - path_b[-1])))
+        landings.append((landing(path_a, start["goal"]), landing(path_b, start["goal"])))
         moved = np.linalg.norm(path_a - path_a[0], axis=1) > 0.01
         last = len(path_a) - 1
         s = int(np.argmax(moved))
@@ -172,10 +195,21 @@ def main() -> None:
     a, b = f"reference {args.reference}", f"replay {args.replay}"
     print(f"run: {args.run} ({policy.task}, MuJoCo id {policy.gym_id}), episodes {args.episodes}, "
           f"seeds {args.seed}..{args.seed + args.episodes - 1}, puck reset: {args.puck_reset}")
-    print(f"{a}, {b}, replay's object shifted {args.shift:g} m; mujoco contact options: multiccd "
+    print(f"{a}, {b} ({'the policy, closed loop' if args.closed_loop else 'the same actions, open loop'}), replay's object shifted {args.shift:g} m; mujoco contact options: multiccd "
           f"{args.multiccd}, elliptic cones {args.elliptic}; rapier substeps {args.substeps or policy.substeps}")
     print(f"reference_success_rate: {success[:, 0].mean():.3f}")
-    print(f"replay_same_actions_success_rate: {success[:, 1].mean():.3f}")
+    if args.closed_loop:
+        print(f"replay_closed_loop_success_rate: {success[:, 1].mean():.3f}")
+    else:
+        print(f"replay_same_actions_success_rate: {success[:, 1].mean():.3f}")
+    land = np.array(landings)
+    for side, name in ((0, a), (1, b)):
+        along, across = 1e3 * land[:, side, 0], 1e3 * np.abs(land[:, side, 1])
+        failed = success[:, side] < 0.5
+        print(f"{name} landing against the goal: along the start-goal line median {np.median(along):+.1f} mm "
+              f"(quartiles {np.percentile(along, 25):+.1f}, {np.percentile(along, 75):+.1f}; positive past "
+              f"the goal), across it median {np.median(across):.1f} mm; failures {int(failed.sum())}: "
+              f"{int((failed & (along < 0)).sum())} short of the goal, {int((failed & (along >= 0)).sum())} past it")
     if strikes:
         r = np.array(strikes)
         ratio = r[:, 1] / r[:, 0]
@@ -200,7 +234,8 @@ def main() -> None:
         if moving.any():
             print(f"distance over the next 10 steps, replay/reference: median "
                   f"{np.median(r[moving, 4] / r[moving, 3]):.3f}")
-    print(f"open_loop_end_distance_median_m: {np.median(end_distances):.4f}")
+    loop = "closed_loop" if args.closed_loop else "open_loop"
+    print(f"{loop}_end_distance_median_m: {np.median(end_distances):.4f}")
 
 
 if __name__ == "__main__":

@@ -4,11 +4,18 @@ table's friction, as MuJoCo combines them): with MuJoCo's default convex collisi
 convex pair) and with its multi-point one (`mjENBL_MULTICCD`), with the default pyramidal friction cone
 or the elliptic one. The rapier side is `sim`'s test `a_launched_puck_stops_where_coulomb_friction_says`.
 
-    .venv/bin/python tools/mujoco_traces/object_slide.py [--env FetchSlide-v4] [--steps 100]
+    .venv/bin/python tools/mujoco_traces/object_slide.py [--env FetchSlide-v4] [--steps 100] [--ensemble]
 
 For each setting and launch velocity it prints the object's resting height, how far it has slid after 1 s
 and after `--steps` control steps (40 ms each), and its speed then. The object is moved to (1.1, 0.6)
 (slide) or (1.25, 0.6) (push), away from the gripper, and left 20 steps to settle before it is launched.
+
+`--ensemble` launches FetchSlide-v4's puck 45 times under MuJoCo's default contacts instead: from
+(1.6, 0.75), the table's far half, at 0.3-0.7 m/s in nine directions from -110 to 110 degrees (away from
+the gripper, on the table for 2 s), and prints the mean distance after 1 s and 2 s and the mean creep
+between them. One launch of a puck rocking on its rim point is chaotic (a micrometre moves where it
+ends by centimetres); the means over many are what two simulators can share. The rapier side is `sim`'s
+test `launched_pucks_creep_on_as_mujocos_after_friction_stops_them`.
 """
 import argparse
 
@@ -60,11 +67,37 @@ def slide(env, start, launch, steps):
     return start[2], distances[min(24, steps - 1)], distances[-1], speed
 
 
+#: The ensemble's launches: start, speeds (m/s) and directions (degrees from +x).
+ENSEMBLE_START = (1.6, 0.75)
+ENSEMBLE_SPEEDS = [0.3, 0.4, 0.5, 0.6, 0.7]
+ENSEMBLE_DIRECTIONS = [-110.0 + 27.5 * k for k in range(9)]
+
+
+def ensemble():
+    """The mean distance slid after 1 s and 2 s over the ensemble's launches, and the mean creep between."""
+    env = gym.make("FetchSlide-v4").unwrapped
+    runs = []
+    for speed in ENSEMBLE_SPEEDS:
+        for degrees in ENSEMBLE_DIRECTIONS:
+            a = np.radians(degrees)
+            _, after_1s, after_2s, _ = slide(env, ENSEMBLE_START, (speed * np.cos(a), speed * np.sin(a)), 50)
+            runs.append((after_1s, after_2s))
+    r = np.array(runs)
+    print(f"mujoco {mujoco.__version__}, gymnasium-robotics {gymnasium_robotics.__version__}, FetchSlide-v4, "
+          f"default contacts, {len(r)} launches")
+    print(f"mean slid after 1 s: {r[:, 0].mean():.4f} m, after 2 s: {r[:, 1].mean():.4f} m, "
+          f"creep between: mean {(r[:, 1] - r[:, 0]).mean():.4f} m, median {np.median(r[:, 1] - r[:, 0]):.4f} m")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--env", default="FetchSlide-v4", choices=sorted(START), help="the task")
     parser.add_argument("--steps", type=int, default=100, help="control steps after the launch (40 ms each)")
+    parser.add_argument("--ensemble", action="store_true", help="FetchSlide-v4: the means over 45 launches")
     args = parser.parse_args()
+    if args.ensemble:
+        ensemble()
+        return
     if args.steps < 25:
         parser.error("--steps must be at least 25")
     mu = friction(gym.make(args.env).unwrapped.model)
