@@ -27,7 +27,8 @@
 //!
 //! **The contacts and the step.** By default ([`ContactSolve::WithWeld`]) the contacts join the same
 //! problem, as MuJoCo's: computed afresh at the current poses, as MuJoCo's collision gives them (every
-//! point of two boxes, the one deepest point of any other convex pair), each a friction pyramid with
+//! point of two boxes, the one deepest point of any other convex pair, a cylinder's cap rim point from the
+//! true cylinder rather than parry's square cap), each a friction pyramid with
 //! MuJoCo's softness, margin and regulariser, the object's six DoFs beside the arm's, solved in MuJoCo's primal
 //! form by Newton's method. The arm then takes MuJoCo's Euler step, `v⁺ = v + h (M + h D)⁻¹ (F + Jᵀ f)`
 //! and `q⁺ = q + h v⁺`, here ([`Robot::integrate_positions`]): its multibody is kept apart from rapier's
