@@ -1,4 +1,4 @@
-"""Compares a slide (or push) policy's strikes in two rollouts of the same actions.
+"""Compares a slide (or push) policy's strikes and landings in two rollouts from the same start.
 
     python tools/mujoco_eval/strike.py --run RUN_DIR [--checkpoint last|best] [--episodes 100] [--seed 0]
         [--reference mujoco|rapier] [--replay rapier|mujoco] [--shift METRES]
@@ -195,7 +195,8 @@ def main() -> None:
     a, b = f"reference {args.reference}", f"replay {args.replay}"
     print(f"run: {args.run} ({policy.task}, MuJoCo id {policy.gym_id}), episodes {args.episodes}, "
           f"seeds {args.seed}..{args.seed + args.episodes - 1}, puck reset: {args.puck_reset}")
-    print(f"{a}, {b} ({'the policy, closed loop' if args.closed_loop else 'the same actions, open loop'}), replay's object shifted {args.shift:g} m; mujoco contact options: multiccd "
+    mode = "the policy, closed loop" if args.closed_loop else "the same actions, open loop"
+    print(f"{a}, {b} ({mode}), replay's object shifted {args.shift:g} m; mujoco contact options: multiccd "
           f"{args.multiccd}, elliptic cones {args.elliptic}; rapier substeps {args.substeps or policy.substeps}")
     print(f"reference_success_rate: {success[:, 0].mean():.3f}")
     if args.closed_loop:
