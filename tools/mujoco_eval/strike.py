@@ -173,6 +173,12 @@ def main() -> None:
         later = min(s + 12, last)
         travel_a = np.linalg.norm(path_a[later] - path_a[s + 2])
         travel_b = np.linalg.norm(path_b[later] - path_b[s + 2])
+        # What the puck does after its first 12 steps: the end of its glide and its creep.
+        late_a = np.linalg.norm(path_a[last] - path_a[later])
+        late_b = np.linalg.norm(path_b[last] - path_b[later])
+        # The whole slide over the launch speed squared: 1 / (2 mu g) for a puck that stops by Coulomb.
+        whole_a = np.linalg.norm(path_a[last] - path_a[s]) / max(float(np.dot(v_a, v_a)), 1e-9)
+        whole_b = np.linalg.norm(path_b[last] - path_b[s]) / max(float(np.dot(v_b, v_b)), 1e-9)
         turn = np.degrees(np.arctan2(v_b[1], v_b[0]) - np.arctan2(v_a[1], v_a[0]))
         turn = (turn + 180.0) % 360.0 - 180.0
         # Where the gripper met the object: the two rollouts' gripper positions, and the gripper's offset
@@ -189,7 +195,8 @@ def main() -> None:
         hit_a = np.linalg.norm(grip_a[hit, :2] - grip_a[before, :2]) / STEP_S
         hit_b = np.linalg.norm(grip_b[hit, :2] - grip_b[before, :2]) / STEP_S
         strikes.append((np.linalg.norm(v_a), np.linalg.norm(v_b), turn, travel_a, travel_b, grip_apart,
-                        np.linalg.norm(offset_b - offset_a), bearing, hit_a, hit_b))
+                        np.linalg.norm(offset_b - offset_a), bearing, hit_a, hit_b, late_a, late_b, whole_a,
+                        whole_b))
 
     success = np.array(successes)
     a, b = f"reference {args.reference}", f"replay {args.replay}"
@@ -235,6 +242,13 @@ def main() -> None:
         if moving.any():
             print(f"distance over the next 10 steps, replay/reference: median "
                   f"{np.median(r[moving, 4] / r[moving, 3]):.3f}")
+        for column, name in ((10, a), (11, b)):
+            late = 1e3 * r[:, column]
+            print(f"{name} travel from 12 steps after the launch to the end: median {np.median(late):.1f} mm "
+                  f"(quartiles {np.percentile(late, 25):.1f}, {np.percentile(late, 75):.1f}; 90th percentile "
+                  f"{np.percentile(late, 90):.1f})")
+        print(f"the whole slide over the launch speed squared (s^2/m): median {a} {np.median(r[:, 12]):.3f}, "
+              f"{b} {np.median(r[:, 13]):.3f}; ratio replay/reference median {np.median(r[:, 13] / r[:, 12]):.3f}")
     loop = "closed_loop" if args.closed_loop else "open_loop"
     print(f"{loop}_end_distance_median_m: {np.median(end_distances):.4f}")
 
