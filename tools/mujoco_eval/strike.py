@@ -13,7 +13,10 @@ episodes with a strike: the launch speed in each rollout and their ratio (with i
 speed on the table over the step into the strike and the launch's ratio to it, the launch direction of the
 replay minus the reference's, how far apart the two grippers are at the step before the strike and how much
 their offsets from the object on the table differ, the ratio of the distances travelled over the next 10
-steps, the success of both rollouts, and the end distance between the two objects. So a closed-loop transfer
+steps, each rollout's travel from 12 steps after the strike to the episode's end (the end of the glide and
+the creep), each rollout's whole slide over its own launch speed squared (1 / (2 mu g) for an object that
+Coulomb friction stops) and their ratio, the success of both rollouts, and the end distance between the two
+objects. So a closed-loop transfer
 gap can be split into the strike and the slide after it, on the states the policy itself visits.
 
 `--closed-loop` runs the policy in the replay simulator too, on the replay's own observations, from the
