@@ -942,6 +942,10 @@ impl FetchEnv {
             robot.set_finger_targets(targets, FINGER_KP);
         }
         let h = scene.world.integration_parameters.dt / scene.world.integration_parameters.num_solver_iterations as f32;
+        // Solved with the weld, the contacts' candidates are found once per action, and rapier's
+        // solver has nothing to do: the robot integrates the arm, and the object is stepped here.
+        let coupled = self.physics.contacts == ContactSolve::WithWeld;
+        robot.detect_collisions(&mut scene.world, scene.object, CONTROL_DT);
         for _ in 0..self.physics.substeps {
             let physics = &self.physics;
             if !robot.apply_constraints(&mut scene.world, &physics.weld, &physics.joint_limits, h, scene.object) {
@@ -949,7 +953,11 @@ impl FetchEnv {
                 scene.blown_up = true;
                 break;
             }
-            scene.world.step();
+            match (coupled, scene.object) {
+                (true, Some(object)) => integrate_free_body(&mut scene.world.bodies[object], scene.world.gravity, h),
+                (true, None) => {}
+                (false, _) => scene.world.step(),
+            }
             robot.integrate_positions(&mut scene.world, h);
         }
     }
@@ -1005,6 +1013,23 @@ impl FetchEnv {
             scene.world.step();
         }
     }
+}
+
+/// One step of `dt` of a dynamic body that no constraint touches in rapier's solver (the object, when
+/// the contacts are solved with the weld, which has already changed its velocity), as rapier's step
+/// makes it: gravity, the gyroscopic correction, the pose from the velocity (rapier's linearised
+/// rotation), then the damping, which rapier applies to the velocity it stores.
+fn integrate_free_body(body: &mut RigidBody, gravity: Vector, dt: f32) {
+    let linvel = body.linvel() + gravity * (body.gravity_scale() * dt);
+    let angvel = if body.gyroscopic_forces_enabled() { body.angvel_with_gyroscopic_forces(dt) } else { body.angvel() };
+    let com = body.center_of_mass() + linvel * dt;
+    let half = angvel * (dt * 0.5);
+    let rotation = (Rotation::from_xyzw(half.x, half.y, half.z, 1.0) * body.rotation()).normalize();
+    let local_com = body.mass_properties().local_mprops.local_com;
+    body.set_position(Pose::from_parts(com - rotation * local_com, rotation), false);
+    let damped = |v: Vector, damping: f32| v * (1.0 / (1.0 + dt * damping));
+    body.set_linvel(damped(linvel, body.linear_damping()), false);
+    body.set_angvel(damped(angvel, body.angular_damping()), false);
 }
 
 fn to_array(v: Vector) -> [f32; 3] {

@@ -32,8 +32,9 @@
 //! MuJoCo's softness, margin and regulariser, the object's six DoFs beside the arm's, solved in MuJoCo's primal
 //! form by Newton's method. The arm then takes MuJoCo's Euler step, `v⁺ = v + h (M + h D)⁻¹ (F + Jᵀ f)`
 //! and `q⁺ = q + h v⁺`, here ([`Robot::integrate_positions`]): its multibody is kept apart from rapier's
-//! world (`ArmChain`), whose kinematic copies of the links carry the colliders, and rapier steps the
-//! object alone, computing no contact impulse. With [`ContactSolve::Rapier`] the multibody is in the
+//! world (`ArmChain`), whose kinematic copies of the links carry the colliders; rapier's collision
+//! detection finds the contact candidates once per action ([`Robot::detect_collisions`]), and the
+//! object's step is rapier's for a body its solver leaves alone (`integrate_free_body` in `fetch.rs`). With [`ContactSolve::Rapier`] the multibody is in the
 //! world: the weld's force is applied as the velocity change `h M⁻¹ Jᵀ f`, rapier integrates the arm
 //! (through `M + h D`) and solves the contacts after the weld; during that solve a velocity motor per weld
 //! row holds the gripper to MuJoCo's end-of-step velocity with the share `A / (A + R)` of any push that
@@ -45,6 +46,8 @@ use crate::fetch::lagged;
 use crate::hull::simplified_hull;
 use crate::model::parse_urdf;
 use crate::named::Named;
+use rapier3d::parry::bounding_volume::BoundingSphere;
+use rapier3d::parry::query::sat::cuboid_cuboid_find_local_separating_normal_oneway;
 use rapier3d::parry::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
 use rapier3d::prelude::*;
 use rapier3d::utils::AngularInertiaOps;
@@ -431,10 +434,17 @@ struct CoupledScratch {
     step: Vec<f64>,
     ms: Vec<f64>,
     hess: Cholesky,
+    /// The equality rows' share of the Hessian, and the rows the last Newton step took as active.
+    hess_eq: Vec<f64>,
+    active: Vec<bool>,
     manifolds: Vec<ContactManifold<(), ()>>,
+    /// A pair's contact points, from its manifolds or its cap contact.
+    points: Vec<PointContact>,
     /// Per convex pair (not two boxes), the direction its last contact test ended on, in the first
     /// collider's frame ([`gap_along`]).
     separating_axes: std::collections::HashMap<(ColliderHandle, ColliderHandle), Vector>,
+    /// Each collider's local bounding sphere, by the index of its handle ([`bounding_sphere`]).
+    bounding_spheres: Vec<Option<BoundingSphere>>,
     directions_j: [Vec<f64>; 4],
     acc: Vec<f64>,
 }
@@ -454,6 +464,20 @@ fn gap_along(axis: Vector, pos12: &Pose, shape1: &dyn Shape, shape2: &dyn Shape)
         return f32::NEG_INFINITY;
     };
     g2.support_point(pos12, -axis).dot(axis) - g1.local_support_point(axis).dot(axis)
+}
+
+/// The local bounding sphere of `collider` (handle `handle`), computed once and kept in `spheres`:
+/// the colliders' shapes do not change.
+fn bounding_sphere(
+    spheres: &mut Vec<Option<BoundingSphere>>,
+    handle: ColliderHandle,
+    collider: &Collider,
+) -> BoundingSphere {
+    let index = handle.into_raw_parts().0 as usize;
+    if spheres.len() <= index {
+        spheres.resize(index + 1, None);
+    }
+    *spheres[index].get_or_insert_with(|| collider.shape().compute_local_bounding_sphere())
 }
 
 /// Keeps, of rapier's full manifolds of a pair, the points MuJoCo's collision gives it: every point of
@@ -711,6 +735,13 @@ impl std::str::FromStr for ContactSolve {
 /// Newton iterations of the coupled solve at most (it usually ends in a few).
 const NEWTON_ITERATIONS: usize = 30;
 
+/// How near (m) two colliders must be, besides the object's own travel in an action, to be contact
+/// candidates for the next action ([`Robot::detect_collisions`], once per action). The mocap target is
+/// at most 5 cm from the gripper, so in an action's 40 ms no link travels much more than 5 cm; twice
+/// that misses no pair. A candidate's contacts are computed at every step, and only those within
+/// its margin count: the distance changes how much is tested, not what touches.
+pub const CONTACT_CANDIDATE_DISTANCE: f32 = 0.1;
+
 /// One row of MuJoCo's constraint problem.
 #[derive(Debug, Clone)]
 struct Row {
@@ -743,11 +774,13 @@ fn regulariser(imp: f32, diag_approx: f32) -> f64 {
 struct Cholesky {
     l: Vec<f64>,
     n: usize,
+    /// Each row's first nonzero column ([`Cholesky::factor`]).
+    first: Vec<usize>,
 }
 
 impl Cholesky {
     fn new(a: Vec<f64>, n: usize) -> Option<Cholesky> {
-        let mut c = Cholesky { l: a, n };
+        let mut c = Cholesky { l: a, n, first: Vec::new() };
         c.factor().then_some(c)
     }
 
@@ -762,13 +795,18 @@ impl Cholesky {
     /// Factors `l` (a symmetric matrix, of which only the lower triangle is read) in place.
     fn factor(&mut self) -> bool {
         let n = self.n;
-        // Row slices rather than indices, for the inner products' sake (the same sums, in the same
-        // order): the factorisations are a tenth of a step.
+        // Each row's first nonzero column, which the factor keeps (its envelope): the coupled solve's
+        // matrix is block-diagonal, the arm's and the object's, whenever no contact joins them. The
+        // zeros left out of the sums below add nothing to them, so the factor is the dense one.
+        self.first.clear();
+        self.first.extend((0..n).map(|i| self.l[i * n..i * n + i].iter().position(|&x| x != 0.0).unwrap_or(i)));
+        let first = &self.first;
+        // Row slices rather than indices, for the inner products' sake.
         for j in 0..n {
             let below = &mut self.l[j * n..];
             let (row_j, rest) = below.split_at_mut(n);
             let mut d = row_j[j];
-            for x in &row_j[..j] {
+            for x in &row_j[first[j]..j] {
                 d -= x * x;
             }
             if !(d > 0.0) {
@@ -776,9 +814,13 @@ impl Cholesky {
             }
             let d = d.sqrt();
             row_j[j] = d;
-            for row_i in rest.chunks_exact_mut(n) {
+            for (row_i, &first_i) in rest.chunks_exact_mut(n).zip(&first[j + 1..]) {
+                if first_i > j {
+                    continue;
+                }
+                let k0 = first_i.max(first[j]);
                 let mut s = row_i[j];
-                for (x, y) in row_i[..j].iter().zip(&row_j[..j]) {
+                for (x, y) in row_i[k0..j].iter().zip(&row_j[k0..j]) {
                     s -= x * y;
                 }
                 row_i[j] = s / d;
@@ -788,18 +830,20 @@ impl Cholesky {
     }
 
     fn solve(&self, b: &mut [f64]) {
-        let (l, n) = (&self.l, self.n);
+        let (l, n, first) = (&self.l, self.n, &self.first);
         for i in 0..n {
             let mut s = b[i];
-            for (x, y) in l[i * n..i * n + i].iter().zip(&b[..i]) {
+            for (x, y) in l[i * n + first[i]..i * n + i].iter().zip(&b[first[i]..i]) {
                 s -= x * y;
             }
             b[i] = s / l[i * n + i];
         }
         for i in (0..n).rev() {
             let mut s = b[i];
-            for (x, y) in l.iter().skip((i + 1) * n + i).step_by(n).zip(&b[i + 1..]) {
-                s -= x * y;
+            for k in i + 1..n {
+                if first[k] <= i {
+                    s -= l[k * n + i] * b[k];
+                }
             }
             b[i] = s / l[i * n + i];
         }
@@ -818,6 +862,22 @@ struct ArmChain {
     joints: MultibodyJointSet,
     /// (multibody link id, the world's kinematic body) of each moving link.
     proxies: Vec<(usize, RigidBodyHandle)>,
+    /// The world's pairs of bodies a joint connects, which do not collide.
+    jointed: JointedLinks,
+}
+
+/// The pairs of the robot's bodies that a joint connects (a moving link and its parent), which do not
+/// collide, as a multibody's links and their parents do not in rapier, nor in MuJoCo (`filterparent`):
+/// the contact filter of the robot's collision detection ([`Robot::detect_collisions`]).
+#[derive(Debug, Clone, Default)]
+struct JointedLinks(Vec<(RigidBodyHandle, RigidBodyHandle)>);
+
+impl PhysicsHooks for JointedLinks {
+    fn filter_contact_pair(&self, context: &PairFilterContext) -> Option<SolverFlags> {
+        let pair = (context.rigid_body1, context.rigid_body2);
+        let jointed = self.0.iter().any(|&(a, b)| pair == (Some(a), Some(b)) || pair == (Some(b), Some(a)));
+        (!jointed).then(SolverFlags::default)
+    }
 }
 
 impl ArmChain {
@@ -873,6 +933,7 @@ impl Robot {
             bodies: RigidBodySet::new(),
             joints: MultibodyJointSet::new(),
             proxies: Vec::new(),
+            jointed: JointedLinks::default(),
         });
         let link_collisions = if own_integration {
             ActiveCollisionTypes::default()
@@ -920,6 +981,11 @@ impl Robot {
                         .friction(options.friction)
                         .friction_combine_rule(CoefficientCombineRule::Max)
                         .active_collision_types(if moves { link_collisions } else { ActiveCollisionTypes::default() })
+                        .active_hooks(if own_integration {
+                            ActiveHooks::FILTER_CONTACT_PAIRS
+                        } else {
+                            ActiveHooks::empty()
+                        })
                         .collision_groups(if finger_links.contains(&i) {
                             finger_groups
                         } else if moves {
@@ -971,14 +1037,9 @@ impl Robot {
                     }
                     _ => FixedJointBuilder::new().local_frame1(frame1).contacts_enabled(false).build().into(),
                 };
-                if own_integration {
-                    // The links meet each other, as a multibody's do, but not their parents: a joint
-                    // with contacts off between the two kinematic bodies says so to rapier (the
-                    // multibody moves them; the joint is disabled).
-                    let mut parent_filter = GenericJoint::default();
-                    parent_filter.set_contacts_enabled(false);
-                    parent_filter.set_enabled(false);
-                    world.impulse_joints.insert(parent, handle, parent_filter, false);
+                if let Some(c) = &mut chain {
+                    // The links meet each other, as a multibody's do, but not their parents.
+                    c.jointed.0.push((parent, handle));
                 }
                 let joints = chain.as_mut().map_or(&mut world.multibody_joints, |c| &mut c.joints);
                 let inserted = joints.insert(mb_parent, mb_handle, joint, true).expect("the robot is a tree");
@@ -1190,7 +1251,7 @@ impl Robot {
     /// integrator does, and the contacts.
     ///
     /// Solved with the weld, it sets the arm's end-of-step joint velocities, which
-    /// [`Robot::integrate_positions`] moves it by after rapier's step. It reads the multibody's link
+    /// [`Robot::integrate_positions`] moves it by, and the object's. It reads the multibody's link
     /// poses and Jacobians as they are: every step ends in `forward_kinematics` (rapier's integration, or
     /// [`Robot::integrate_positions`]), as does [`Robot::insert`], so they are not recomputed.
     ///
@@ -1508,9 +1569,9 @@ impl Robot {
         true
     }
 
-    /// Moves the arm by `h` seconds at the joint velocities [`Robot::apply_constraints`] left, after
-    /// rapier's step, when the contacts are solved with the weld: rapier then steps only the object
-    /// (the arm's links are kinematic bodies), and the arm's semi-implicit Euler step ends here, as
+    /// Moves the arm by `h` seconds at the joint velocities [`Robot::apply_constraints`] left, when the
+    /// contacts are solved with the weld (the world's links are kinematic bodies, and the object is
+    /// stepped on its own): the arm's semi-implicit Euler step ends here, as
     /// MuJoCo's (`q + h v⁺`), with the links' poses and Jacobians brought up to date for the next step.
     /// With [`ContactSolve::Rapier`] rapier integrates the arm itself and this does nothing.
     pub fn integrate_positions(&mut self, world: &mut PhysicsWorld, h: f32) {
@@ -1529,13 +1590,30 @@ impl Robot {
         ArmChain::move_proxies(&chain.proxies, mb, &mut world.bodies);
     }
 
+    /// rapier's collision detection (broad and narrow phase), once per action when the contacts are
+    /// solved with the weld: the pairs within [`CONTACT_CANDIDATE_DISTANCE`] (plus the object's travel
+    /// in an action) get a contact manifold, and those are the pairs whose contacts
+    /// [`Robot::apply_constraints`] computes afresh at each step's poses. With [`ContactSolve::Rapier`]
+    /// rapier's step detects the collisions itself and this does nothing.
+    pub fn detect_collisions(&self, world: &mut PhysicsWorld, object: Option<RigidBodyHandle>, action_time: f32) {
+        let Some(chain) = &self.chain else { return };
+        let travel = object.map_or(0.0, |o| {
+            let rb = &world.bodies[o];
+            let radius = world.colliders[rb.colliders()[0]].shape().compute_local_bounding_sphere().radius;
+            action_time * (rb.linvel().length() + rb.angvel().length() * radius)
+        });
+        world.integration_parameters.normalized_prediction_distance =
+            (CONTACT_CANDIDATE_DISTANCE + travel) / world.integration_parameters.length_unit;
+        world.detect_collisions(&chain.jointed, &());
+    }
+
     /// MuJoCo's constraint solve with the contacts in it ([`ContactSolve::WithWeld`]): the weld
     /// and limit `rows` (over the arm's `n` DoFs) and one row per edge of each contact's friction
     /// pyramid (MuJoCo's default cone, `condim` 3, or 4 with the fingers' torsional friction), over the
     /// arm's DoFs and the object's six (linear, angular velocity, world frame). The contacts of each
-    /// pair rapier's broad phase keeps are computed afresh at the current poses, as MuJoCo's collision
-    /// runs at the start of its step (rapier's own manifolds are from the start of the previous step, and
-    /// a finger that passed 5 mm over a block's edge in that time met its side face there); each point
+    /// candidate pair ([`Robot::detect_collisions`]) are computed afresh at the current poses, as
+    /// MuJoCo's collision runs at the start of its step (rapier's manifolds are from the start of the
+    /// action, and a finger that passed 5 mm over a block's edge since would meet its side face); each point
     /// sits midway between the two surfaces. Their `solref`/`solimp` are the two geoms' mean,
     /// their margin the larger, their `diagApprox` and regulariser MuJoCo's (`mj_diagApprox`,
     /// `mj_makeImpedance`). Solved in MuJoCo's primal form by Newton's method. Returns the constraint
@@ -1623,7 +1701,9 @@ impl Robot {
             None => *co.position(),
         };
         let manifolds = &mut s.manifolds;
+        let points = &mut s.points;
         let separating_axes = &mut s.separating_axes;
+        let spheres = &mut s.bounding_spheres;
         let directions_j = &mut s.directions_j;
         for j in directions_j.iter_mut() {
             zeroed(j, nt);
@@ -1633,7 +1713,7 @@ impl Robot {
             let (s1, w1, g1) = side_of(c1.parent());
             let (s2, w2, g2) = side_of(c2.parent());
             // rapier clears the manifolds of a pair it filters out (a link and its parent, the fingers
-            // with each other); the others have one once within reach of a step at their speed.
+            // with each other); the others have one within the candidate distance.
             if matches!((s1, s2), (Side::Fixed, Side::Fixed)) || pair.manifolds().is_empty() {
                 continue;
             }
@@ -1641,6 +1721,22 @@ impl Robot {
             let (pose1, pose2) = (collider_pose(c1), collider_pose(c2));
             let pos12 = pose1.inv_mul(&pose2);
             let both_boxes = c1.shape().as_cuboid().is_some() && c2.shape().as_cuboid().is_some();
+            // Cheap lower bounds on their distance first: two boxes' separation along their faces'
+            // normals (parry's box test takes the largest over these and the edges' axes, and finds
+            // nothing within the margin beyond it), any other pair's bounding spheres' gap.
+            let apart = match (c1.shape().as_cuboid(), c2.shape().as_cuboid()) {
+                (Some(b1), Some(b2)) => cuboid_cuboid_find_local_separating_normal_oneway(b1, b2, &pos12)
+                    .0
+                    .max(cuboid_cuboid_find_local_separating_normal_oneway(b2, b1, &pos12.inverse()).0),
+                _ => {
+                    let (s1, s2) =
+                        (bounding_sphere(spheres, pair.collider1, c1), bounding_sphere(spheres, pair.collider2, c2));
+                    (pose1 * s1.center - pose2 * s2.center).length() - s1.radius - s2.radius
+                }
+            };
+            if apart > margin + SEPARATION_SLACK {
+                continue;
+            }
             // A convex pair still apart along its last separating axis has no point within the margin.
             // (Two boxes are left to their own test, which is cheap: parry measures their points along
             // a face or edge axis, on which they may lie closer than the distance.)
@@ -1669,60 +1765,69 @@ impl Robot {
                 c1.friction_combine_rule(),
                 c2.friction_combine_rule(),
             );
-            manifolds.clear();
-            // Every pair of the Fetch scene is of convex shapes, which the default dispatcher supports.
-            let _ =
-                DefaultQueryDispatcher.contact_manifolds(&pos12, c1.shape(), c2.shape(), margin, manifolds, &mut None);
-            if !both_boxes {
-                // Each point lies at least the distance apart along the direction GJK ended on (the
-                // contact normal, or a separating axis where the pair is beyond the margin).
-                match manifolds.first() {
-                    Some(m) if m.local_n1.length_squared() > 0.5 => separating_axes.insert(key, m.local_n1),
-                    _ => separating_axes.remove(&key),
-                };
+            // The pair's points: a cylinder's cap on a box face is MuJoCo's rim point, any other pair's
+            // parry's, of which MuJoCo's collision keeps what `keep_mujocos_points` says.
+            points.clear();
+            if let Some(cap) = cylinder_cap_on_box_face(c1.shape(), &pose1, c2.shape(), &pose2) {
+                points.push(cap);
+            } else {
+                manifolds.clear();
+                // Every pair of the Fetch scene is of convex shapes, which the default dispatcher supports.
+                let _ = DefaultQueryDispatcher.contact_manifolds(
+                    &pos12,
+                    c1.shape(),
+                    c2.shape(),
+                    margin,
+                    manifolds,
+                    &mut None,
+                );
+                if !both_boxes {
+                    // Each point lies at least the distance apart along the direction GJK ended on (the
+                    // contact normal, or a separating axis where the pair is beyond the margin).
+                    match manifolds.first() {
+                        Some(m) if m.local_n1.length_squared() > 0.5 => separating_axes.insert(key, m.local_n1),
+                        _ => separating_axes.remove(&key),
+                    };
+                }
+                keep_mujocos_points(manifolds, both_boxes);
+                for manifold in manifolds.iter() {
+                    let pose1 = manifold.subshape_pos1().map_or(pose1, |s| pose1 * *s);
+                    let pose2 = manifold.subshape_pos2().map_or(pose2, |s| pose2 * *s);
+                    let normal = (pose1.rotation * manifold.local_n1).normalize();
+                    points.extend(manifold.points.iter().map(|point| PointContact {
+                        point: (pose1 * point.local_p1 + pose2 * point.local_p2) * 0.5,
+                        normal,
+                        dist: point.dist,
+                    }));
+                }
             }
-            keep_mujocos_points(manifolds, both_boxes);
-            let cap_contact = cylinder_cap_on_box_face(c1.shape(), &pose1, c2.shape(), &pose2);
-            for manifold in manifolds.iter_mut() {
-                let pose1 = manifold.subshape_pos1().map_or(pose1, |s| pose1 * *s);
-                let pose2 = manifold.subshape_pos2().map_or(pose2, |s| pose2 * *s);
-                let mut normal = (pose1.rotation * manifold.local_n1).normalize();
-                if let (Some(cap), Some(point)) = (cap_contact, manifold.points.first_mut()) {
-                    normal = cap.normal;
-                    point.dist = cap.dist;
-                    point.local_p1 = pose1.inverse() * cap.point;
-                    point.local_p2 = pose2.inverse() * cap.point;
+            for &PointContact { point: p, normal, dist } in points.iter() {
+                if dist >= margin {
+                    continue;
                 }
                 // MuJoCo's contact frame (`mju_makeFrame`): the first tangent is y (or z) made normal.
                 let seed = if normal.y.abs() < 0.5 { Vector::Y } else { Vector::Z };
                 let t1 = (seed - normal * normal.dot(seed)).normalize();
                 let t2 = normal.cross(t1);
-                for point in &manifold.points {
-                    let dist = point.dist;
-                    if dist >= margin {
-                        continue;
-                    }
-                    let p = (pose1 * point.local_p1 + pose2 * point.local_p2) * 0.5;
-                    // The Jacobians of the normal, the two tangents and (with torsion) the spin about the normal.
-                    let directions =
-                        [(normal, Vector::ZERO), (t1, Vector::ZERO), (t2, Vector::ZERO), (Vector::ZERO, normal)];
-                    let count = if torsion.is_some() { 4 } else { 3 };
-                    for (j, &(lin, ang)) in directions_j.iter_mut().zip(&directions).take(count) {
-                        j.fill(0.0);
-                        add(j, s2, 1.0, lin, ang, p);
-                        add(j, s1, -1.0, lin, ang, p);
-                    }
-                    let (jn, tangents) = directions_j.split_first().expect("four directions");
-                    let frictions = [mu, mu, torsion.unwrap_or(0.0)];
-                    let imp = soft.impedance(dist - margin).clamp(1e-4, 0.9999);
-                    let r0 = (1.0 - imp) / imp * tran * (1.0 + mu * mu);
-                    let rpy = (2.0 * mu * mu * r0).max(1e-12) as f64;
-                    for (jt, m) in tangents.iter().zip(frictions).take(count - 1) {
-                        for sign in [1.0f64, -1.0] {
-                            let mut j = take_row(spare, 0);
-                            j.extend(jn.iter().zip(jt).map(|(a, b)| a + sign * m as f64 * b));
-                            rows.push(Row::new(j, dist - margin, imp, rpy, gains, v, true));
-                        }
+                // The Jacobians of the normal, the two tangents and (with torsion) the spin about the normal.
+                let directions =
+                    [(normal, Vector::ZERO), (t1, Vector::ZERO), (t2, Vector::ZERO), (Vector::ZERO, normal)];
+                let count = if torsion.is_some() { 4 } else { 3 };
+                for (j, &(lin, ang)) in directions_j.iter_mut().zip(&directions).take(count) {
+                    j.fill(0.0);
+                    add(j, s2, 1.0, lin, ang, p);
+                    add(j, s1, -1.0, lin, ang, p);
+                }
+                let (jn, tangents) = directions_j.split_first().expect("four directions");
+                let frictions = [mu, mu, torsion.unwrap_or(0.0)];
+                let imp = soft.impedance(dist - margin).clamp(1e-4, 0.9999);
+                let r0 = (1.0 - imp) / imp * tran * (1.0 + mu * mu);
+                let rpy = (2.0 * mu * mu * r0).max(1e-12) as f64;
+                for (jt, m) in tangents.iter().zip(frictions).take(count - 1) {
+                    for sign in [1.0f64, -1.0] {
+                        let mut j = take_row(spare, 0);
+                        j.extend(jn.iter().zip(jt).map(|(a, b)| a + sign * m as f64 * b));
+                        rows.push(Row::new(j, dist - margin, imp, rpy, gains, v, true));
                     }
                 }
             }
@@ -1781,30 +1886,58 @@ impl Robot {
         let (e, js) = (zeroed(&mut s.e, rows.len()), zeroed(&mut s.js, rows.len()));
         let (da, grad) = (zeroed(&mut s.da, nt), zeroed(&mut s.grad, nt));
         let (step, ms) = (zeroed(&mut s.step, nt), zeroed(&mut s.ms, nt));
+        // The Hessian `M + sum D Jᵀ J` over the active rows, only its lower triangle (the Cholesky
+        // factorisation reads no other). The equality rows (the weld's) come first and are always
+        // active: their share, summed once here, is the same at every iteration.
+        let n_eq = rows.iter().take_while(|r| !r.inequality).count();
+        let add_to_hessian = |h: &mut [f64], i: usize| {
+            let entries = entries(i);
+            for &(p, jp) in entries {
+                let (row, djp) = (&mut h[p * nt..(p + 1) * nt], d[i] * jp);
+                for &(q, jq) in entries.iter().take_while(|&&(q, _)| q <= p) {
+                    row[q] += djp * jq;
+                }
+            }
+        };
+        let hess_eq = &mut s.hess_eq;
+        hess_eq.clear();
+        hess_eq.extend_from_slice(mt);
+        for i in 0..n_eq {
+            add_to_hessian(hess_eq, i);
+        }
         let hess = &mut s.hess;
         zeroed(&mut hess.l, nt * nt);
         hess.n = nt;
+        let active = &mut s.active;
+        active.clear();
+        active.resize(rows.len(), false);
+        let mut full_step = false;
         for _ in 0..NEWTON_ITERATIONS {
             for (i, ei) in e.iter_mut().enumerate() {
                 *ei = row_dot(i, a) - rows[i].aref;
+            }
+            // A full Newton step on the piece of the cost where the rows it took as active are the
+            // active ones ends on that piece's minimum: if they still are, it is the cost's.
+            if full_step && (0..rows.len()).all(|i| is_active(i, e[i]) == active[i]) {
+                break;
+            }
+            for (i, flag) in active.iter_mut().enumerate() {
+                *flag = is_active(i, e[i]);
             }
             for ((d, x), y) in da.iter_mut().zip(a.iter()).zip(a0t) {
                 *d = x - y;
             }
             mul_m(da, grad);
-            // Only the lower triangle: the Cholesky factorisation reads no other.
-            hess.l.copy_from_slice(mt);
+            hess.l.copy_from_slice(hess_eq);
             for i in 0..rows.len() {
-                if !is_active(i, e[i]) {
+                if !active[i] {
                     continue;
                 }
-                let entries = entries(i);
-                for &(p, jp) in entries {
+                for &(p, jp) in entries(i) {
                     grad[p] += d[i] * e[i] * jp;
-                    let (row, djp) = (&mut hess.l[p * nt..(p + 1) * nt], d[i] * jp);
-                    for &(q, jq) in entries.iter().take_while(|&&(q, _)| q <= p) {
-                        row[q] += djp * jq;
-                    }
+                }
+                if i >= n_eq {
+                    add_to_hessian(&mut hess.l, i);
                 }
             }
             for (s, g) in step.iter_mut().zip(grad.iter()) {
@@ -1837,6 +1970,7 @@ impl Robot {
                 }
                 alpha = next;
             }
+            full_step = (alpha - 1.0).abs() <= 1e-9;
             let mut moved = 0.0f64;
             for (x, s) in a.iter_mut().zip(step.iter()) {
                 *x += alpha * s;
