@@ -1331,6 +1331,43 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_free_body_steps_as_rapiers_step_moves_it() {
+        // A tilted, spinning, damped box off its centre of mass, falling, 50 steps: rapier's step and
+        // `integrate_free_body` from the same state.
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, GRAVITY);
+        world.integration_parameters.dt = 0.002;
+        // One solver iteration, as the arm's physics has it: rapier's step is one substep then.
+        world.integration_parameters.num_solver_iterations = 1;
+        let body = world.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .pose(Pose::from_parts(
+                    Vector::new(0.1, 0.2, 0.5),
+                    Rotation::from_xyzw(0.1, -0.2, 0.3, 0.9).normalize(),
+                ))
+                .linvel(Vector::new(0.3, -0.2, 0.1))
+                .angvel(Vector::new(4.0, -7.0, 11.0))
+                .linear_damping(0.5)
+                .angular_damping(0.3),
+        );
+        world.colliders.insert_with_parent(
+            ColliderBuilder::cuboid(0.03, 0.02, 0.01).translation(Vector::new(0.01, 0.0, -0.005)).density(800.0),
+            body,
+            &mut world.bodies,
+        );
+        world.bodies[body].recompute_mass_properties_from_colliders(&world.colliders);
+        let mut ours = world.bodies[body].clone();
+        for _ in 0..50 {
+            world.step();
+            integrate_free_body(&mut ours, world.gravity, 0.002);
+        }
+        // The same arithmetic: the same bits.
+        let theirs = &world.bodies[body];
+        assert_eq!(ours.position(), theirs.position());
+        assert_eq!((ours.linvel(), ours.angvel()), (theirs.linvel(), theirs.angvel()));
+    }
+
+    #[test]
     fn observation_layout_matches_gymnasium_robotics() {
         let mut env = FetchEnv::new(TaskKind::PickAndPlace);
         let obs = env.reset(Some(3));

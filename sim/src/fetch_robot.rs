@@ -742,6 +742,10 @@ const NEWTON_ITERATIONS: usize = 30;
 /// its margin count: the distance changes how much is tested, not what touches.
 pub const CONTACT_CANDIDATE_DISTANCE: f32 = 0.1;
 
+/// The most an object's travel in an action adds to [`CONTACT_CANDIDATE_DISTANCE`] (m): 50 m/s for
+/// 40 ms, where the task calls the physics blown up.
+const MAX_OBJECT_TRAVEL: f32 = 2.0;
+
 /// One row of MuJoCo's constraint problem.
 #[derive(Debug, Clone)]
 struct Row {
@@ -1602,6 +1606,9 @@ impl Robot {
             let radius = world.colliders[rb.colliders()[0]].shape().compute_local_bounding_sphere().radius;
             action_time * (rb.linvel().length() + rb.angvel().length() * radius)
         });
+        // A state gone non-finite or past the blow-up speed is flagged by the step; its candidates
+        // need no more than a blow-up's travel.
+        let travel = if travel.is_finite() { travel.min(MAX_OBJECT_TRAVEL) } else { 0.0 };
         world.integration_parameters.normalized_prediction_distance =
             (CONTACT_CANDIDATE_DISTANCE + travel) / world.integration_parameters.length_unit;
         world.detect_collisions(&chain.jointed, &());
@@ -2062,6 +2069,71 @@ mod tests {
         keep_mujocos_points(&mut convex, false);
         assert!(convex[0].points.is_empty());
         assert_eq!(convex[1].points.iter().map(|p| p.dist).collect::<Vec<_>>(), [-0.003]);
+    }
+
+    #[test]
+    fn the_envelope_factor_is_the_dense_one() {
+        // The dense factorisation, as it was before rows skipped their leading zeros.
+        fn dense(a: &[f64], n: usize, b: &mut [f64]) {
+            let mut l = a.to_vec();
+            for j in 0..n {
+                let mut d = l[j * n + j];
+                for k in 0..j {
+                    d -= l[j * n + k] * l[j * n + k];
+                }
+                let d = d.sqrt();
+                l[j * n + j] = d;
+                for i in j + 1..n {
+                    let mut s = l[i * n + j];
+                    for k in 0..j {
+                        s -= l[i * n + k] * l[j * n + k];
+                    }
+                    l[i * n + j] = s / d;
+                }
+            }
+            for i in 0..n {
+                let mut s = b[i];
+                for k in 0..i {
+                    s -= l[i * n + k] * b[k];
+                }
+                b[i] = s / l[i * n + i];
+            }
+            for i in (0..n).rev() {
+                let mut s = b[i];
+                for k in i + 1..n {
+                    s -= l[k * n + i] * b[k];
+                }
+                b[i] = s / l[i * n + i];
+            }
+        }
+        // A 9 + 6 block-diagonal matrix (arm and object apart), then one contact joining them.
+        let n = 15;
+        let entry = |i: usize, j: usize| ((i * 7 + j * 3) % 11) as f64 * 0.1 - 0.5;
+        let mut a = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                let same_block = (i < 9) == (j < 9);
+                a[i * n + j] = if i == j {
+                    20.0
+                } else if same_block {
+                    entry(i.max(j), i.min(j))
+                } else {
+                    0.0
+                };
+            }
+        }
+        for joined in [false, true] {
+            if joined {
+                a[12 * n + 4] = 0.7;
+                a[4 * n + 12] = 0.7;
+            }
+            let rhs: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+            let (mut expected, mut got) = (rhs.clone(), rhs.clone());
+            dense(&a, n, &mut expected);
+            let c = Cholesky::new(a.clone(), n).expect("positive definite");
+            c.solve(&mut got);
+            assert_eq!(got, expected, "joined: {joined}");
+        }
     }
 
     #[test]
