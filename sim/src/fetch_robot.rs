@@ -1599,11 +1599,13 @@ impl Robot {
     /// in an action) get a contact manifold, and those are the pairs whose contacts
     /// [`Robot::apply_constraints`] computes afresh at each step's poses. With [`ContactSolve::Rapier`]
     /// rapier's step detects the collisions itself and this does nothing.
-    pub fn detect_collisions(&self, world: &mut PhysicsWorld, object: Option<RigidBodyHandle>, action_time: f32) {
+    pub fn detect_collisions(&mut self, world: &mut PhysicsWorld, object: Option<RigidBodyHandle>, action_time: f32) {
         let Some(chain) = &self.chain else { return };
+        let spheres = &mut self.scratch.coupled.bounding_spheres;
         let travel = object.map_or(0.0, |o| {
             let rb = &world.bodies[o];
-            let radius = world.colliders[rb.colliders()[0]].shape().compute_local_bounding_sphere().radius;
+            let collider = rb.colliders()[0];
+            let radius = bounding_sphere(spheres, collider, &world.colliders[collider]).radius;
             action_time * (rb.linvel().length() + rb.angvel().length() * radius)
         });
         // A state gone non-finite or past the blow-up speed is flagged by the step; its candidates
@@ -1727,11 +1729,12 @@ impl Robot {
             let margin = g1.margin.max(g2.margin);
             let (pose1, pose2) = (collider_pose(c1), collider_pose(c2));
             let pos12 = pose1.inv_mul(&pose2);
-            let both_boxes = c1.shape().as_cuboid().is_some() && c2.shape().as_cuboid().is_some();
+            let cuboids = (c1.shape().as_cuboid(), c2.shape().as_cuboid());
+            let both_boxes = matches!(cuboids, (Some(_), Some(_)));
             // Cheap lower bounds on their distance first: two boxes' separation along their faces'
             // normals (parry's box test takes the largest over these and the edges' axes, and finds
             // nothing within the margin beyond it), any other pair's bounding spheres' gap.
-            let apart = match (c1.shape().as_cuboid(), c2.shape().as_cuboid()) {
+            let apart = match cuboids {
                 (Some(b1), Some(b2)) => cuboid_cuboid_find_local_separating_normal_oneway(b1, b2, &pos12)
                     .0
                     .max(cuboid_cuboid_find_local_separating_normal_oneway(b2, b1, &pos12.inverse()).0),
