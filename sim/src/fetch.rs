@@ -958,8 +958,9 @@ impl FetchEnv {
                 (true, None) => {}
                 (false, _) => scene.world.step(),
             }
-            robot.integrate_positions(&mut scene.world, h);
+            robot.integrate_positions(h);
         }
+        robot.move_world_links(&mut scene.world);
     }
 
     /// One control step of the single-body approximation.
@@ -1141,9 +1142,11 @@ fn build_scene(
     });
 
     if coupled {
-        // Every contact is solved with the weld (`Robot::apply_constraints`), none by rapier's solver.
+        // Every contact is solved with the weld (`Robot::apply_constraints`), none by rapier's solver,
+        // and every pair passes the robot's contact filter, which records the candidates.
         for (_, co) in world.colliders.iter_mut() {
             co.set_solver_groups(InteractionGroups::none());
+            co.set_active_hooks(ActiveHooks::FILTER_CONTACT_PAIRS);
         }
     }
     Scene { world, gripper, fingers, object, drive, blown_up: false }

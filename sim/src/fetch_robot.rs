@@ -32,9 +32,11 @@
 //! MuJoCo's softness, margin and regulariser, the object's six DoFs beside the arm's, solved in MuJoCo's primal
 //! form by Newton's method. The arm then takes MuJoCo's Euler step, `v⁺ = v + h (M + h D)⁻¹ (F + Jᵀ f)`
 //! and `q⁺ = q + h v⁺`, here ([`Robot::integrate_positions`]): its multibody is kept apart from rapier's
-//! world (`ArmChain`), whose kinematic copies of the links carry the colliders; rapier's collision
-//! detection finds the contact candidates once per action ([`Robot::detect_collisions`]), and the
-//! object's step is rapier's for a body its solver leaves alone (`integrate_free_body` in `fetch.rs`). With [`ContactSolve::Rapier`] the multibody is in the
+//! world (`ArmChain`), its link poses and Jacobians computed here (`LinkKinematics`), and the world's
+//! kinematic copies of the links, which carry the colliders, follow once per action
+//! ([`Robot::move_world_links`]); rapier's collision detection finds the contact candidates once per
+//! action ([`Robot::detect_collisions`]), and the object's step is rapier's for a body its solver leaves
+//! alone (`integrate_free_body` in `fetch.rs`). With [`ContactSolve::Rapier`] the multibody is in the
 //! world: the weld's force is applied as the velocity change `h M⁻¹ Jᵀ f`, rapier integrates the arm
 //! (through `M + h D`) and solves the contacts after the weld; during that solve a velocity motor per weld
 //! row holds the gripper to MuJoCo's end-of-step velocity with the share `A / (A + R)` of any push that
@@ -50,7 +52,8 @@ use rapier3d::parry::bounding_volume::BoundingSphere;
 use rapier3d::parry::query::sat::cuboid_cuboid_find_local_separating_normal_oneway;
 use rapier3d::parry::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
 use rapier3d::prelude::*;
-use rapier3d::utils::AngularInertiaOps;
+use std::collections::HashSet;
+use std::sync::{Mutex, MutexGuard, PoisonError};
 use urdf_rs::{Geometry, JointType};
 
 /// The arm joints, shoulder to wrist, in MuJoCo's order (the `q_0..q_6` of traces).
@@ -437,6 +440,8 @@ struct CoupledScratch {
     /// The equality rows' share of the Hessian, and the rows the last Newton step took as active.
     hess_eq: Vec<f64>,
     active: Vec<bool>,
+    /// The contact candidates of the action ([`Robot::detect_collisions`]).
+    candidates: Vec<Candidate>,
     manifolds: Vec<ContactManifold<(), ()>>,
     /// A pair's contact points, from its manifolds or its cap contact.
     points: Vec<PointContact>,
@@ -700,6 +705,51 @@ struct ContactBody {
     geom: GeomContact,
 }
 
+/// What a contact's Jacobian moves on one side of a pair: nothing (a fixed body), a link of the arm
+/// (multibody link id, the world's body), or the object.
+#[derive(Debug, Clone, Copy)]
+enum ContactSide {
+    Fixed,
+    Link(usize, RigidBodyHandle),
+    Object(RigidBodyHandle),
+}
+
+/// A pair of colliders whose contacts the coupled solve computes at each step of an action
+/// ([`Robot::detect_collisions`]), with what does not change within it: the two geoms' contact
+/// parameters mixed as MuJoCo mixes them.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    colliders: (ColliderHandle, ColliderHandle),
+    sides: (ContactSide, ContactSide),
+    /// The larger of the two margins.
+    margin: f32,
+    /// The mean of the two `solref`s and of the two `solimp`s.
+    soft: SoftConstraint,
+    /// The torsional friction where either geom has some (the larger; 0.005 is MuJoCo's default).
+    torsion: Option<f32>,
+    /// The sliding friction, as rapier combines the colliders'.
+    mu: f32,
+    /// The two bodies' translational `invweight0`, the `diagApprox` of the pair's pyramid rows.
+    tran: f32,
+    both_boxes: bool,
+    /// The direction the pair's last contact test ended on, in the first collider's frame
+    /// ([`gap_along`]); none for two boxes.
+    separating_axis: Option<Vector>,
+    /// A lower bound on the pair's distance found at an earlier step of the action, with the two
+    /// colliders' poses there ([`drift`]).
+    apart: Option<(f32, Pose, Pose)>,
+}
+
+/// How far any point of a collider (in its local bounding `sphere`) has moved from pose `from` to
+/// `to`: the sphere centre's travel plus what the rotation between them moves a point on the sphere,
+/// `2 sin(angle / 2) radius`. Two colliders that were at least `d` apart are still at least `d` less
+/// both drifts apart.
+fn drift(from: &Pose, to: &Pose, sphere: &BoundingSphere) -> f32 {
+    let turn = to.rotation * from.rotation.conjugate();
+    (*to * sphere.center - *from * sphere.center).length()
+        + 2.0 * Vector::new(turn.x, turn.y, turn.z).length() * sphere.radius
+}
+
 /// How the robot's and the object's contacts are solved ([`Robot::apply_constraints`]).
 /// The arm's default is [`ContactSolve::WithWeld`] ([`crate::FetchPhysics::arm`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -805,30 +855,27 @@ impl Cholesky {
         self.first.clear();
         self.first.extend((0..n).map(|i| self.l[i * n..i * n + i].iter().position(|&x| x != 0.0).unwrap_or(i)));
         let first = &self.first;
-        // Row slices rather than indices, for the inner products' sake.
-        for j in 0..n {
-            let below = &mut self.l[j * n..];
-            let (row_j, rest) = below.split_at_mut(n);
-            let mut d = row_j[j];
-            for x in &row_j[first[j]..j] {
-                d -= x * x;
-            }
-            if !(d > 0.0) {
-                return false;
-            }
-            let d = d.sqrt();
-            row_j[j] = d;
-            for (row_i, &first_i) in rest.chunks_exact_mut(n).zip(&first[j + 1..]) {
-                if first_i > j {
-                    continue;
-                }
+        // Row by row (each entry's sum is the column-by-column one's), over row slices for the inner
+        // products' sake.
+        for (i, &first_i) in first.iter().enumerate() {
+            let (above, below) = self.l.split_at_mut(i * n);
+            let row_i = &mut below[..n];
+            for (j, row_j) in above.chunks_exact(n).enumerate().skip(first_i) {
                 let k0 = first_i.max(first[j]);
                 let mut s = row_i[j];
                 for (x, y) in row_i[k0..j].iter().zip(&row_j[k0..j]) {
                     s -= x * y;
                 }
-                row_i[j] = s / d;
+                row_i[j] = s / row_j[j];
             }
+            let mut d = row_i[i];
+            for x in &row_i[first_i..i] {
+                d -= x * x;
+            }
+            if !(d > 0.0) {
+                return false;
+            }
+            row_i[i] = d.sqrt();
         }
         true
     }
@@ -854,6 +901,122 @@ impl Cholesky {
     }
 }
 
+/// The arm's forward kinematics at each step when the robot integrates the arm: every link's pose
+/// (as rapier's `Multibody::forward_kinematics` composes it), its centre of mass, and its Jacobian
+/// (the centre of mass's velocity and the angular velocity over the DoFs), with only the columns of
+/// the DoFs that move the link computed. rapier's own forward kinematics fills every column of
+/// every link's Jacobian through general matrix products, a tenth of slide's step.
+#[derive(Debug, Clone, Default)]
+struct LinkKinematics {
+    ndofs: usize,
+    links: Vec<KinematicLink>,
+    poses: Vec<Pose>,
+    coms: Vec<Vector>,
+    /// Per link, 6 x `ndofs`, column-major as rapier's `Jacobian`: link `l`'s DoF `c` column at
+    /// `(l * ndofs + c) * 6`.
+    jacobians: Vec<f32>,
+}
+
+/// What [`LinkKinematics`] keeps of a multibody link: its parent, centre of mass, joint frames and
+/// free axes, and the DoFs that move it.
+#[derive(Debug, Clone)]
+struct KinematicLink {
+    parent: Option<usize>,
+    local_com: Vector,
+    /// The joint's frame in the parent (its rotation) and its anchor in the link.
+    frame1: Rotation,
+    anchor2: Vector,
+    /// (DoF, axis) of each free axis of the joint: 0-2 linear, 3-5 angular, in the joint's frame.
+    free_axes: Vec<(usize, usize)>,
+    /// The DoFs that move the link (its ancestors' and its own), ascending.
+    moved_by: Vec<usize>,
+}
+
+impl LinkKinematics {
+    /// The kinematics of `mb` at its joint coordinates (`bodies` holds its links' mass properties).
+    fn new(mb: &Multibody, bodies: &RigidBodySet) -> LinkKinematics {
+        let (count, n) = (mb.num_links(), mb.ndofs());
+        let mut links: Vec<KinematicLink> = Vec::with_capacity(count);
+        for link in mb.links() {
+            let parent = link.parent_id();
+            let locked = link.joint.data.locked_axes.bits();
+            let free_axes: Vec<(usize, usize)> =
+                (link.assembly_id()..).zip((0..6).filter(|&k| locked & (1 << k) == 0)).collect();
+            // rapier's revolute and prismatic joints, and fixed ones: one free axis at most.
+            debug_assert!(free_axes.len() <= 1, "a joint of one DoF or none");
+            let mut moved_by = parent.map_or_else(Vec::new, |p| links[p].moved_by.clone());
+            moved_by.extend(free_axes.iter().map(|&(dof, _)| dof));
+            links.push(KinematicLink {
+                parent,
+                local_com: bodies[link.rigid_body_handle()].mass_properties().local_mprops.local_com,
+                frame1: link.joint.data.local_frame1.rotation,
+                anchor2: link.joint.data.local_frame2.translation,
+                free_axes,
+                moved_by,
+            });
+        }
+        let mut kinematics = LinkKinematics {
+            ndofs: n,
+            links,
+            poses: vec![Pose::IDENTITY; count],
+            coms: vec![Vector::ZERO; count],
+            jacobians: vec![0.0; count * 6 * n],
+        };
+        kinematics.update(mb);
+        kinematics
+    }
+
+    /// Brings the poses, centres of mass and Jacobians to `mb`'s joint coordinates.
+    fn update(&mut self, mb: &Multibody) {
+        let n = self.ndofs;
+        for (i, (link, joint)) in self.links.iter().zip(mb.links()).enumerate() {
+            let parent_pose = link.parent.map_or(Pose::IDENTITY, |p| self.poses[p]);
+            let pose = parent_pose * joint.joint.body_to_parent();
+            let com = pose * link.local_com;
+            self.poses[i] = pose;
+            self.coms[i] = com;
+            let (before, rest) = self.jacobians.split_at_mut(i * 6 * n);
+            let jac = &mut rest[..6 * n];
+            // The parent's columns, its centre of mass's velocity carried to this one's.
+            if let Some(p) = link.parent {
+                let (parent_jac, lever) = (LinkJacobian(&before[p * 6 * n..(p + 1) * 6 * n]), com - self.coms[p]);
+                for &c in &self.links[p].moved_by {
+                    let (lin, ang) = parent_jac.column(c);
+                    let lin = lin + ang.cross(lever);
+                    jac[c * 6..c * 6 + 6].copy_from_slice(&[lin.x, lin.y, lin.z, ang.x, ang.y, ang.z]);
+                }
+            }
+            // The joint's own: a free linear axis moves the link along it, a free angular one turns it
+            // about it through the joint's anchor, as rapier's joint Jacobian.
+            for &(c, k) in &link.free_axes {
+                let axis = parent_pose.rotation * link.frame1 * Vector::ith(k % 3, 1.0);
+                let (lin, ang) =
+                    if k < 3 { (axis, Vector::ZERO) } else { (axis.cross(com - pose * link.anchor2), axis) };
+                jac[c * 6..c * 6 + 6].copy_from_slice(&[lin.x, lin.y, lin.z, ang.x, ang.y, ang.z]);
+            }
+        }
+    }
+
+    /// Link `link_id`'s Jacobian.
+    fn jacobian(&self, link_id: usize) -> LinkJacobian<'_> {
+        let size = 6 * self.ndofs;
+        LinkJacobian(&self.jacobians[link_id * size..(link_id + 1) * size])
+    }
+}
+
+/// A link's Jacobian, stored column-major as rapier's: per DoF, the centre of mass's velocity, then the
+/// angular velocity.
+#[derive(Debug, Clone, Copy)]
+struct LinkJacobian<'a>(&'a [f32]);
+
+impl LinkJacobian<'_> {
+    /// DoF `c`'s column: (linear, angular).
+    fn column(&self, c: usize) -> (Vector, Vector) {
+        let col = &self.0[c * 6..c * 6 + 6];
+        (Vector::new(col[0], col[1], col[2]), Vector::new(col[3], col[4], col[5]))
+    }
+}
+
 /// The arm's multibody apart from the world, when the robot integrates it ([`ContactSolve::WithWeld`]):
 /// rapier's solver steps every multibody in its world, and a multibody's links must be dynamic bodies
 /// there. Here rapier's multibody gives the joints, the forward kinematics and the Jacobians, and the
@@ -866,38 +1029,89 @@ struct ArmChain {
     joints: MultibodyJointSet,
     /// (multibody link id, the world's kinematic body) of each moving link.
     proxies: Vec<(usize, RigidBodyHandle)>,
-    /// The world's pairs of bodies a joint connects, which do not collide.
-    jointed: JointedLinks,
+    /// The multibody's link poses and Jacobians, at every step.
+    kinematics: LinkKinematics,
+    /// Each moving link's pose and centre of mass at the current joint coordinates, by the index of its
+    /// world body's handle ([`Robot::frame`]). Within an action's steps only these move; the world's
+    /// bodies follow at its end ([`Robot::move_world_links`]).
+    frames: Vec<Option<(Pose, Vector)>>,
+    /// The contact filter, which keeps the pairs of bodies a joint connects apart and records the
+    /// contact candidates.
+    filter: ContactFilter,
 }
 
-/// The pairs of the robot's bodies that a joint connects (a moving link and its parent), which do not
-/// collide, as a multibody's links and their parents do not in rapier, nor in MuJoCo (`filterparent`):
-/// the contact filter of the robot's collision detection ([`Robot::detect_collisions`]).
-#[derive(Debug, Clone, Default)]
-struct JointedLinks(Vec<(RigidBodyHandle, RigidBodyHandle)>);
+/// The contact filter of the robot's collision detection ([`Robot::detect_collisions`]). It keeps apart
+/// the pairs of bodies a joint connects (a moving link and its parent), as a multibody's links and their
+/// parents are in rapier, and in MuJoCo (`filterparent`), and records every other pair that passes
+/// rapier's filters (collision groups, body types) as a contact candidate. It asks rapier for no
+/// contact manifold: the coupled solve computes each candidate's contacts itself, at every step.
+#[derive(Debug, Default)]
+struct ContactFilter {
+    /// The pairs of the robot's bodies that a joint connects.
+    jointed: Vec<(RigidBodyHandle, RigidBodyHandle)>,
+    /// Every pair of colliders the filter has passed. Whether a pair passes never changes, so a pair
+    /// that rapier does not filter again (neither collider has moved) stays a candidate.
+    passed: Mutex<HashSet<(ColliderHandle, ColliderHandle)>>,
+}
 
-impl PhysicsHooks for JointedLinks {
+impl ContactFilter {
+    fn passed(&self) -> MutexGuard<'_, HashSet<(ColliderHandle, ColliderHandle)>> {
+        // The set is whole at any moment: a panic elsewhere while it was held leaves it usable.
+        self.passed.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+}
+
+impl Clone for ContactFilter {
+    fn clone(&self) -> Self {
+        ContactFilter { jointed: self.jointed.clone(), passed: Mutex::new(self.passed().clone()) }
+    }
+}
+
+impl PhysicsHooks for ContactFilter {
     fn filter_contact_pair(&self, context: &PairFilterContext) -> Option<SolverFlags> {
         let pair = (context.rigid_body1, context.rigid_body2);
-        let jointed = self.0.iter().any(|&(a, b)| pair == (Some(a), Some(b)) || pair == (Some(b), Some(a)));
-        (!jointed).then(SolverFlags::default)
+        let jointed = self.jointed.iter().any(|&(a, b)| pair == (Some(a), Some(b)) || pair == (Some(b), Some(a)));
+        if !jointed {
+            self.passed().insert((context.collider1, context.collider2));
+        }
+        None
     }
 }
 
 impl ArmChain {
     /// Puts the world's kinematic links (`proxies`) at the multibody's link poses.
-    fn move_proxies(proxies: &[(usize, RigidBodyHandle)], mb: &Multibody, world_bodies: &mut RigidBodySet) {
-        for &(link_id, body) in proxies {
-            let pose = *mb.link(link_id).expect("link exists").local_to_world();
-            world_bodies[body].set_position(pose, false);
+    fn move_proxies(&self, world_bodies: &mut RigidBodySet) {
+        for &(link_id, body) in &self.proxies {
+            world_bodies[body].set_position(self.kinematics.poses[link_id], false);
+        }
+    }
+
+    /// The multibody's kinematics at its joint coordinates, and `frames` from them.
+    fn update_kinematics(&mut self, root_joint: MultibodyJointHandle) {
+        let mb = self.joints.get(root_joint).expect("root joint exists").0;
+        self.kinematics.update(mb);
+        for &(link_id, body) in &self.proxies {
+            let index = body.into_raw_parts().0 as usize;
+            if self.frames.len() <= index {
+                self.frames.resize(index + 1, None);
+            }
+            self.frames[index] = Some((self.kinematics.poses[link_id], self.kinematics.coms[link_id]));
         }
     }
 }
 
-/// A body's world-frame inertia about its centre of mass, as rapier computes it for a dynamic body
-/// (a kinematic one keeps none of its own).
-fn world_inertia(rb: &RigidBody) -> AngularInertia {
-    rb.mass_properties().local_mprops.world_inv_inertia(&rb.position().rotation).inverse()
+/// A body's world-frame inertia about its centre of mass at `rotation`, `R diag(I) Rᵀ` from its
+/// principal inertia and axes (parry's `world_inv_inertia` with the principal inertia in place of its
+/// inverse; a kinematic body keeps no world inertia of its own).
+fn world_inertia(rb: &RigidBody, rotation: &Rotation) -> AngularInertia {
+    let local = &rb.mass_properties().local_mprops;
+    let mut lhs = rapier3d::math::Matrix::from_quat(rotation * local.principal_inertia_local_frame);
+    let rhs = lhs.transpose();
+    let principal = local.principal_inertia();
+    lhs.x_axis *= principal.x;
+    lhs.y_axis *= principal.y;
+    lhs.z_axis *= principal.z;
+    AngularInertia::from_sdp_matrix(lhs * rhs)
 }
 
 /// Options for [`Robot::insert`].
@@ -937,7 +1151,9 @@ impl Robot {
             bodies: RigidBodySet::new(),
             joints: MultibodyJointSet::new(),
             proxies: Vec::new(),
-            jointed: JointedLinks::default(),
+            kinematics: LinkKinematics::default(),
+            frames: Vec::new(),
+            filter: ContactFilter::default(),
         });
         let link_collisions = if own_integration {
             ActiveCollisionTypes::default()
@@ -1043,7 +1259,7 @@ impl Robot {
                 };
                 if let Some(c) = &mut chain {
                     // The links meet each other, as a multibody's do, but not their parents.
-                    c.jointed.0.push((parent, handle));
+                    c.filter.jointed.push((parent, handle));
                 }
                 let joints = chain.as_mut().map_or(&mut world.multibody_joints, |c| &mut c.joints);
                 let inserted = joints.insert(mb_parent, mb_handle, joint, true).expect("the robot is a tree");
@@ -1105,7 +1321,9 @@ impl Robot {
         if let Some(c) = &mut chain {
             c.proxies = moving.iter().zip(&link_ids).map(|(&(_, body, _), &id)| (id, body)).collect();
             let mb = c.joints.get(root_joint).expect("root joint exists").0;
-            ArmChain::move_proxies(&c.proxies, mb, &mut world.bodies);
+            c.kinematics = LinkKinematics::new(mb, &c.bodies);
+            c.update_kinematics(root_joint);
+            c.move_proxies(&mut world.bodies);
         }
         let mb = arm_multibody(chain.as_ref(), world, root_joint);
 
@@ -1184,6 +1402,26 @@ impl Robot {
         arm_multibody(self.chain.as_ref(), world, self.root_joint)
     }
 
+    /// `body`'s pose and centre of mass at the arm's current joint coordinates: a moving link's from the
+    /// multibody when the robot integrates the arm (its world copy moves once per action,
+    /// [`Robot::move_world_links`]), any other body's from the world.
+    fn frame(&self, bodies: &RigidBodySet, body: RigidBodyHandle) -> (Pose, Vector) {
+        let index = body.into_raw_parts().0 as usize;
+        match self.chain.as_ref().and_then(|c| c.frames.get(index)) {
+            Some(&Some(frame)) => frame,
+            _ => (*bodies[body].position(), bodies[body].center_of_mass()),
+        }
+    }
+
+    /// Link `link_id`'s Jacobian: the robot's own kinematics' when it integrates the arm, rapier's
+    /// multibody's otherwise.
+    fn jacobian<'a>(&'a self, mb: &'a Multibody, link_id: usize) -> LinkJacobian<'a> {
+        match &self.chain {
+            Some(chain) => chain.kinematics.jacobian(link_id),
+            None => LinkJacobian(mb.body_jacobian(link_id).as_slice()),
+        }
+    }
+
     pub(crate) fn multibody_mut<'a>(&'a mut self, world: &'a mut PhysicsWorld) -> &'a mut Multibody {
         let joints = self.chain.as_mut().map_or(&mut world.multibody_joints, |c| &mut c.joints);
         joints.get_mut(self.root_joint).expect("root joint exists").0
@@ -1222,11 +1460,12 @@ impl Robot {
     /// joint velocities: rapier keeps no velocity on a kinematic link.
     fn gripper_point_velocity(&self, world: &PhysicsWorld, p: Vector) -> (Vector, Vector) {
         let mb = self.multibody(world);
-        let (jac, v) = (mb.body_jacobian(self.gripper_link_id), mb.generalized_velocity());
+        let (jac, v) = (self.jacobian(mb, self.gripper_link_id), mb.generalized_velocity());
         let (mut lin, mut ang) = (Vector::ZERO, Vector::ZERO);
         for c in 0..mb.ndofs() {
-            lin += Vector::new(jac[(0, c)], jac[(1, c)], jac[(2, c)]) * v[c];
-            ang += Vector::new(jac[(3, c)], jac[(4, c)], jac[(5, c)]) * v[c];
+            let (jl, ja) = jac.column(c);
+            lin += jl * v[c];
+            ang += ja * v[c];
         }
         (lin + ang.cross(p - world.bodies[self.gripper].center_of_mass()), ang)
     }
@@ -1305,22 +1544,21 @@ impl Robot {
         kin.clear();
         for l in &self.dyn_links {
             let rb = &bodies[l.body];
-            let jac = mb.body_jacobian(l.link_id);
+            let (pose, c) = self.frame(bodies, l.body);
+            let jac = self.jacobian(mb, l.link_id);
             // Only the DoFs that move the link: the other columns of its Jacobian are zero.
             let cols = &l.moved_by;
-            let mut vel = [0.0f32; 6];
-            for (r, out) in vel.iter_mut().enumerate() {
-                *out = cols.iter().map(|&c| jac[(r, c)] * v[c] as f32).sum();
+            let mut w = Vector::ZERO;
+            for &c in cols {
+                w += jac.column(c).1 * v[c] as f32;
             }
-            let w = Vector::new(vel[3], vel[4], vel[5]);
             let (wp, ap, alphap, cp) = match l.parent {
-                Some(p) => (kin[p].0, kin[p].1, kin[p].2, bodies[self.dyn_links[p].body].center_of_mass()),
-                None => (Vector::ZERO, Vector::ZERO, Vector::ZERO, bodies[l.parent_body].center_of_mass()),
+                Some(p) => (kin[p].0, kin[p].1, kin[p].2, self.frame(bodies, self.dyn_links[p].body).1),
+                None => (Vector::ZERO, Vector::ZERO, Vector::ZERO, self.frame(bodies, l.parent_body).1),
             };
-            let origin = bodies[l.parent_body].position() * l.anchor;
-            let axis = rb.position().rotation * l.axis;
+            let origin = self.frame(bodies, l.parent_body).0 * l.anchor;
+            let axis = pose.rotation * l.axis;
             let qd = l.dof.map_or(0.0, |d| v[d] as f32);
-            let c = rb.center_of_mass();
             let (r1, r2) = (origin - cp, c - origin);
             let mut alpha = alphap;
             let mut a = ap + alphap.cross(r1) + wp.cross(wp.cross(r1));
@@ -1332,19 +1570,16 @@ impl Robot {
             a += alpha.cross(r2) + w.cross(w.cross(r2));
             kin.push((w, a, alpha));
             let mass = rb.mass();
-            let inertia = world_inertia(rb);
+            let inertia = world_inertia(rb, &pose.rotation);
             let wrench_lin = gravity * mass - a * mass;
             let wrench_ang = -(inertia * alpha + w.cross(inertia * w));
-            let wrench = [wrench_lin.x, wrench_lin.y, wrench_lin.z, wrench_ang.x, wrench_ang.y, wrench_ang.z];
             for (i1, &c1) in cols.iter().enumerate() {
-                force[c1] += (0..6).map(|r| jac[(r, c1)] * wrench[r]).sum::<f32>() as f64;
                 // M += Jᵀ diag(m, I) J, column c1 of the linear part and of the angular part.
-                let jl = Vector::new(jac[(0, c1)], jac[(1, c1)], jac[(2, c1)]);
-                let ja = Vector::new(jac[(3, c1)], jac[(4, c1)], jac[(5, c1)]);
+                let (jl, ja) = jac.column(c1);
+                force[c1] += (jl.dot(wrench_lin) + ja.dot(wrench_ang)) as f64;
                 let ija = inertia * ja;
                 for &c2 in &cols[i1..] {
-                    let kl = Vector::new(jac[(0, c2)], jac[(1, c2)], jac[(2, c2)]);
-                    let ka = Vector::new(jac[(3, c2)], jac[(4, c2)], jac[(5, c2)]);
+                    let (kl, ka) = jac.column(c2);
                     let e = (mass * jl.dot(kl) + ija.dot(ka)) as f64;
                     m[c1 * n + c2] += e;
                     if c2 != c1 {
@@ -1389,9 +1624,9 @@ impl Robot {
         // The last step's rows lend their storage.
         let (rows, spare) = (&mut s.rows, &mut s.spare_rows);
         spare.extend(rows.drain(..).map(|r| r.j));
-        let pose = *bodies[self.gripper].position();
-        let jac = mb.body_jacobian(self.gripper_link_id);
-        let d = pose.translation - bodies[self.gripper].center_of_mass();
+        let (pose, com) = self.frame(bodies, self.gripper);
+        let jac = self.jacobian(mb, self.gripper_link_id);
+        let d = pose.translation - com;
         let qg = pose.rotation;
         let qm = self.mocap.rotation;
         let lin_err = pose.translation - self.mocap.translation;
@@ -1408,8 +1643,7 @@ impl Robot {
         for k in 0..6 {
             let mut j = take_row(spare, n);
             for (c, out) in j.iter_mut().enumerate() {
-                let jl = Vector::new(jac[(0, c)], jac[(1, c)], jac[(2, c)]);
-                let ja = Vector::new(jac[(3, c)], jac[(4, c)], jac[(5, c)]);
+                let (jl, ja) = jac.column(c);
                 *out = if k < 3 {
                     (jl + ja.cross(d))[k] as f64
                 } else {
@@ -1552,8 +1786,8 @@ impl Robot {
         let lin =
             Vector::new(dot(&rows[0].j, &v_end) as f32, dot(&rows[1].j, &v_end) as f32, dot(&rows[2].j, &v_end) as f32);
         let mut ang = Vector::ZERO;
-        for c in 0..n {
-            ang += Vector::new(jac[(3, c)], jac[(4, c)], jac[(5, c)]) * v_end[c] as f32;
+        for (c, &vc) in v_end.iter().enumerate() {
+            ang += jac.column(c).1 * vc as f32;
         }
         let inv = self.mocap.rotation.inverse();
         let (lin, ang) = (inv * lin, inv * ang);
@@ -1578,7 +1812,7 @@ impl Robot {
     /// stepped on its own): the arm's semi-implicit Euler step ends here, as
     /// MuJoCo's (`q + h v⁺`), with the links' poses and Jacobians brought up to date for the next step.
     /// With [`ContactSolve::Rapier`] rapier integrates the arm itself and this does nothing.
-    pub fn integrate_positions(&mut self, world: &mut PhysicsWorld, h: f32) {
+    pub fn integrate_positions(&mut self, h: f32) {
         let Some(chain) = &mut self.chain else { return };
         let (mb, _) = chain.joints.get_mut(self.root_joint).expect("root joint exists");
         let v = &mut self.scratch.qd;
@@ -1590,22 +1824,30 @@ impl Robot {
                 link.joint.integrate(h, &v[dof..]);
             }
         }
-        mb.forward_kinematics(&chain.bodies, false);
-        ArmChain::move_proxies(&chain.proxies, mb, &mut world.bodies);
+        chain.update_kinematics(self.root_joint);
     }
 
-    /// rapier's collision detection (broad and narrow phase), once per action when the contacts are
-    /// solved with the weld: the pairs within [`CONTACT_CANDIDATE_DISTANCE`] (plus the object's travel
-    /// in an action) get a contact manifold, and those are the pairs whose contacts
-    /// [`Robot::apply_constraints`] computes afresh at each step's poses. With [`ContactSolve::Rapier`]
-    /// rapier's step detects the collisions itself and this does nothing.
+    /// Puts the world's links at the arm's pose, once per action when the robot integrates the arm
+    /// (after its steps): within them only the robot's own link frames move, and
+    /// rapier's collision detection, the observations and anything else that reads the world's bodies
+    /// see them here.
+    pub fn move_world_links(&mut self, world: &mut PhysicsWorld) {
+        let Some(chain) = &self.chain else { return };
+        chain.move_proxies(&mut world.bodies);
+    }
+
+    /// rapier's collision detection, once per action when the contacts are solved with the weld: the
+    /// pairs whose bounding boxes come within [`CONTACT_CANDIDATE_DISTANCE`] (plus the object's travel
+    /// in an action) and that pass the robot's contact filter are the candidates whose contacts
+    /// [`Robot::apply_constraints`] computes afresh at each step's poses (rapier computes none of them).
+    /// With [`ContactSolve::Rapier`] rapier's step detects the collisions itself and this does nothing.
     pub fn detect_collisions(&mut self, world: &mut PhysicsWorld, object: Option<RigidBodyHandle>, action_time: f32) {
         let Some(chain) = &self.chain else { return };
-        let spheres = &mut self.scratch.coupled.bounding_spheres;
+        let s = &mut self.scratch.coupled;
         let travel = object.map_or(0.0, |o| {
             let rb = &world.bodies[o];
             let collider = rb.colliders()[0];
-            let radius = bounding_sphere(spheres, collider, &world.colliders[collider]).radius;
+            let radius = bounding_sphere(&mut s.bounding_spheres, collider, &world.colliders[collider]).radius;
             action_time * (rb.linvel().length() + rb.angvel().length() * radius)
         });
         // A state gone non-finite or past the blow-up speed is flagged by the step; its candidates
@@ -1613,7 +1855,64 @@ impl Robot {
         let travel = if travel.is_finite() { travel.min(MAX_OBJECT_TRAVEL) } else { 0.0 };
         world.integration_parameters.normalized_prediction_distance =
             (CONTACT_CANDIDATE_DISTANCE + travel) / world.integration_parameters.length_unit;
-        world.detect_collisions(&chain.jointed, &());
+        world.detect_collisions(&chain.filter, &());
+        // The candidates in the narrow phase's order, which the coupled solve's rows follow.
+        let passed = chain.filter.passed();
+        let side_of = |handle: Option<RigidBodyHandle>| -> (ContactSide, f32, GeomContact) {
+            let Some(hd) = handle else { return (ContactSide::Fixed, 0.0, DEFAULT_GEOM) };
+            if Some(hd) == object {
+                return (ContactSide::Object(hd), 1.0 / world.bodies[hd].mass(), DEFAULT_GEOM);
+            }
+            match self.contact_bodies.iter().find(|c| c.body == hd) {
+                Some(c) => {
+                    (c.link_id.map_or(ContactSide::Fixed, |id| ContactSide::Link(id, hd)), c.invweight[0], c.geom)
+                }
+                None => (ContactSide::Fixed, 0.0, DEFAULT_GEOM),
+            }
+        };
+        for c in &s.candidates {
+            match c.separating_axis {
+                Some(axis) => s.separating_axes.insert(c.colliders, axis),
+                None => s.separating_axes.remove(&c.colliders),
+            };
+        }
+        s.candidates.clear();
+        for pair in world.narrow_phase.contact_pairs() {
+            let colliders = (pair.collider1, pair.collider2);
+            if !passed.contains(&colliders) {
+                continue;
+            }
+            let (c1, c2) = (&world.colliders[pair.collider1], &world.colliders[pair.collider2]);
+            let (s1, w1, g1) = side_of(c1.parent());
+            let (s2, w2, g2) = side_of(c2.parent());
+            if matches!((s1, s2), (ContactSide::Fixed, ContactSide::Fixed)) {
+                continue;
+            }
+            let solref = [(g1.solref[0] + g2.solref[0]) / 2.0, (g1.solref[1] + g2.solref[1]) / 2.0];
+            let solimp: [f32; 5] = std::array::from_fn(|k| (g1.solimp[k] + g2.solimp[k]) / 2.0);
+            s.candidates.push(Candidate {
+                colliders,
+                sides: (s1, s2),
+                margin: g1.margin.max(g2.margin),
+                soft: SoftConstraint { solref, solimp },
+                torsion: match (g1.torsion, g2.torsion) {
+                    (None, None) => None,
+                    (a, b) => Some(a.unwrap_or(0.005).max(b.unwrap_or(0.005))),
+                },
+                mu: CoefficientCombineRule::combine(
+                    c1.friction(),
+                    c2.friction(),
+                    c1.friction_combine_rule(),
+                    c2.friction_combine_rule(),
+                ),
+                // MuJoCo's pyramid rows all take the regulariser of the first, whose diagApprox is
+                // translational: the rotation weights do not enter.
+                tran: w1 + w2,
+                both_boxes: c1.shape().as_cuboid().is_some() && c2.shape().as_cuboid().is_some(),
+                separating_axis: s.separating_axes.get(&colliders).copied(),
+                apart: None,
+            });
+        }
     }
 
     /// MuJoCo's constraint solve with the contacts in it ([`ContactSolve::WithWeld`]): the weld
@@ -1621,8 +1920,8 @@ impl Robot {
     /// pyramid (MuJoCo's default cone, `condim` 3, or 4 with the fingers' torsional friction), over the
     /// arm's DoFs and the object's six (linear, angular velocity, world frame). The contacts of each
     /// candidate pair ([`Robot::detect_collisions`]) are computed afresh at the current poses, as
-    /// MuJoCo's collision runs at the start of its step (rapier's manifolds are from the start of the
-    /// action, and a finger that passed 5 mm over a block's edge since would meet its side face); each point
+    /// MuJoCo's collision runs at the start of its step (a finger that passed 5 mm over a block's edge
+    /// since the action began would meet its side face); each point
     /// sits midway between the two surfaces. Their `solref`/`solimp` are the two geoms' mean,
     /// their margin the larger, their `diagApprox` and regulariser MuJoCo's (`mj_diagApprox`,
     /// `mj_makeImpedance`). Solved in MuJoCo's primal form by Newton's method. Returns the constraint
@@ -1654,7 +1953,6 @@ impl Robot {
         // The object's mass and world inertia.
         let mut mass = 0.0f32;
         let mut inertia = [[0.0f32; 3]; 3];
-        let mut object_invweight = [0.0f32; 2];
         if let Some(o) = object {
             let rb = &bodies[o];
             v.extend([rb.linvel().x, rb.linvel().y, rb.linvel().z].map(f64::from));
@@ -1662,41 +1960,26 @@ impl Robot {
             mass = rb.mass();
             let i = rb.mass_properties().effective_angular_inertia();
             inertia = [[i.m11, i.m12, i.m13], [i.m12, i.m22, i.m23], [i.m13, i.m23, i.m33]];
-            let diag = [i.m11, i.m22, i.m33];
-            object_invweight = [1.0 / mass, diag.iter().map(|d| 1.0 / d).sum::<f32>() / 3.0];
         }
-        #[derive(Clone, Copy)]
-        enum Side {
-            Fixed,
-            Link(usize, RigidBodyHandle),
-            Object(RigidBodyHandle),
-        }
-        let side_of = |handle: Option<RigidBodyHandle>| -> (Side, [f32; 2], GeomContact) {
-            let Some(hd) = handle else { return (Side::Fixed, [0.0; 2], DEFAULT_GEOM) };
-            if Some(hd) == object {
-                return (Side::Object(hd), object_invweight, DEFAULT_GEOM);
-            }
-            match self.contact_bodies.iter().find(|c| c.body == hd) {
-                Some(c) => (c.link_id.map_or(Side::Fixed, |id| Side::Link(id, hd)), c.invweight, c.geom),
-                None => (Side::Fixed, [0.0; 2], DEFAULT_GEOM),
-            }
-        };
         // Adds `sign` times the Jacobian of (linear velocity along `lin` at `p` + angular velocity along `ang`).
-        let add = |j: &mut [f64], side: Side, sign: f32, lin: Vector, ang: Vector, p: Vector| match side {
-            Side::Fixed => {}
-            Side::Link(id, body) => {
-                let jac = mb.body_jacobian(id);
-                let r = p - bodies[body].center_of_mass();
-                for (c, out) in j.iter_mut().enumerate().take(n) {
-                    if self.held_dofs.contains(&c) {
-                        continue;
+        let add = |j: &mut [f64], side: ContactSide, sign: f32, lin: Vector, ang: Vector, p: Vector| match side {
+            ContactSide::Fixed => {}
+            ContactSide::Link(id, body) => {
+                let jac = self.jacobian(mb, id);
+                let r = p - self.frame(bodies, body).1;
+                let mut add_column = |c: usize| {
+                    if !self.held_dofs.contains(&c) {
+                        let (jl, ja) = jac.column(c);
+                        j[c] += (sign * (lin.dot(jl + ja.cross(r)) + ang.dot(ja))) as f64;
                     }
-                    let jl = Vector::new(jac[(0, c)], jac[(1, c)], jac[(2, c)]);
-                    let ja = Vector::new(jac[(3, c)], jac[(4, c)], jac[(5, c)]);
-                    *out += (sign * (lin.dot(jl + ja.cross(r)) + ang.dot(ja))) as f64;
+                };
+                // Only the DoFs that move the link: the other columns of its Jacobian are zero.
+                match &self.chain {
+                    Some(chain) => chain.kinematics.links[id].moved_by.iter().for_each(|&c| add_column(c)),
+                    None => (0..n).for_each(add_column),
                 }
             }
-            Side::Object(body) => {
+            ContactSide::Object(body) => {
                 let r = p - bodies[body].center_of_mass();
                 let rl = r.cross(lin) + ang;
                 for k in 0..3 {
@@ -1706,75 +1989,62 @@ impl Robot {
             }
         };
         let collider_pose = |co: &Collider| match co.parent() {
-            Some(p) => bodies[p].position() * co.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY),
+            Some(p) => self.frame(bodies, p).0 * co.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY),
             None => *co.position(),
         };
         let manifolds = &mut s.manifolds;
         let points = &mut s.points;
-        let separating_axes = &mut s.separating_axes;
-        let spheres = &mut s.bounding_spheres;
+        let sphere_cache = &mut s.bounding_spheres;
         let directions_j = &mut s.directions_j;
         for j in directions_j.iter_mut() {
             zeroed(j, nt);
         }
-        for pair in world.narrow_phase.contact_pairs() {
-            let (c1, c2) = (&world.colliders[pair.collider1], &world.colliders[pair.collider2]);
-            let (s1, w1, g1) = side_of(c1.parent());
-            let (s2, w2, g2) = side_of(c2.parent());
-            // rapier clears the manifolds of a pair it filters out (a link and its parent, the fingers
-            // with each other); the others have one within the candidate distance.
-            if matches!((s1, s2), (Side::Fixed, Side::Fixed)) || pair.manifolds().is_empty() {
-                continue;
-            }
-            let margin = g1.margin.max(g2.margin);
+        for candidate in s.candidates.iter_mut() {
+            let Candidate { colliders: key, sides: (s1, s2), margin, soft, torsion, mu, tran, both_boxes, .. } =
+                *candidate;
+            let (c1, c2) = (&world.colliders[key.0], &world.colliders[key.1]);
             let (pose1, pose2) = (collider_pose(c1), collider_pose(c2));
-            let pos12 = pose1.inv_mul(&pose2);
-            let cuboids = (c1.shape().as_cuboid(), c2.shape().as_cuboid());
-            let both_boxes = matches!(cuboids, (Some(_), Some(_)));
-            // Cheap lower bounds on their distance first: two boxes' separation along their faces'
-            // normals (parry's box test takes the largest over these and the edges' axes, and finds
-            // nothing within the margin beyond it), any other pair's bounding spheres' gap.
-            let apart = match cuboids {
-                (Some(b1), Some(b2)) => cuboid_cuboid_find_local_separating_normal_oneway(b1, b2, &pos12)
-                    .0
-                    .max(cuboid_cuboid_find_local_separating_normal_oneway(b2, b1, &pos12.inverse()).0),
+            let far = margin + SEPARATION_SLACK;
+            // Cheap lower bounds on their distance first. Any convex pair but two boxes: a bound found at
+            // an earlier step less how far the two have drifted since, then their bounding spheres' gap.
+            // Two boxes: their separation along their faces' normals (parry's box test takes the largest
+            // over these and the edges' axes, and finds nothing within the margin beyond it; its points
+            // lie along a face or edge axis, on which they may be closer than the distance).
+            let spheres = match (c1.shape().as_cuboid(), c2.shape().as_cuboid()) {
+                (Some(b1), Some(b2)) => {
+                    let pos12 = pose1.inv_mul(&pose2);
+                    let apart = cuboid_cuboid_find_local_separating_normal_oneway(b1, b2, &pos12)
+                        .0
+                        .max(cuboid_cuboid_find_local_separating_normal_oneway(b2, b1, &pos12.inverse()).0);
+                    if apart > far {
+                        continue;
+                    }
+                    None
+                }
                 _ => {
-                    let (s1, s2) =
-                        (bounding_sphere(spheres, pair.collider1, c1), bounding_sphere(spheres, pair.collider2, c2));
-                    (pose1 * s1.center - pose2 * s2.center).length() - s1.radius - s2.radius
+                    let spheres = (bounding_sphere(sphere_cache, key.0, c1), bounding_sphere(sphere_cache, key.1, c2));
+                    if let Some((gap, from1, from2)) = candidate.apart
+                        && gap - drift(&from1, &pose1, &spheres.0) - drift(&from2, &pose2, &spheres.1) > far
+                    {
+                        continue;
+                    }
+                    Some(spheres)
                 }
             };
-            if apart > margin + SEPARATION_SLACK {
-                continue;
+            let pos12 = pose1.inv_mul(&pose2);
+            if let Some((s1, s2)) = spheres {
+                let apart = (pose1 * s1.center - pose2 * s2.center).length() - s1.radius - s2.radius;
+                // A convex pair still apart along its last separating axis has no point within the margin.
+                let apart = match candidate.separating_axis {
+                    Some(axis) if apart <= far => apart.max(gap_along(axis, &pos12, c1.shape(), c2.shape())),
+                    _ => apart,
+                };
+                if apart > far {
+                    candidate.apart = Some((apart, pose1, pose2));
+                    continue;
+                }
             }
-            // A convex pair still apart along its last separating axis has no point within the margin.
-            // (Two boxes are left to their own test, which is cheap: parry measures their points along
-            // a face or edge axis, on which they may lie closer than the distance.)
-            let key = (pair.collider1, pair.collider2);
-            if !both_boxes
-                && separating_axes
-                    .get(&key)
-                    .is_some_and(|&axis| gap_along(axis, &pos12, c1.shape(), c2.shape()) > margin + SEPARATION_SLACK)
-            {
-                continue;
-            }
-            let solref = [(g1.solref[0] + g2.solref[0]) / 2.0, (g1.solref[1] + g2.solref[1]) / 2.0];
-            let solimp: [f32; 5] = std::array::from_fn(|k| (g1.solimp[k] + g2.solimp[k]) / 2.0);
-            let soft = SoftConstraint { solref, solimp };
-            let torsion = match (g1.torsion, g2.torsion) {
-                (None, None) => None,
-                (a, b) => Some(a.unwrap_or(0.005).max(b.unwrap_or(0.005))),
-            };
-            // MuJoCo's pyramid rows all take the regulariser of the first, whose diagApprox is
-            // translational: the rotation weights do not enter.
-            let tran = w1[0] + w2[0];
             let gains = soft.gains(h);
-            let mu = CoefficientCombineRule::combine(
-                c1.friction(),
-                c2.friction(),
-                c1.friction_combine_rule(),
-                c2.friction_combine_rule(),
-            );
             // The pair's points: a cylinder's cap on a box face is MuJoCo's rim point, any other pair's
             // parry's, of which MuJoCo's collision keeps what `keep_mujocos_points` says.
             points.clear();
@@ -1794,10 +2064,8 @@ impl Robot {
                 if !both_boxes {
                     // Each point lies at least the distance apart along the direction GJK ended on (the
                     // contact normal, or a separating axis where the pair is beyond the margin).
-                    match manifolds.first() {
-                        Some(m) if m.local_n1.length_squared() > 0.5 => separating_axes.insert(key, m.local_n1),
-                        _ => separating_axes.remove(&key),
-                    };
+                    candidate.separating_axis =
+                        manifolds.first().map(|m| m.local_n1).filter(|n| n.length_squared() > 0.5);
                 }
                 keep_mujocos_points(manifolds, both_boxes);
                 for manifold in manifolds.iter() {
@@ -1890,11 +2158,11 @@ impl Robot {
         }
         let entries = |i: usize| &nonzero[if i == 0 { 0 } else { nonzero_end[i - 1] }..nonzero_end[i]];
         let row_dot = |i: usize, x: &[f64]| entries(i).iter().map(|&(k, jk)| jk * x[k]).sum::<f64>();
+        let (e, js) = (zeroed(&mut s.e, rows.len()), zeroed(&mut s.js, rows.len()));
+        let (da, grad) = (zeroed(&mut s.da, nt), zeroed(&mut s.grad, nt));
         let a = &mut s.a;
         a.clear();
         a.extend_from_slice(a0t);
-        let (e, js) = (zeroed(&mut s.e, rows.len()), zeroed(&mut s.js, rows.len()));
-        let (da, grad) = (zeroed(&mut s.da, nt), zeroed(&mut s.grad, nt));
         let (step, ms) = (zeroed(&mut s.step, nt), zeroed(&mut s.ms, nt));
         // The Hessian `M + sum D Jᵀ J` over the active rows, only its lower triangle (the Cholesky
         // factorisation reads no other). The equality rows (the weld's) come first and are always
@@ -2072,6 +2340,41 @@ mod tests {
         keep_mujocos_points(&mut convex, false);
         assert!(convex[0].points.is_empty());
         assert_eq!(convex[1].points.iter().map(|p| p.dist).collect::<Vec<_>>(), [-0.003]);
+    }
+
+    #[test]
+    fn the_arms_own_kinematics_are_rapiers() {
+        let model = RobotModel::fetch().expect("the embedded model loads");
+        let mut world = PhysicsWorld::new();
+        let state = JointState { q: [0.3, -0.4, 0.5, 1.2, -0.6, 0.9, 0.7, 0.02, 0.03], qd: [0.0; 9] };
+        let options = RobotOptions { block_gripper: false, friction: 1.0, contacts: ContactSolve::WithWeld };
+        let mut robot = Robot::insert(&mut world, &model, Vector::new(0.4, 0.5, 0.0), &state, options);
+        // Every joint moved by a step, then rapier's forward kinematics on a copy of the multibody.
+        for (c, v) in robot.multibody_mut(&mut world).generalized_velocity_mut().iter_mut().enumerate() {
+            *v = 0.3 + 0.1 * c as f32;
+        }
+        robot.integrate_positions(0.05);
+        let chain = robot.chain.as_ref().expect("the arm is integrated here");
+        let mut joints = chain.joints.clone();
+        let mb = joints.get_mut(robot.root_joint).expect("root joint exists").0;
+        mb.forward_kinematics(&chain.bodies, false);
+        for id in 0..mb.num_links() {
+            let (theirs, ours) = (mb.link(id).expect("link exists").local_to_world(), chain.kinematics.poses[id]);
+            assert!((theirs.translation - ours.translation).length() < 1e-6, "link {id}: {theirs:?} {ours:?}");
+            assert!(theirs.rotation.dot(ours.rotation).abs() > 1.0 - 1e-6, "link {id}: {theirs:?} {ours:?}");
+            let (theirs, ours) = (mb.body_jacobian(id), chain.kinematics.jacobian(id));
+            for c in 0..mb.ndofs() {
+                let (lin, ang) = ours.column(c);
+                for r in 0..6 {
+                    let (a, b) = (theirs[(r, c)], if r < 3 { lin[r] } else { ang[r - 3] });
+                    assert!((a - b).abs() <= 1e-5 * (1.0 + a.abs()), "link {id} ({r}, {c}): rapier {a}, here {b}");
+                }
+            }
+        }
+        // The world's links follow at the end of an action.
+        let gripper = chain.kinematics.poses[robot.gripper_link_id];
+        robot.move_world_links(&mut world);
+        assert_eq!(*world.bodies[robot.gripper].position(), gripper);
     }
 
     #[test]
