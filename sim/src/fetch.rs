@@ -448,6 +448,13 @@ impl FetchPhysics {
         Ok(FetchPhysics { contacts, ..FetchPhysics::of_model(model) })
     }
 
+    /// Whether the contacts are solved with the arm's weld ([`ContactSolve::WithWeld`] on the arm): the
+    /// robot then integrates the arm itself and steps the object here, rapier's detection finds the
+    /// contact candidates once per action, and its solver has nothing to do.
+    pub fn contacts_with_weld(&self) -> bool {
+        self.model == PhysicsModel::Arm && self.contacts == ContactSolve::WithWeld
+    }
+
     /// These physics with `substeps` rapier steps per action, each of `CONTROL_DT / substeps`; refused
     /// outside `1..=MAX_SUBSTEPS`, with a message that follows the setting's name.
     pub fn with_substeps(self, substeps: usize) -> Result<Self, String> {
@@ -944,7 +951,7 @@ impl FetchEnv {
         let h = scene.world.integration_parameters.dt / scene.world.integration_parameters.num_solver_iterations as f32;
         // Solved with the weld, the contacts' candidates are found once per action, and rapier's
         // solver has nothing to do: the robot integrates the arm, and the object is stepped here.
-        let coupled = self.physics.contacts == ContactSolve::WithWeld;
+        let coupled = self.physics.contacts_with_weld();
         robot.detect_collisions(&mut scene.world, scene.object, CONTROL_DT);
         for _ in 0..self.physics.substeps {
             let physics = &self.physics;
@@ -1082,7 +1089,7 @@ fn build_scene(
     };
     let table_at = |sink: f32| Vector::new(task.table_center[0], task.table_center[1], task.table_center[2] + sink);
     // MuJoCo's own contact model (the coupled solve) sinks the object as MuJoCo's does.
-    let coupled = physics.model == PhysicsModel::Arm && physics.contacts == ContactSolve::WithWeld;
+    let coupled = physics.contacts_with_weld();
     let sink = if coupled { 0.0 } else { physics.table_sink };
     let table = world.bodies.insert(RigidBodyBuilder::fixed().translation(table_at(sink)));
     let table_groups = match physics.model {
