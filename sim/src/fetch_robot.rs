@@ -731,7 +731,6 @@ struct Candidate {
     mu: f32,
     /// The two bodies' translational `invweight0`, the `diagApprox` of the pair's pyramid rows.
     tran: f32,
-    both_boxes: bool,
     /// The direction the pair's last contact test ended on, in the first collider's frame
     /// ([`gap_along`]); none for two boxes.
     separating_axis: Option<Vector>,
@@ -1019,8 +1018,9 @@ impl LinkJacobian<'_> {
 
 /// The arm's multibody apart from the world, when the robot integrates it ([`ContactSolve::WithWeld`]):
 /// rapier's solver steps every multibody in its world, and a multibody's links must be dynamic bodies
-/// there. Here rapier's multibody gives the joints, the forward kinematics and the Jacobians, and the
-/// world holds each moving link as a kinematic body at the link's pose, with its colliders.
+/// there. Here rapier's multibody gives the joints and their integration, the robot's own
+/// `LinkKinematics` the poses and Jacobians, and the world holds each moving link as a kinematic body
+/// at the link's pose, with its colliders.
 #[derive(Debug, Clone)]
 struct ArmChain {
     /// The multibody's bodies: the robot's links, with their mass properties and no colliders.
@@ -1031,10 +1031,10 @@ struct ArmChain {
     proxies: Vec<(usize, RigidBodyHandle)>,
     /// The multibody's link poses and Jacobians, at every step.
     kinematics: LinkKinematics,
-    /// Each moving link's pose and centre of mass at the current joint coordinates, by the index of its
-    /// world body's handle ([`Robot::frame`]). Within an action's steps only these move; the world's
-    /// bodies follow at its end ([`Robot::move_world_links`]).
-    frames: Vec<Option<(Pose, Vector)>>,
+    /// The multibody link id of each moving link, by the index of its world body's handle
+    /// ([`Robot::frame`]): within an action's steps only the kinematics move, and the world's bodies
+    /// follow at its end ([`Robot::move_world_links`]).
+    link_of_body: Vec<Option<usize>>,
     /// The contact filter, which keeps the pairs of bodies a joint connects apart and records the
     /// contact candidates.
     filter: ContactFilter,
@@ -1086,17 +1086,10 @@ impl ArmChain {
         }
     }
 
-    /// The multibody's kinematics at its joint coordinates, and `frames` from them.
+    /// The multibody's kinematics at its joint coordinates.
     fn update_kinematics(&mut self, root_joint: MultibodyJointHandle) {
         let mb = self.joints.get(root_joint).expect("root joint exists").0;
         self.kinematics.update(mb);
-        for &(link_id, body) in &self.proxies {
-            let index = body.into_raw_parts().0 as usize;
-            if self.frames.len() <= index {
-                self.frames.resize(index + 1, None);
-            }
-            self.frames[index] = Some((self.kinematics.poses[link_id], self.kinematics.coms[link_id]));
-        }
     }
 }
 
@@ -1152,7 +1145,7 @@ impl Robot {
             joints: MultibodyJointSet::new(),
             proxies: Vec::new(),
             kinematics: LinkKinematics::default(),
-            frames: Vec::new(),
+            link_of_body: Vec::new(),
             filter: ContactFilter::default(),
         });
         let link_collisions = if own_integration {
@@ -1322,7 +1315,13 @@ impl Robot {
             c.proxies = moving.iter().zip(&link_ids).map(|(&(_, body, _), &id)| (id, body)).collect();
             let mb = c.joints.get(root_joint).expect("root joint exists").0;
             c.kinematics = LinkKinematics::new(mb, &c.bodies);
-            c.update_kinematics(root_joint);
+            for &(link_id, body) in &c.proxies {
+                let index = body.into_raw_parts().0 as usize;
+                if c.link_of_body.len() <= index {
+                    c.link_of_body.resize(index + 1, None);
+                }
+                c.link_of_body[index] = Some(link_id);
+            }
             c.move_proxies(&mut world.bodies);
         }
         let mb = arm_multibody(chain.as_ref(), world, root_joint);
@@ -1407,9 +1406,9 @@ impl Robot {
     /// [`Robot::move_world_links`]), any other body's from the world.
     fn frame(&self, bodies: &RigidBodySet, body: RigidBodyHandle) -> (Pose, Vector) {
         let index = body.into_raw_parts().0 as usize;
-        match self.chain.as_ref().and_then(|c| c.frames.get(index)) {
-            Some(&Some(frame)) => frame,
-            _ => (*bodies[body].position(), bodies[body].center_of_mass()),
+        match self.chain.as_ref().and_then(|c| Some((c, (*c.link_of_body.get(index)?)?))) {
+            Some((c, link)) => (c.kinematics.poses[link], c.kinematics.coms[link]),
+            None => (*bodies[body].position(), bodies[body].center_of_mass()),
         }
     }
 
@@ -1908,7 +1907,6 @@ impl Robot {
                 // MuJoCo's pyramid rows all take the regulariser of the first, whose diagApprox is
                 // translational: the rotation weights do not enter.
                 tran: w1 + w2,
-                both_boxes: c1.shape().as_cuboid().is_some() && c2.shape().as_cuboid().is_some(),
                 separating_axis: s.separating_axes.get(&colliders).copied(),
                 apart: None,
             });
@@ -2000,8 +1998,7 @@ impl Robot {
             zeroed(j, nt);
         }
         for candidate in s.candidates.iter_mut() {
-            let Candidate { colliders: key, sides: (s1, s2), margin, soft, torsion, mu, tran, both_boxes, .. } =
-                *candidate;
+            let Candidate { colliders: key, sides: (s1, s2), margin, soft, torsion, mu, tran, .. } = *candidate;
             let (c1, c2) = (&world.colliders[key.0], &world.colliders[key.1]);
             let (pose1, pose2) = (collider_pose(c1), collider_pose(c2));
             let far = margin + SEPARATION_SLACK;
@@ -2032,6 +2029,7 @@ impl Robot {
                 }
             };
             let pos12 = pose1.inv_mul(&pose2);
+            let both_boxes = spheres.is_none();
             if let Some((s1, s2)) = spheres {
                 let apart = (pose1 * s1.center - pose2 * s2.center).length() - s1.radius - s2.radius;
                 // A convex pair still apart along its last separating axis has no point within the margin.
