@@ -116,7 +116,7 @@ fn plot_draws_runs_mean_and_band() {
     let a = fake_run(&dir, "reach", 1, &[0.1, 0.5, 0.9, 1.0]);
     let b = fake_run(&dir, "reach", 2, &[0.0, 0.7, 1.0, 1.0]);
     let out = dir.join("curves.svg");
-    plot_runs(&[a.clone(), b.clone()], &out).unwrap();
+    plot_runs(&[a.clone(), b.clone()], &[], &out).unwrap();
     let svg = std::fs::read_to_string(&out).unwrap();
     assert!(svg.starts_with("<svg") || svg.contains("<svg"), "not an SVG");
     for text in
@@ -130,29 +130,49 @@ fn plot_draws_runs_mean_and_band() {
     // A cheetah-like run (no success rate) plots its return against environment steps.
     let c = fake_run(&dir, "half-cheetah", 3, &[f64::NAN, f64::NAN]);
     let out2 = dir.join("cheetah.svg");
-    plot_runs(std::slice::from_ref(&c), &out2).unwrap();
+    plot_runs(std::slice::from_ref(&c), &[], &out2).unwrap();
     let svg = std::fs::read_to_string(&out2).unwrap();
     assert!(svg.contains("environment steps") && svg.contains("half-cheetah seed 3"));
     // ... but not together with a goal task.
-    let err = plot_runs(&[a.clone(), c], &dir.join("mixed.svg")).unwrap_err();
+    let err = plot_runs(&[a.clone(), c.clone()], &[], &dir.join("mixed.svg")).unwrap_err();
     assert!(err.0.contains("separately"), "{err}");
+
+    // TD3's published curves beside it: a dashed mean and a band over their ten seeds.
+    let reference = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/data/sfujim-TD3-HalfCheetah-v1.csv");
+    let out3 = dir.join("cheetah-td3.svg");
+    plot_runs(std::slice::from_ref(&c), std::slice::from_ref(&reference), &out3).unwrap();
+    let svg = std::fs::read_to_string(&out3).unwrap();
+    for text in ["sfujim-TD3-HalfCheetah-v1 mean of 10 seeds", "sfujim-TD3-HalfCheetah-v1 min-max (10 seeds)"] {
+        assert!(svg.contains(text), "the SVG lacks '{text}'");
+    }
+    assert!(svg.contains("half-cheetah seed 3") && svg.contains("<polygon"));
+    // A reference must plot the runs' metric.
+    let err = plot_runs(std::slice::from_ref(&a), std::slice::from_ref(&reference), &dir.join("bad.svg")).unwrap_err();
+    assert!(err.0.contains("sfujim-TD3-HalfCheetah-v1.csv") && err.0.contains("success rates"), "{err}");
+    assert!(!dir.join("bad.svg").exists());
 }
 
 #[test]
 fn plot_errors_name_the_file() {
     let dir = scratch("plot_errors");
     let missing = dir.join("no-such-run");
-    let err = plot_runs(std::slice::from_ref(&missing), &dir.join("x.svg")).unwrap_err();
+    let err = plot_runs(std::slice::from_ref(&missing), &[], &dir.join("x.svg")).unwrap_err();
     assert!(err.0.contains("no-such-run") && err.0.contains("no such run folder"), "{err}");
 
     let run = fake_run(&dir, "push", 1, &[]);
-    let err = plot_runs(std::slice::from_ref(&run), &dir.join("x.svg")).unwrap_err();
+    let err = plot_runs(std::slice::from_ref(&run), &[], &dir.join("x.svg")).unwrap_err();
     assert!(err.0.contains("progress.csv") && err.0.contains("empty"), "{err}");
     std::fs::remove_file(run.join("progress.csv")).unwrap();
-    let err = plot_runs(std::slice::from_ref(&run), &dir.join("x.svg")).unwrap_err();
+    let err = plot_runs(std::slice::from_ref(&run), &[], &dir.join("x.svg")).unwrap_err();
     assert!(err.0.contains("progress.csv") && err.0.contains("missing"), "{err}");
 
-    let err = plot_runs(&[run], &dir.join("x.png")).unwrap_err();
+    let bad = dir.join("bad-reference.csv");
+    std::fs::write(&bad, "step,seed_0\n0,1.0\n").unwrap();
+    let good = fake_run(&dir, "push", 2, &[0.5]);
+    let err = plot_runs(&[good], std::slice::from_ref(&bad), &dir.join("x.svg")).unwrap_err();
+    assert!(err.0.contains("bad-reference.csv") && err.0.contains("'env_steps'"), "{err}");
+
+    let err = plot_runs(&[run], &[], &dir.join("x.png")).unwrap_err();
     assert!(err.0.contains("x.png") && err.0.contains(".svg"), "{err}");
     assert!(!dir.join("x.svg").exists(), "a failed plot must not leave a file");
 }

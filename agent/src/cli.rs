@@ -129,6 +129,11 @@ struct PlotArgs {
     /// Output file; must end in .svg.
     #[arg(long, default_value = "curves.svg")]
     out: PathBuf,
+    /// A published curve to draw beside the runs, in grey (repeatable): a CSV whose first column is
+    /// `epoch` (success rates) or `env_steps` (returns) and whose other columns are one seed each; the
+    /// legend names it by the file's stem. `docs/data/sfujim-TD3-HalfCheetah-v1.csv` is TD3's own.
+    #[arg(long = "reference", value_name = "FILE.csv")]
+    references: Vec<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -585,7 +590,7 @@ fn train_one(task: Task, args: TrainArgs, stop: &crate::train::StopSignal, seed:
 fn write_curve(run: &RunDir) -> Result<()> {
     if run.path().join(crate::io::run_dir::PROGRESS_FILE).exists() {
         let out = run.path().join("curve.svg");
-        crate::view::plot::plot_runs(&[run.path().to_path_buf()], &out)?;
+        crate::view::plot::plot_runs(&[run.path().to_path_buf()], &[], &out)?;
         println!("curve: {}", out.display());
     }
     Ok(())
@@ -725,7 +730,7 @@ fn dispatch(cli: Cli) -> Result<()> {
         Command::Rollout(args) => rollout(args),
         Command::Expert(args) => expert(args),
         Command::Plot(args) => {
-            crate::view::plot::plot_runs(&args.runs, &args.out)?;
+            crate::view::plot::plot_runs(&args.runs, &args.references, &args.out)?;
             println!("wrote {}", args.out.display());
             Ok(())
         }

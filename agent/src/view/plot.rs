@@ -4,9 +4,10 @@
 //! half-cheetah) as mean evaluation return against environment steps. Runs are grouped by their task and
 //! by every setting in `config.json` that differs between the runs given (say `--algo ddpg` against
 //! `--algo td3`), so that one plot can compare settings. Every run is one thin line, labelled `<group>
-//! seed <seed>`; a group of two or more runs also gets its mean (thick line) and a min-max band. Text is
-//! left to the SVG viewer's fonts (plotters' SVG backend without a font library), so no system font or C
-//! library is needed.
+//! seed <seed>`; a group of two or more runs also gets its mean (thick line) and a min-max band. A
+//! published curve can be drawn beside them (`--reference FILE.csv`, [`read_reference`]): its mean over
+//! seeds dashed, with its min-max band, in grey. Text is left to the SVG viewer's fonts (plotters' SVG
+//! backend without a font library), so no system font or C library is needed.
 
 use crate::error::{Error, Result};
 use crate::io::csv::{Table, write_atomic};
@@ -182,6 +183,54 @@ fn read_curves(runs: &[PathBuf]) -> Result<(Metric, Vec<RunCurve>)> {
     Ok((metric, curves))
 }
 
+/// A published learning curve drawn beside the runs, one curve per seed on shared x values.
+#[derive(Debug, Clone)]
+pub struct Reference {
+    /// The legend's name: the file's stem (`sfujim-TD3-HalfCheetah-v1`).
+    pub name: String,
+    /// What it plots: `success_rate` against `epoch`, or `mean_return` against `env_steps`.
+    metric: Metric,
+    /// One curve per seed column.
+    pub seeds: Vec<RunCurve>,
+}
+
+/// Reads a reference curve: a CSV whose first column is the x axis, `epoch` (success rates) or
+/// `env_steps` (returns), and whose every other column is one seed's values. Empty cells are skipped,
+/// so seeds may have been evaluated at different x.
+pub fn read_reference(file: &Path) -> Result<Reference> {
+    let table = Table::read(file, true)?;
+    let x_name = table.columns[0].as_str();
+    let metric = match x_name {
+        "epoch" => Metric::Success,
+        "env_steps" => Metric::Return,
+        other => {
+            return Err(Error::file(
+                file,
+                Some(1),
+                format!("the first column must be 'epoch' (success rates) or 'env_steps' (returns), not '{other}'"),
+            ));
+        }
+    };
+    if table.columns.len() < 2 {
+        return Err(Error::file(file, Some(1), "no seed columns after the x column"));
+    }
+    let name = file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "reference".into());
+    let mut seeds = Vec::new();
+    for (i, column) in table.columns.iter().enumerate().skip(1) {
+        let curve = RunCurve {
+            task: name.clone(),
+            group: name.clone(),
+            seed: (i - 1) as u64,
+            points: points(&table, file, x_name, column)?,
+        };
+        if curve.points.is_empty() {
+            return Err(Error::file(file, None, format!("column '{column}' has no values")));
+        }
+        seeds.push(curve);
+    }
+    Ok(Reference { name, metric, seeds })
+}
+
 /// Mean, min and max over runs at every x that all of them have.
 pub fn band(curves: &[&RunCurve]) -> Vec<(f64, f64, f64, f64)> {
     let Some(first) = curves.first() else { return Vec::new() };
@@ -216,8 +265,11 @@ fn plot_error(out: &Path, e: impl std::fmt::Display) -> Error {
     Error::file(out, None, format!("cannot draw the plot: {e}"))
 }
 
-/// Renders the curves as SVG text.
-fn render_svg(metric: Metric, curves: &[RunCurve], out: &Path) -> Result<String> {
+/// The grey of reference curves, apart from every run's colour.
+const REFERENCE_GREY: RGBColor = RGBColor(110, 110, 110);
+
+/// Renders the curves, and the reference curves beside them, as SVG text.
+fn render_svg(metric: Metric, curves: &[RunCurve], references: &[Reference], out: &Path) -> Result<String> {
     let mut groups: BTreeMap<&str, Vec<&RunCurve>> = BTreeMap::new();
     for c in curves {
         groups.entry(c.group.as_str()).or_default().push(c);
@@ -233,7 +285,8 @@ fn render_svg(metric: Metric, curves: &[RunCurve], out: &Path) -> Result<String>
     let title =
         format!("{}: {what} ({} run{})", tasks.join(", "), curves.len(), if curves.len() == 1 { "" } else { "s" });
 
-    let all = curves.iter().flat_map(|c| c.points.iter());
+    let reference_curves = references.iter().flat_map(|r| r.seeds.iter());
+    let all = curves.iter().chain(reference_curves).flat_map(|c| c.points.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for &(x, y) in all {
         x0 = x0.min(x);
@@ -271,7 +324,31 @@ fn render_svg(metric: Metric, curves: &[RunCurve], out: &Path) -> Result<String>
             .draw()
             .map_err(|e| plot_error(out, e))?;
 
-        // Bands first, so every line stays visible on top of them.
+        // Bands first, so every line stays visible on top of them; the references' first of all.
+        for reference in references {
+            let seeds: Vec<&RunCurve> = reference.seeds.iter().collect();
+            let b = band(&seeds);
+            if seeds.len() < 2 || b.len() < 2 {
+                continue;
+            }
+            let mut outline: Vec<(f64, f64)> = b.iter().map(|p| (p.0, p.3)).collect();
+            outline.extend(b.iter().rev().map(|p| (p.0, p.2)));
+            chart
+                .draw_series(std::iter::once(Polygon::new(outline, REFERENCE_GREY.mix(0.15).filled())))
+                .map_err(|e| plot_error(out, e))?
+                .label(format!("{} min-max ({} seeds)", reference.name, seeds.len()))
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], REFERENCE_GREY.mix(0.15).filled()));
+        }
+        for reference in references {
+            let seeds: Vec<&RunCurve> = reference.seeds.iter().collect();
+            let mean: Vec<(f64, f64)> = band(&seeds).iter().map(|p| (p.0, p.1)).collect();
+            let what = if seeds.len() == 1 { String::new() } else { format!(" mean of {} seeds", seeds.len()) };
+            chart
+                .draw_series(DashedLineSeries::new(mean, 8, 5, REFERENCE_GREY.stroke_width(3)))
+                .map_err(|e| plot_error(out, e))?
+                .label(format!("{}{what}", reference.name))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], REFERENCE_GREY.stroke_width(3)));
+        }
         for (g, group) in &groups {
             if group.len() < 2 {
                 continue;
@@ -338,9 +415,10 @@ fn group_colour(groups: &[&str], group: &str) -> RGBColor {
     RGBColor(r, g, b)
 }
 
-/// Draws the learning curves of `runs` (run folders with `config.json` and `progress.csv`) to `out`,
-/// which must end in `.svg`. The file is written atomically.
-pub fn plot_runs(runs: &[PathBuf], out: &Path) -> Result<()> {
+/// Draws the learning curves of `runs` (run folders with `config.json` and `progress.csv`), and beside
+/// them the published curves of `references` ([`read_reference`]), to `out`, which must end in `.svg`.
+/// The file is written atomically.
+pub fn plot_runs(runs: &[PathBuf], references: &[PathBuf], out: &Path) -> Result<()> {
     let ext = out.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
     match ext.as_deref() {
         Some("svg") => {}
@@ -354,7 +432,20 @@ pub fn plot_runs(runs: &[PathBuf], out: &Path) -> Result<()> {
         _ => return Err(Error::file(out, None, "the plot is written as SVG: the file name must end in .svg")),
     }
     let (metric, curves) = read_curves(runs)?;
-    let svg = render_svg(metric, &curves, out)?;
+    let mut read = Vec::new();
+    for file in references {
+        let reference = read_reference(file)?;
+        if reference.metric != metric {
+            let (theirs, ours) = match reference.metric {
+                Metric::Success => ("success rates by epoch", "returns by environment step"),
+                Metric::Return => ("returns by environment step", "success rates by epoch"),
+            };
+            return Err(Error::file(file, Some(1), format!("holds {theirs}, but the runs are plotted as {ours}")));
+        }
+        read.push(reference);
+    }
+    let references = read;
+    let svg = render_svg(metric, &curves, &references, out)?;
     write_atomic(out, svg.as_bytes())
 }
 
@@ -384,7 +475,7 @@ mod tests {
     #[test]
     fn svg_has_labels_lines_and_band() {
         let curves = vec![curve("reach", 1, &[0.1, 0.6, 1.0]), curve("reach", 2, &[0.0, 0.8, 0.9])];
-        let svg = render_svg(Metric::Success, &curves, Path::new("x.svg")).unwrap();
+        let svg = render_svg(Metric::Success, &curves, &[], Path::new("x.svg")).unwrap();
         for text in ["reach seed 1", "reach seed 2", "reach mean of 2 seeds", "evaluation success rate", "epoch"] {
             assert!(svg.contains(text), "missing {text}");
         }
@@ -435,7 +526,7 @@ mod tests {
 
     #[test]
     fn png_is_refused_with_a_hint() {
-        let e = plot_runs(&[PathBuf::from("nowhere")], Path::new("out.png")).unwrap_err();
+        let e = plot_runs(&[PathBuf::from("nowhere")], &[], Path::new("out.png")).unwrap_err();
         assert!(e.0.contains(".svg"), "{e}");
     }
 }
