@@ -1,5 +1,5 @@
 """Print the constants of MuJoCo's compiled Fetch model that the simulated arm's constraint solve uses
-(sim/src/fetch_robot.rs): body_invweight0 of gripper_link (the weld's diagApprox, translation and
+(sim/src/fetch_robot/constraint.rs): body_invweight0 of gripper_link (the weld's diagApprox, translation and
 rotation) and dof_invweight0 of the arm and finger joints (the joint limits' diagApprox), computed by
 MuJoCo's mj_setConst at qpos0.
 

@@ -1,0 +1,202 @@
+//! The arm's chain kept apart from rapier's world: its links' poses and Jacobians computed here, and
+//! the moving links' data for the joint-space dynamics.
+
+use super::*;
+
+/// How a moving link hangs from its parent.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum DofKind {
+    Revolute,
+    Prismatic,
+    Fixed,
+}
+
+/// One moving link, for the joint-space dynamics ([`Robot::apply_constraints`]).
+#[derive(Debug, Clone)]
+pub(super) struct DynLink {
+    pub(super) body: RigidBodyHandle,
+    /// Index of the parent in `Robot::dyn_links`; `None` when the parent is fixed.
+    pub(super) parent: Option<usize>,
+    pub(super) parent_body: RigidBodyHandle,
+    /// The joint's origin in the parent body's frame.
+    pub(super) anchor: Vector,
+    /// The joint axis in the link's frame.
+    pub(super) axis: Vector,
+    pub(super) kind: DofKind,
+    /// The DoF's index in the multibody's generalized coordinates.
+    pub(super) dof: Option<usize>,
+    /// The DoFs that move the link (its own and its ancestors'), ascending: the columns of its Jacobian
+    /// that are not zero.
+    pub(super) moved_by: Vec<usize>,
+    /// The multibody link id.
+    pub(super) link_id: usize,
+}
+
+/// The arm's forward kinematics at each step when the robot integrates the arm: every link's pose
+/// (as rapier's `Multibody::forward_kinematics` composes it), its centre of mass, and its Jacobian
+/// (the centre of mass's velocity and the angular velocity over the DoFs), with only the columns of
+/// the DoFs that move the link computed. rapier's own forward kinematics fills every column of
+/// every link's Jacobian through general matrix products, a tenth of slide's step.
+#[derive(Debug, Clone, Default)]
+pub(super) struct LinkKinematics {
+    pub(super) ndofs: usize,
+    pub(super) links: Vec<KinematicLink>,
+    pub(super) poses: Vec<Pose>,
+    pub(super) coms: Vec<Vector>,
+    /// Per link, 6 x `ndofs`, column-major as rapier's `Jacobian`: link `l`'s DoF `c` column at
+    /// `(l * ndofs + c) * 6`.
+    pub(super) jacobians: Vec<f32>,
+}
+
+/// What [`LinkKinematics`] keeps of a multibody link: its parent, centre of mass, joint frames and
+/// free axes, and the DoFs that move it.
+#[derive(Debug, Clone)]
+pub(super) struct KinematicLink {
+    pub(super) parent: Option<usize>,
+    pub(super) local_com: Vector,
+    /// The joint's frame in the parent (its rotation) and its anchor in the link.
+    pub(super) frame1: Rotation,
+    pub(super) anchor2: Vector,
+    /// (DoF, axis) of each free axis of the joint: 0-2 linear, 3-5 angular, in the joint's frame.
+    pub(super) free_axes: Vec<(usize, usize)>,
+    /// The DoFs that move the link (its ancestors' and its own), ascending.
+    pub(super) moved_by: Vec<usize>,
+}
+
+impl LinkKinematics {
+    /// The kinematics of `mb` at its joint coordinates (`bodies` holds its links' mass properties).
+    pub(super) fn new(mb: &Multibody, bodies: &RigidBodySet) -> LinkKinematics {
+        let (count, n) = (mb.num_links(), mb.ndofs());
+        let mut links: Vec<KinematicLink> = Vec::with_capacity(count);
+        for link in mb.links() {
+            let parent = link.parent_id();
+            let locked = link.joint.data.locked_axes.bits();
+            let free_axes: Vec<(usize, usize)> =
+                (link.assembly_id()..).zip((0..6).filter(|&k| locked & (1 << k) == 0)).collect();
+            // rapier's revolute and prismatic joints, and fixed ones: one free axis at most.
+            debug_assert!(free_axes.len() <= 1, "a joint of one DoF or none");
+            let mut moved_by = parent.map_or_else(Vec::new, |p| links[p].moved_by.clone());
+            moved_by.extend(free_axes.iter().map(|&(dof, _)| dof));
+            links.push(KinematicLink {
+                parent,
+                local_com: bodies[link.rigid_body_handle()].mass_properties().local_mprops.local_com,
+                frame1: link.joint.data.local_frame1.rotation,
+                anchor2: link.joint.data.local_frame2.translation,
+                free_axes,
+                moved_by,
+            });
+        }
+        let mut kinematics = LinkKinematics {
+            ndofs: n,
+            links,
+            poses: vec![Pose::IDENTITY; count],
+            coms: vec![Vector::ZERO; count],
+            jacobians: vec![0.0; count * 6 * n],
+        };
+        kinematics.update(mb);
+        kinematics
+    }
+
+    /// Brings the poses, centres of mass and Jacobians to `mb`'s joint coordinates.
+    pub(super) fn update(&mut self, mb: &Multibody) {
+        let n = self.ndofs;
+        for (i, (link, joint)) in self.links.iter().zip(mb.links()).enumerate() {
+            let parent_pose = link.parent.map_or(Pose::IDENTITY, |p| self.poses[p]);
+            let pose = parent_pose * joint.joint.body_to_parent();
+            let com = pose * link.local_com;
+            self.poses[i] = pose;
+            self.coms[i] = com;
+            let (before, rest) = self.jacobians.split_at_mut(i * 6 * n);
+            let jac = &mut rest[..6 * n];
+            // The parent's columns, its centre of mass's velocity carried to this one's.
+            if let Some(p) = link.parent {
+                let (parent_jac, lever) = (LinkJacobian(&before[p * 6 * n..(p + 1) * 6 * n]), com - self.coms[p]);
+                for &c in &self.links[p].moved_by {
+                    let (lin, ang) = parent_jac.column(c);
+                    let lin = lin + ang.cross(lever);
+                    jac[c * 6..c * 6 + 6].copy_from_slice(&[lin.x, lin.y, lin.z, ang.x, ang.y, ang.z]);
+                }
+            }
+            // The joint's own: a free linear axis moves the link along it, a free angular one turns it
+            // about it through the joint's anchor, as rapier's joint Jacobian.
+            for &(c, k) in &link.free_axes {
+                let axis = parent_pose.rotation * link.frame1 * Vector::ith(k % 3, 1.0);
+                let (lin, ang) =
+                    if k < 3 { (axis, Vector::ZERO) } else { (axis.cross(com - pose * link.anchor2), axis) };
+                jac[c * 6..c * 6 + 6].copy_from_slice(&[lin.x, lin.y, lin.z, ang.x, ang.y, ang.z]);
+            }
+        }
+    }
+
+    /// Link `link_id`'s Jacobian.
+    pub(super) fn jacobian(&self, link_id: usize) -> LinkJacobian<'_> {
+        let size = 6 * self.ndofs;
+        LinkJacobian(&self.jacobians[link_id * size..(link_id + 1) * size])
+    }
+}
+
+/// A link's Jacobian, stored column-major as rapier's: per DoF, the centre of mass's velocity, then the
+/// angular velocity.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct LinkJacobian<'a>(pub(super) &'a [f32]);
+
+impl LinkJacobian<'_> {
+    /// DoF `c`'s column: (linear, angular).
+    pub(super) fn column(&self, c: usize) -> (Vector, Vector) {
+        let col = &self.0[c * 6..c * 6 + 6];
+        (Vector::new(col[0], col[1], col[2]), Vector::new(col[3], col[4], col[5]))
+    }
+}
+
+/// The arm's multibody apart from the world, when the robot integrates it ([`ContactSolve::WithWeld`]):
+/// rapier's solver steps every multibody in its world, and a multibody's links must be dynamic bodies
+/// there. Here rapier's multibody gives the joints and their integration, the robot's own
+/// `LinkKinematics` the poses and Jacobians, and the world holds each moving link as a kinematic body
+/// at the link's pose, with its colliders.
+#[derive(Debug, Clone)]
+pub(super) struct ArmChain {
+    /// The multibody's bodies: the robot's links, with their mass properties and no colliders.
+    pub(super) bodies: RigidBodySet,
+    /// The multibody (one).
+    pub(super) joints: MultibodyJointSet,
+    /// (multibody link id, the world's kinematic body) of each moving link.
+    pub(super) proxies: Vec<(usize, RigidBodyHandle)>,
+    /// The multibody's link poses and Jacobians, at every step.
+    pub(super) kinematics: LinkKinematics,
+    /// The multibody link id of each moving link, by the index of its world body's handle
+    /// ([`Robot::frame`]): within an action's steps only the kinematics move, and the world's bodies
+    /// follow at its end ([`Robot::move_world_links`]).
+    pub(super) link_of_body: Vec<Option<usize>>,
+    /// The contact filter, which keeps the pairs of bodies a joint connects apart and records the
+    /// contact candidates.
+    pub(super) filter: ContactFilter,
+}
+
+impl ArmChain {
+    /// Puts the world's kinematic links (`proxies`) at the multibody's link poses.
+    pub(super) fn move_proxies(&self, world_bodies: &mut RigidBodySet) {
+        for &(link_id, body) in &self.proxies {
+            world_bodies[body].set_position(self.kinematics.poses[link_id], false);
+        }
+    }
+
+    /// The multibody's kinematics at its joint coordinates.
+    pub(super) fn update_kinematics(&mut self, root_joint: MultibodyJointHandle) {
+        let mb = self.joints.get(root_joint).expect("root joint exists").0;
+        self.kinematics.update(mb);
+    }
+}
+
+/// A body's world-frame inertia about its centre of mass at `rotation`, `R diag(I) Rᵀ` from its
+/// principal inertia and axes (parry's `world_inv_inertia` with the principal inertia in place of its
+/// inverse; a kinematic body keeps no world inertia of its own).
+pub(super) fn world_inertia(rb: &RigidBody, rotation: &Rotation) -> AngularInertia {
+    let local = &rb.mass_properties().local_mprops;
+    let mut lhs = rapier3d::math::Matrix::from_quat(rotation * local.principal_inertia_local_frame);
+    let rhs = lhs.transpose();
+    let principal = local.principal_inertia();
+    lhs.x_axis *= principal.x;
+    lhs.y_axis *= principal.y;
+    lhs.z_axis *= principal.z;
+    AngularInertia::from_sdp_matrix(lhs * rhs)
+}
