@@ -1,4 +1,4 @@
-"""Fit the gripper model of `sim/src/fetch.rs` (`FetchPhysics`) to MuJoCo's free-space traces.
+"""Fit the gripper model of `sim/src/fetch/physics.rs` (`FetchPhysics`) to MuJoCo's free-space traces.
 
 The Rust simulator replaces MuJoCo's mocap weld and 7-joint arm with one rotation-locked gripper body.
 Per 40 ms action, `target = x_at_step_start + 0.05 * action[:3]`, and in each of 4 substeps of h = 10 ms:

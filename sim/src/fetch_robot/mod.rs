@@ -36,7 +36,7 @@
 //! kinematic copies of the links, which carry the colliders, follow once per action
 //! ([`Robot::move_world_links`]); rapier's collision detection finds the contact candidates once per
 //! action ([`Robot::detect_collisions`]), and the object's step is rapier's for a body its solver leaves
-//! alone (`integrate_free_body` in `fetch.rs`). With [`ContactSolve::Rapier`] the multibody is in the
+//! alone (`integrate_free_body` in `sim::fetch`). With [`ContactSolve::Rapier`] the multibody is in the
 //! world: the weld's force is applied as the velocity change `h M⁻¹ Jᵀ f`, rapier integrates the arm
 //! (through `M + h D`) and solves the contacts after the weld; during that solve a velocity motor per weld
 //! row holds the gripper to MuJoCo's end-of-step velocity with the share `A / (A + R)` of any push that
