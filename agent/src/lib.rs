@@ -10,7 +10,7 @@
 //! | [`io`] | run folders, checkpoints, the CSV format |
 //! | [`view`] | learning-curve plots and the 3D replay page |
 //! | [`check`] | rollouts, the MuJoCo cross-check, the scripted experts |
-//! | [`bench`] | the TD3-update throughput benchmark |
+//! | [`bench`](mod@bench) | the TD3-update throughput benchmark |
 //! | [`cli`] | the `agent` command line (used by the binary only) |
 
 #![warn(missing_docs)]

@@ -1,7 +1,7 @@
 //! `agent replay --html`: one self-contained HTML file that replays a Fetch episode in 3D.
 //!
 //! The page (`agent/assets/replay.html`) draws the table, the gripper's palm and fingers, the arm (its
-//! pose solved from the gripper's, see [`arm_tracks`]), the block and the goal with its own perspective projection on a 2D canvas (painter's algorithm; no WebGL, no
+//! pose solved from the gripper's, see `arm_tracks`), the block and the goal with its own perspective projection on a 2D canvas (painter's algorithm; no WebGL, no
 //! network, no library), so it opens from disk in any browser. It has play/pause, a time slider, arrow
 //! keys and space, an orbiting camera (drag, wheel) and per-step readouts. A second trace (MuJoCo's, say)
 //! can be overlaid translucent for side-by-side watching.
@@ -27,7 +27,7 @@ pub struct BodyTrack {
     pub color: [f32; 3],
     /// Per frame: centre (world, metres) and orientation quaternion `(w, x, y, z)`.
     pub poses: Vec<([f32; 3], [f32; 4])>,
-    /// Part of the robot drawn from solved kinematics rather than observed (see [`arm_tracks`]);
+    /// Part of the robot drawn from solved kinematics rather than observed (see `arm_tracks`);
     /// overlays leave these out, so that two traces compare by what they observe.
     pub arm: bool,
 }

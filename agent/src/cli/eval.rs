@@ -1,0 +1,82 @@
+//! `agent eval`: a saved policy on fresh episodes (pick-and-place: also by goal height).
+
+use super::*;
+
+#[derive(Args, Debug)]
+pub(super) struct EvalArgs {
+    /// Run folder holding config.json and checkpoint.safetensors.
+    #[arg(long)]
+    pub(super) run: PathBuf,
+    /// The policy where training stands (last: checkpoint.safetensors) or that of the epoch whose
+    /// evaluation scored highest (best: best.safetensors; that score is biased upward by the choice, so
+    /// evaluate it on fresh seeds, as the default --seed does).
+    #[arg(long, value_enum, default_value_t)]
+    pub(super) checkpoint: Checkpoint,
+    /// Episodes to evaluate.
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
+    pub(super) episodes: u64,
+    /// Seed of the first evaluation episode.
+    #[arg(long, default_value_t = 1 << 41)]
+    pub(super) seed: u64,
+}
+
+/// Goal heights above the table (m) that `agent eval` reports success between: on the table (exactly 0),
+/// then three equal bands up to the 0.45 m of gymnasium-robotics' air goals. The last edge sits a hair above
+/// 0.45 because a goal drawn just under 0.45 m can round to 0.45 once the table height is subtracted in f32.
+pub(super) const GOAL_HEIGHT_BANDS: [f32; 5] = [0.0, 0.001, 0.15, 0.30, 0.4501];
+
+pub(super) fn eval(args: EvalArgs) -> Result<()> {
+    let config = read_config(&args.run)?;
+    if args.checkpoint == Checkpoint::Best {
+        let path = Checkpoint::Best.path_in(&args.run)?;
+        if let Some(best) = crate::io::checkpoint::read_best(&path)? {
+            let score = if config.task.has_goals() { "success_rate" } else { "mean_return" };
+            println!(
+                "checkpoint: {} of epoch {}, chosen on the training's evaluation episodes ({score} {:.3} there)",
+                path.display(),
+                best.epoch,
+                best.score
+            );
+        }
+    }
+    if !config.task.has_goals() {
+        let td3 = crate::train::flat::policy_from_run(&args.run, &config, args.checkpoint)?;
+        let mean_return = crate::train::flat::evaluate(&td3, &HalfCheetahEnv::new, args.episodes as usize, args.seed);
+        println!("episodes: {}", args.episodes);
+        println!("mean_return: {mean_return:.3}");
+        return Ok(());
+    }
+    let (agent, kind) = crate::train::goal::GoalAgent::from_run(&args.run, &config, args.checkpoint)?;
+    let physics = config.fetch_physics();
+    let probe = FetchEnv::with_physics(sim::FetchTask::new(kind), physics.clone());
+    let threads = all_cores();
+    let evaluation = crate::train::parallel::install(threads, || {
+        crate::train::goal::evaluate(&agent, kind, &physics, args.episodes as usize, threads, args.seed)
+    });
+    println!("episodes: {}", args.episodes);
+    if probe.task().has_object && probe.task().target_in_the_air {
+        // Half the goals are on the table and half up to 0.45 m above it; the bands say where it misses.
+        for band in evaluation.by_goal_height(&GOAL_HEIGHT_BANDS) {
+            let label = if band.from == 0.0 {
+                "goal on the table".to_string()
+            } else {
+                format!("goal {:.2}-{:.2} m above the table", band.from, band.to)
+            };
+            println!(
+                "{label}: success_rate {:.3} over {} episodes, critic's start value {:.1}",
+                band.success_rate, band.episodes, band.mean_start_value
+            );
+        }
+        // Past mean + clip * std the observation normaliser clips, so the networks cannot tell higher apart.
+        let (mean, std) = (agent.obs_norm.mean(), agent.obs_norm.std());
+        let seen_up_to = |i: usize| mean[i] + config.norm_clip * std[i] - probe.height_offset();
+        println!(
+            "heights the clipped observation tells apart, above the table: gripper up to {:.2} m, block up to {:.2} m",
+            seen_up_to(sim::fetch::OBS_GRIPPER_POS + 2),
+            seen_up_to(sim::fetch::OBS_OBJECT_POS + 2)
+        );
+    }
+    println!("mean_return: {:.3}", evaluation.mean_return());
+    println!("success_rate: {:.3}", evaluation.success_rate());
+    Ok(())
+}

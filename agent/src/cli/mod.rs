@@ -1,0 +1,203 @@
+//! Argument parsing (clap) and the dispatch of every `agent` subcommand.
+
+use crate::check::expert::{PickPlaceExpert, PushExpert, run_episode};
+use crate::check::rollout::rollout_fetch;
+use crate::config::Task;
+use crate::config::TrainConfig;
+use crate::config::{flag_of, setting_args, setting_value};
+use crate::error::{Error, Result};
+use crate::io::checkpoint::Checkpoint;
+use crate::io::csv::{Table, read_actions};
+use crate::io::run_dir::{Progress, RunDir, read_config};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
+use sim::{Env, FetchEnv, HalfCheetahEnv, Named, TaskKind};
+use std::ffi::OsString;
+use std::path::PathBuf;
+use std::time::Instant;
+
+mod bench;
+mod check;
+mod eval;
+mod train;
+mod view;
+
+use bench::*;
+use check::*;
+use eval::*;
+use train::*;
+use view::*;
+
+/// TD3 + Hindsight Experience Replay on rapier's Fetch arm and half-cheetah.
+#[derive(Parser, Debug)]
+#[command(name = "agent", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Train TD3 + HER on FetchReach.
+    Reach(TrainArgs),
+    /// Train TD3 + HER on FetchPush.
+    Push(TrainArgs),
+    /// Train TD3 + HER on FetchPickAndPlace.
+    PickPlace(TrainArgs),
+    /// Train TD3 + HER on FetchSlide.
+    Slide(TrainArgs),
+    /// Train TD3 on the half-cheetah (TD3's protocol: random start, one update per step).
+    HalfCheetah(TrainArgs),
+    /// Evaluate a run's saved policy; the last line is `success_rate: X`.
+    Eval(EvalArgs),
+    /// Replay an action sequence open-loop and write the trace.
+    Rollout(RolloutArgs),
+    /// Run a scripted pick-and-place or push expert; the last line is `success_rate: X`.
+    Expert(ExpertArgs),
+    /// Draw learning curves of run folders (SVG), grouped by the settings in which the runs differ.
+    Plot(PlotArgs),
+    /// Write a 3D replay of a policy or a trace as one self-contained HTML page.
+    Replay(ReplayArgs),
+    /// Replay every MuJoCo reference trace here and print the comparison table.
+    Crosscheck(CrosscheckArgs),
+    /// Benchmarks: `env` (random-action physics) and `updates` (TD3 updates).
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+/// `--physics`, shared by the commands that step a Fetch task outside training.
+#[derive(Args, Debug)]
+struct PhysicsArg {
+    /// What moves the Fetch gripper: `arm` (the simulated 7-joint arm behind MuJoCo's weld, the
+    /// default) or `gripper` (the single-body approximation, faster).
+    #[arg(long = "physics", value_name = "PHYSICS", default_value = "arm", value_parser = crate::config::parse_physics)]
+    model: sim::PhysicsModel,
+    /// How the contacts are solved: `with-weld` (in one problem with the arm's weld, MuJoCo's way; see
+    /// docs/arm-physics.md) or `rapier` (rapier's solver after the weld's) [default: with-weld on the
+    /// arm, rapier on the single-body model]
+    #[arg(long, value_name = "SOLVE", value_parser = crate::config::parse_contacts)]
+    contacts: Option<sim::ContactSolve>,
+    /// Physics steps per action, each of 40 ms / N (MuJoCo's Fetch tasks: 20 of 2 ms) [default: the task's,
+    /// 10 on the arm (slide: 20), 4 on the single-body model; `crosscheck` replays every trace at the
+    /// model's]
+    #[arg(long, value_name = "N")]
+    substeps: Option<usize>,
+}
+
+impl PhysicsArg {
+    /// The physics these flags name; `--contacts with-weld` needs the arm.
+    fn physics(&self) -> Result<sim::FetchPhysics, Error> {
+        let contacts = self.contacts.unwrap_or(sim::FetchPhysics::of_model(self.model).contacts);
+        let physics = crate::config::physics_from_flags(self.model, contacts).map_err(Error)?;
+        match self.substeps {
+            Some(n) => physics.with_substeps(n).map_err(|e| Error(format!("--substeps {e}"))),
+            None => Ok(physics),
+        }
+    }
+
+    /// A Fetch task with this physics, stepped as the task trains unless `--substeps` says otherwise.
+    fn env(&self, kind: TaskKind) -> Result<FetchEnv, Error> {
+        let physics = self.physics()?;
+        let physics = if self.substeps.is_some() { physics } else { physics.for_task(kind) };
+        Ok(FetchEnv::with_physics(sim::FetchTask::new(kind), physics))
+    }
+}
+
+/// All cores, capped at the two the update can use.
+fn default_threads() -> u64 {
+    std::thread::available_parallelism().map_or(1, |n| n.get().min(2) as u64)
+}
+
+/// All cores.
+fn all_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// Why a command did not succeed.
+#[derive(Debug)]
+pub enum RunError {
+    /// Bad usage (unknown subcommand or flag, a value out of range); clap prints it and exits with 2.
+    Usage(clap::Error),
+    /// The command failed; `main` prints the one-line message and exits with 1.
+    Failed(Error),
+}
+
+impl From<Error> for RunError {
+    fn from(e: Error) -> Self {
+        RunError::Failed(e)
+    }
+}
+
+/// Parses `args` and runs the subcommand.
+pub fn run<I, T>(args: I) -> Result<(), RunError>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    let parsed = with_defaults_in_help(<Cli as clap::CommandFactory>::command())
+        .try_get_matches_from(args)
+        .and_then(|m| <Cli as clap::FromArgMatches>::from_arg_matches(&m));
+    let cli = match parsed {
+        Ok(cli) => cli,
+        Err(e) if e.use_stderr() => return Err(RunError::Usage(e)),
+        Err(e) => {
+            // --help and --version.
+            print!("{e}");
+            return Ok(());
+        }
+    };
+    dispatch(cli).map_err(RunError::Failed)
+}
+
+/// Adds each training setting's defaults to its help, read from [`TrainConfig::preset`] for the task
+/// (`[default: X]`, and `--preset report`'s where it differs), so that `--help` cannot drift from them.
+fn with_defaults_in_help(cli: clap::Command) -> clap::Command {
+    let ids: Vec<String> = setting_args().get_arguments().map(|a| a.get_id().to_string()).collect();
+    let mut cli = cli;
+    for task in Task::ALL {
+        let fast = serde_json::to_value(TrainConfig::preset(task, crate::config::Preset::Fast)).unwrap_or_default();
+        let report = serde_json::to_value(TrainConfig::preset(task, crate::config::Preset::Report)).unwrap_or_default();
+        cli = cli.mut_subcommand(task.name(), |sub| {
+            ids.iter().fold(sub, |sub, id| {
+                let (f, r) = (setting_value(&fast, id), setting_value(&report, id));
+                let Some(f) = f else { return sub };
+                let note = match r {
+                    Some(r) if r != f => format!("[default: {f}; --preset report: {r}]"),
+                    _ => format!("[default: {f}]"),
+                };
+                sub.mut_arg(id, |arg| {
+                    let help = arg.get_help().map(|h| h.to_string()).unwrap_or_default();
+                    arg.help(format!("{help} {note}"))
+                })
+            })
+        });
+    }
+    cli
+}
+
+fn dispatch(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Reach(args) => train(Task::Reach, args),
+        Command::Push(args) => train(Task::Push, args),
+        Command::PickPlace(args) => train(Task::PickPlace, args),
+        Command::Slide(args) => train(Task::Slide, args),
+        Command::HalfCheetah(args) => train(Task::HalfCheetah, args),
+        Command::Eval(args) => eval(args),
+        Command::Rollout(args) => rollout(args),
+        Command::Expert(args) => expert(args),
+        Command::Plot(args) => {
+            crate::view::plot::plot_runs(&args.runs, &args.references, &args.out)?;
+            println!("wrote {}", args.out.display());
+            Ok(())
+        }
+        Command::Replay(args) => replay(args),
+        Command::Crosscheck(args) => crosscheck(args),
+        Command::Bench(BenchCommand::Env(args)) => bench_env(args),
+        Command::Bench(BenchCommand::Updates(args)) => bench_updates(args),
+    }
+}
+
+fn fetch_task_of(env: Task) -> Result<TaskKind> {
+    env.fetch().ok_or_else(|| Error("the HTML replay shows the Fetch tasks only".into()))
+}

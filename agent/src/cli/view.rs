@@ -1,0 +1,84 @@
+//! `agent plot` and `agent replay`: learning curves and the 3D replay page.
+
+use super::*;
+
+#[derive(Args, Debug)]
+pub(super) struct PlotArgs {
+    /// Run folders, each with config.json and progress.csv.
+    #[arg(required = true)]
+    pub(super) runs: Vec<PathBuf>,
+    /// Output file; must end in .svg.
+    #[arg(long, default_value = "curves.svg")]
+    pub(super) out: PathBuf,
+    /// A published curve to draw beside the runs, in grey (repeatable): a CSV whose first column is
+    /// `epoch` (success rates) or `env_steps` (returns) and whose other columns are one seed each; the
+    /// legend names it by the file's stem. `docs/data/sfujim-TD3-HalfCheetah-v1.csv` is TD3's own.
+    #[arg(long = "reference", value_name = "FILE.csv")]
+    pub(super) references: Vec<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+#[command(group(clap::ArgGroup::new("source").required(true).args(["run", "trace"])))]
+pub(super) struct ReplayArgs {
+    /// Run folder whose policy to roll out.
+    #[arg(long, conflicts_with = "trace")]
+    pub(super) run: Option<PathBuf>,
+    /// With --run: the policy where training stands (last) or that of the best-scoring epoch (best).
+    #[arg(long, value_enum, default_value_t, requires = "run")]
+    pub(super) checkpoint: Checkpoint,
+    /// Episodes to roll out with --run.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    pub(super) episodes: u64,
+    /// Seed of the first episode with --run.
+    #[arg(long, default_value_t = 0)]
+    pub(super) seed: u64,
+    /// Trace CSV (t,obs_..,ag_..,dg_..,reward,success) to show instead, e.g. from `agent rollout`.
+    #[arg(long, requires = "env")]
+    pub(super) trace: Option<PathBuf>,
+    /// Second trace drawn translucent beside the first (e.g. MuJoCo's).
+    #[arg(long, requires = "trace")]
+    pub(super) overlay: Option<PathBuf>,
+    /// Task of --trace.
+    #[arg(long, value_enum)]
+    pub(super) env: Option<Task>,
+    /// The HTML file to write.
+    #[arg(long)]
+    pub(super) html: PathBuf,
+}
+
+pub(super) fn replay(args: ReplayArgs) -> Result<()> {
+    use crate::view::html::{replay_from_fetch_trace, write_replay_html};
+    let data = match (&args.run, &args.trace) {
+        (Some(run), _) => {
+            let config = read_config(run)?;
+            let (agent, kind) = crate::train::goal::GoalAgent::from_run(run, &config, args.checkpoint)?;
+            if let Some(env) = args.env
+                && env.fetch() != Some(kind)
+            {
+                return Err(Error::file(run, None, format!("is a {} run, not --env {env}", kind.name())));
+            }
+            let mut env = FetchEnv::with_physics(sim::FetchTask::new(kind), config.fetch_physics());
+            let seeds: Vec<u64> = (0..args.episodes).map(|i| args.seed + i).collect();
+            let table =
+                crate::check::rollout::rollout_policy(&mut env, &seeds, |obs| agent.act(std::slice::from_ref(obs)));
+            replay_from_fetch_trace(&table, run, kind)?
+        }
+        (None, Some(trace)) => {
+            let kind = fetch_task_of(args.env.expect("clap requires --env with --trace"))?;
+            let table = Table::read(trace, false)?;
+            let mut data = replay_from_fetch_trace(&table, trace, kind)?;
+            if let Some(overlay) = &args.overlay {
+                let other = replay_from_fetch_trace(&Table::read(overlay, false)?, overlay, kind)?;
+                data = data.with_overlay(
+                    other,
+                    &overlay.file_name().map_or("overlay".into(), |n| n.to_string_lossy().to_string()),
+                );
+            }
+            data
+        }
+        (None, None) => unreachable!("clap requires --run or --trace"),
+    };
+    write_replay_html(&data, &args.html)?;
+    println!("wrote {}", args.html.display());
+    Ok(())
+}
