@@ -24,12 +24,10 @@ pub(super) fn gripper_to_world(v: [f32; 3]) -> Vector {
     Vector::new(v[2], v[1], -v[0])
 }
 
+/// The collision groups of the scene's bodies ([`crate::fetch_robot::groups`]).
 pub(super) const ROBOT_GROUP: Group = crate::fetch_robot::groups::ARM;
-
 pub(super) const SCENE_GROUP: Group = crate::fetch_robot::groups::SCENE;
-
 pub(super) const FINGERS_GROUP: Group = crate::fetch_robot::groups::FINGERS;
-
 pub(super) const OBJECT_GROUP: Group = crate::fetch_robot::groups::OBJECT;
 
 pub(super) fn cuboid_half_extents(shape: &PlacedShape) -> [f32; 3] {
