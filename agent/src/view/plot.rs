@@ -38,6 +38,16 @@ enum Metric {
     Return,
 }
 
+impl Metric {
+    /// What a curve of this metric holds, for messages.
+    fn described(self) -> &'static str {
+        match self {
+            Metric::Success => "success rates by epoch",
+            Metric::Return => "returns by environment step",
+        }
+    }
+}
+
 /// A run's label: its task, its seed and its other settings as `(flag, value)` pairs.
 struct Label {
     task: String,
@@ -247,6 +257,11 @@ pub fn band(curves: &[&RunCurve]) -> Vec<(f64, f64, f64, f64)> {
     out
 }
 
+/// The outline of a band's area: its maxima left to right, then its minima back.
+fn band_outline(band: &[(f64, f64, f64, f64)]) -> Vec<(f64, f64)> {
+    band.iter().map(|p| (p.0, p.3)).chain(band.iter().rev().map(|p| (p.0, p.2))).collect()
+}
+
 /// Line colours, one per run (Tableau 10).
 const PALETTE: [(u8, u8, u8); 10] = [
     (31, 119, 180),
@@ -324,46 +339,42 @@ fn render_svg(metric: Metric, curves: &[RunCurve], references: &[Reference], out
             .draw()
             .map_err(|e| plot_error(out, e))?;
 
+        // Each group's and reference's band once, for its area and its mean line.
+        let group_bands: BTreeMap<&str, Vec<(f64, f64, f64, f64)>> =
+            groups.iter().filter(|(_, group)| group.len() >= 2).map(|(g, group)| (*g, band(group))).collect();
+        let reference_bands: Vec<Vec<(f64, f64, f64, f64)>> =
+            references.iter().map(|r| band(&r.seeds.iter().collect::<Vec<_>>())).collect();
+
         // Bands first, so every line stays visible on top of them; the references' first of all.
-        for reference in references {
-            let seeds: Vec<&RunCurve> = reference.seeds.iter().collect();
-            let b = band(&seeds);
-            if seeds.len() < 2 || b.len() < 2 {
+        for (reference, b) in references.iter().zip(&reference_bands) {
+            if reference.seeds.len() < 2 || b.len() < 2 {
                 continue;
             }
-            let mut outline: Vec<(f64, f64)> = b.iter().map(|p| (p.0, p.3)).collect();
-            outline.extend(b.iter().rev().map(|p| (p.0, p.2)));
             chart
-                .draw_series(std::iter::once(Polygon::new(outline, REFERENCE_GREY.mix(0.15).filled())))
+                .draw_series(std::iter::once(Polygon::new(band_outline(b), REFERENCE_GREY.mix(0.15).filled())))
                 .map_err(|e| plot_error(out, e))?
-                .label(format!("{} min-max ({} seeds)", reference.name, seeds.len()))
+                .label(format!("{} min-max ({} seeds)", reference.name, reference.seeds.len()))
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], REFERENCE_GREY.mix(0.15).filled()));
         }
-        for reference in references {
-            let seeds: Vec<&RunCurve> = reference.seeds.iter().collect();
-            let mean: Vec<(f64, f64)> = band(&seeds).iter().map(|p| (p.0, p.1)).collect();
-            let what = if seeds.len() == 1 { String::new() } else { format!(" mean of {} seeds", seeds.len()) };
+        for (reference, b) in references.iter().zip(&reference_bands) {
+            let n = reference.seeds.len();
+            let what = if n == 1 { String::new() } else { format!(" mean of {n} seeds") };
             chart
-                .draw_series(DashedLineSeries::new(mean, 8, 5, REFERENCE_GREY.stroke_width(3)))
+                .draw_series(DashedLineSeries::new(b.iter().map(|p| (p.0, p.1)), 8, 5, REFERENCE_GREY.stroke_width(3)))
                 .map_err(|e| plot_error(out, e))?
                 .label(format!("{}{what}", reference.name))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], REFERENCE_GREY.stroke_width(3)));
         }
-        for (g, group) in &groups {
-            if group.len() < 2 {
-                continue;
-            }
-            let b = band(group);
+        for (g, b) in &group_bands {
             if b.len() < 2 {
                 continue;
             }
             let colour = group_colour(&group_names, g);
-            let mut outline: Vec<(f64, f64)> = b.iter().map(|p| (p.0, p.3)).collect();
-            outline.extend(b.iter().rev().map(|p| (p.0, p.2)));
+            let seeds = groups[g].len();
             chart
-                .draw_series(std::iter::once(Polygon::new(outline, colour.mix(0.18).filled())))
+                .draw_series(std::iter::once(Polygon::new(band_outline(b), colour.mix(0.18).filled())))
                 .map_err(|e| plot_error(out, e))?
-                .label(format!("{g} min-max ({} seeds)", group.len()))
+                .label(format!("{g} min-max ({seeds} seeds)"))
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], colour.mix(0.18).filled()));
         }
         for (i, c) in curves.iter().enumerate() {
@@ -375,19 +386,16 @@ fn render_svg(metric: Metric, curves: &[RunCurve], references: &[Reference], out
                 .label(format!("{} seed {}", c.group, c.seed))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
         }
-        for (g, group) in &groups {
-            if group.len() < 2 {
-                continue;
-            }
-            let b = band(group);
+        for (g, b) in &group_bands {
             if b.is_empty() {
                 continue;
             }
             let colour = group_colour(&group_names, g);
+            let seeds = groups[g].len();
             chart
                 .draw_series(LineSeries::new(b.iter().map(|p| (p.0, p.1)), colour.stroke_width(3)))
                 .map_err(|e| plot_error(out, e))?
-                .label(format!("{g} mean of {} seeds", group.len()))
+                .label(format!("{g} mean of {seeds} seeds"))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3)));
         }
         chart
@@ -432,19 +440,17 @@ pub fn plot_runs(runs: &[PathBuf], references: &[PathBuf], out: &Path) -> Result
         _ => return Err(Error::file(out, None, "the plot is written as SVG: the file name must end in .svg")),
     }
     let (metric, curves) = read_curves(runs)?;
-    let mut read = Vec::new();
-    for file in references {
-        let reference = read_reference(file)?;
-        if reference.metric != metric {
-            let (theirs, ours) = match reference.metric {
-                Metric::Success => ("success rates by epoch", "returns by environment step"),
-                Metric::Return => ("returns by environment step", "success rates by epoch"),
-            };
-            return Err(Error::file(file, Some(1), format!("holds {theirs}, but the runs are plotted as {ours}")));
-        }
-        read.push(reference);
-    }
-    let references = read;
+    let references = references
+        .iter()
+        .map(|file| {
+            let reference = read_reference(file)?;
+            if reference.metric != metric {
+                let (theirs, ours) = (reference.metric.described(), metric.described());
+                return Err(Error::file(file, Some(1), format!("holds {theirs}, but the runs are plotted as {ours}")));
+            }
+            Ok(reference)
+        })
+        .collect::<Result<Vec<_>>>()?;
     let svg = render_svg(metric, &curves, &references, out)?;
     write_atomic(out, svg.as_bytes())
 }
