@@ -25,9 +25,6 @@ pub(super) struct DynLink {
     pub(super) kind: DofKind,
     /// The DoF's index in the multibody's generalized coordinates.
     pub(super) dof: Option<usize>,
-    /// The DoFs that move the link (its own and its ancestors'), ascending: the columns of its Jacobian
-    /// that are not zero.
-    pub(super) moved_by: Vec<usize>,
     /// The multibody link id.
     pub(super) link_id: usize,
 }
@@ -49,7 +46,7 @@ pub(super) struct LinkKinematics {
 }
 
 /// What [`LinkKinematics`] keeps of a multibody link: its parent, centre of mass, joint frames and
-/// free axes, and the DoFs that move it.
+/// free axes.
 #[derive(Debug, Clone)]
 pub(super) struct KinematicLink {
     pub(super) parent: Option<usize>,
@@ -59,33 +56,46 @@ pub(super) struct KinematicLink {
     pub(super) anchor2: Vector,
     /// (DoF, axis) of each free axis of the joint: 0-2 linear, 3-5 angular, in the joint's frame.
     pub(super) free_axes: Vec<(usize, usize)>,
-    /// The DoFs that move the link (its ancestors' and its own), ascending.
-    pub(super) moved_by: Vec<usize>,
+}
+
+/// (DoF, axis) of each free axis of `link`'s joint: 0-2 linear, 3-5 angular, in the joint's frame.
+fn free_axes(link: &MultibodyLink) -> impl Iterator<Item = (usize, usize)> {
+    let locked = link.joint.data.locked_axes.bits();
+    (link.assembly_id()..).zip((0..6).filter(move |&k| locked & (1 << k) == 0))
+}
+
+/// Per multibody link (by link id), the DoFs that move it, its ancestors' and its own, ascending: the
+/// columns of its Jacobian that are not zero, the only ones the dynamics and the contacts read.
+pub(super) fn dofs_moving_links(mb: &Multibody) -> Vec<Vec<usize>> {
+    let mut moved_by: Vec<Vec<usize>> = Vec::with_capacity(mb.num_links());
+    for link in mb.links() {
+        let mut dofs = link.parent_id().map_or_else(Vec::new, |p| moved_by[p].clone());
+        dofs.extend(free_axes(link).map(|(dof, _)| dof));
+        moved_by.push(dofs);
+    }
+    moved_by
 }
 
 impl LinkKinematics {
-    /// The kinematics of `mb` at its joint coordinates (`bodies` holds its links' mass properties).
-    pub(super) fn new(mb: &Multibody, bodies: &RigidBodySet) -> LinkKinematics {
+    /// The kinematics of `mb` at its joint coordinates (`bodies` holds its links' mass properties;
+    /// `moved_by` is [`dofs_moving_links`]`(mb)`).
+    pub(super) fn new(mb: &Multibody, bodies: &RigidBodySet, moved_by: &[Vec<usize>]) -> LinkKinematics {
         let (count, n) = (mb.num_links(), mb.ndofs());
-        let mut links: Vec<KinematicLink> = Vec::with_capacity(count);
-        for link in mb.links() {
-            let parent = link.parent_id();
-            let locked = link.joint.data.locked_axes.bits();
-            let free_axes: Vec<(usize, usize)> =
-                (link.assembly_id()..).zip((0..6).filter(|&k| locked & (1 << k) == 0)).collect();
-            // rapier's revolute and prismatic joints, and fixed ones: one free axis at most.
-            debug_assert!(free_axes.len() <= 1, "a joint of one DoF or none");
-            let mut moved_by = parent.map_or_else(Vec::new, |p| links[p].moved_by.clone());
-            moved_by.extend(free_axes.iter().map(|&(dof, _)| dof));
-            links.push(KinematicLink {
-                parent,
-                local_com: bodies[link.rigid_body_handle()].mass_properties().local_mprops.local_com,
-                frame1: link.joint.data.local_frame1.rotation,
-                anchor2: link.joint.data.local_frame2.translation,
-                free_axes,
-                moved_by,
-            });
-        }
+        let links: Vec<KinematicLink> = mb
+            .links()
+            .map(|link| {
+                let free_axes: Vec<(usize, usize)> = free_axes(link).collect();
+                // rapier's revolute and prismatic joints, and fixed ones: one free axis at most.
+                debug_assert!(free_axes.len() <= 1, "a joint of one DoF or none");
+                KinematicLink {
+                    parent: link.parent_id(),
+                    local_com: bodies[link.rigid_body_handle()].mass_properties().local_mprops.local_com,
+                    frame1: link.joint.data.local_frame1.rotation,
+                    anchor2: link.joint.data.local_frame2.translation,
+                    free_axes,
+                }
+            })
+            .collect();
         let mut kinematics = LinkKinematics {
             ndofs: n,
             links,
@@ -93,12 +103,13 @@ impl LinkKinematics {
             coms: vec![Vector::ZERO; count],
             jacobians: vec![0.0; count * 6 * n],
         };
-        kinematics.update(mb);
+        kinematics.update(mb, moved_by);
         kinematics
     }
 
-    /// Brings the poses, centres of mass and Jacobians to `mb`'s joint coordinates.
-    pub(super) fn update(&mut self, mb: &Multibody) {
+    /// Brings the poses, centres of mass and Jacobians to `mb`'s joint coordinates (`moved_by` as for
+    /// [`LinkKinematics::new`]).
+    pub(super) fn update(&mut self, mb: &Multibody, moved_by: &[Vec<usize>]) {
         let n = self.ndofs;
         for (i, (link, joint)) in self.links.iter().zip(mb.links()).enumerate() {
             let parent_pose = link.parent.map_or(Pose::IDENTITY, |p| self.poses[p]);
@@ -111,7 +122,7 @@ impl LinkKinematics {
             // The parent's columns, its centre of mass's velocity carried to this one's.
             if let Some(p) = link.parent {
                 let (parent_jac, lever) = (LinkJacobian(&before[p * 6 * n..(p + 1) * 6 * n]), com - self.coms[p]);
-                for &c in &self.links[p].moved_by {
+                for &c in &moved_by[p] {
                     let (lin, ang) = parent_jac.column(c);
                     let lin = lin + ang.cross(lever);
                     jac[c * 6..c * 6 + 6].copy_from_slice(&[lin.x, lin.y, lin.z, ang.x, ang.y, ang.z]);
@@ -181,9 +192,9 @@ impl ArmChain {
     }
 
     /// The multibody's kinematics at its joint coordinates.
-    pub(super) fn update_kinematics(&mut self, root_joint: MultibodyJointHandle) {
+    pub(super) fn update_kinematics(&mut self, root_joint: MultibodyJointHandle, moved_by: &[Vec<usize>]) {
         let mb = self.joints.get(root_joint).expect("root joint exists").0;
-        self.kinematics.update(mb);
+        self.kinematics.update(mb, moved_by);
     }
 }
 

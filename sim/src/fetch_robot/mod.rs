@@ -154,6 +154,8 @@ pub struct Robot {
     contacts: ContactSolve,
     /// The moving links, parents first, for the joint-space dynamics ([`Robot::apply_constraints`]).
     dyn_links: Vec<DynLink>,
+    /// Per multibody link id, the DoFs that move the link ([`dofs_moving_links`]).
+    moved_by: Vec<Vec<usize>>,
     /// `gripper_link`'s multibody link id.
     gripper_link_id: usize,
     /// Every robot body with colliders, for the coupled contact solve.
@@ -319,7 +321,7 @@ impl Robot {
                 link.joint.integrate(h, &v[dof..]);
             }
         }
-        chain.update_kinematics(self.root_joint);
+        chain.update_kinematics(self.root_joint, &self.moved_by);
     }
 
     /// Puts the world's links at the arm's pose, once per action when the robot integrates the arm

@@ -413,10 +413,11 @@ impl Robot {
             // their kinematic copies' in the world (`ArmChain::move_proxies`).
             mb.update_rigid_bodies(mb_bodies, true);
         }
+        let moved_by = dofs_moving_links(mb);
         if let Some(c) = &mut chain {
             c.proxies = moving.iter().zip(&link_ids).map(|(&(_, body, _), &id)| (id, body)).collect();
             let mb = c.joints.get(root_joint).expect("root joint exists").0;
-            c.kinematics = LinkKinematics::new(mb, &c.bodies);
+            c.kinematics = LinkKinematics::new(mb, &c.bodies, &moved_by);
             for &(link_id, body) in &c.proxies {
                 let index = body.into_raw_parts().0 as usize;
                 if c.link_of_body.len() <= index {
@@ -428,7 +429,7 @@ impl Robot {
         }
         let mb = arm_multibody(chain.as_ref(), world, root_joint);
 
-        let mut dyn_links: Vec<DynLink> = moving
+        let dyn_links: Vec<DynLink> = moving
             .iter()
             .zip(&link_ids)
             .map(|(&(i, body, parent_body), &link_id)| {
@@ -447,16 +448,10 @@ impl Robot {
                     axis: l.axis,
                     kind,
                     dof: (kind != DofKind::Fixed).then(|| link.assembly_id()),
-                    moved_by: Vec::new(),
                     link_id,
                 }
             })
             .collect();
-        for k in 0..dyn_links.len() {
-            let mut moved_by = dyn_links[k].parent.map_or_else(Vec::new, |p| dyn_links[p].moved_by.clone());
-            moved_by.extend(dyn_links[k].dof);
-            dyn_links[k].moved_by = moved_by;
-        }
         let held_dofs: Vec<usize> = if hold_fingers {
             dof_link_ids[7..].iter().map(|&id| mb.link(id).expect("finger link exists").assembly_id()).collect()
         } else {
@@ -482,6 +477,7 @@ impl Robot {
             weld_hold,
             contacts: options.contacts,
             dyn_links,
+            moved_by,
             gripper_link_id,
             contact_bodies,
             arm_limits,

@@ -114,7 +114,7 @@ impl Robot {
             let (pose, c) = self.frame(bodies, l.body);
             let jac = self.jacobian(mb, l.link_id);
             // Only the DoFs that move the link: the other columns of its Jacobian are zero.
-            let cols = &l.moved_by;
+            let cols = &self.moved_by[l.link_id];
             let mut w = Vector::ZERO;
             for &c in cols {
                 w += jac.column(c).1 * v[c] as f32;
@@ -433,10 +433,7 @@ impl Robot {
                     }
                 };
                 // Only the DoFs that move the link: the other columns of its Jacobian are zero.
-                match &self.chain {
-                    Some(chain) => chain.kinematics.links[id].moved_by.iter().for_each(|&c| add_column(c)),
-                    None => (0..n).for_each(add_column),
-                }
+                self.moved_by[id].iter().for_each(|&c| add_column(c));
             }
             ContactSide::Object(body) => {
                 let r = p - bodies[body].center_of_mass();
