@@ -345,6 +345,12 @@ fn render_svg(metric: Metric, curves: &[RunCurve], references: &[Reference], out
         let reference_bands: Vec<Vec<(f64, f64, f64, f64)>> =
             references.iter().map(|r| band(&r.seeds.iter().collect::<Vec<_>>())).collect();
 
+        // Every series' legend entry, for placing the legend.
+        let mut labels: Vec<String> = Vec::new();
+        let legend = |labels: &mut Vec<String>, label: String| {
+            labels.push(label.clone());
+            label
+        };
         // Bands first, so every line stays visible on top of them; the references' first of all.
         for (reference, b) in references.iter().zip(&reference_bands) {
             if reference.seeds.len() < 2 || b.len() < 2 {
@@ -353,7 +359,7 @@ fn render_svg(metric: Metric, curves: &[RunCurve], references: &[Reference], out
             chart
                 .draw_series(std::iter::once(Polygon::new(band_outline(b), REFERENCE_GREY.mix(0.15).filled())))
                 .map_err(|e| plot_error(out, e))?
-                .label(format!("{} min-max ({} seeds)", reference.name, reference.seeds.len()))
+                .label(legend(&mut labels, format!("{} min-max ({} seeds)", reference.name, reference.seeds.len())))
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], REFERENCE_GREY.mix(0.15).filled()));
         }
         for (reference, b) in references.iter().zip(&reference_bands) {
@@ -362,7 +368,7 @@ fn render_svg(metric: Metric, curves: &[RunCurve], references: &[Reference], out
             chart
                 .draw_series(DashedLineSeries::new(b.iter().map(|p| (p.0, p.1)), 8, 5, REFERENCE_GREY.stroke_width(3)))
                 .map_err(|e| plot_error(out, e))?
-                .label(format!("{}{what}", reference.name))
+                .label(legend(&mut labels, format!("{}{what}", reference.name)))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], REFERENCE_GREY.stroke_width(3)));
         }
         for (g, b) in &group_bands {
@@ -374,7 +380,7 @@ fn render_svg(metric: Metric, curves: &[RunCurve], references: &[Reference], out
             chart
                 .draw_series(std::iter::once(Polygon::new(band_outline(b), colour.mix(0.18).filled())))
                 .map_err(|e| plot_error(out, e))?
-                .label(format!("{g} min-max ({seeds} seeds)"))
+                .label(legend(&mut labels, format!("{g} min-max ({seeds} seeds)")))
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], colour.mix(0.18).filled()));
         }
         for (i, c) in curves.iter().enumerate() {
@@ -383,7 +389,7 @@ fn render_svg(metric: Metric, curves: &[RunCurve], references: &[Reference], out
             chart
                 .draw_series(LineSeries::new(c.points.iter().cloned(), colour.stroke_width(1)))
                 .map_err(|e| plot_error(out, e))?
-                .label(format!("{} seed {}", c.group, c.seed))
+                .label(legend(&mut labels, format!("{} seed {}", c.group, c.seed)))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
         }
         for (g, b) in &group_bands {
@@ -395,16 +401,17 @@ fn render_svg(metric: Metric, curves: &[RunCurve], references: &[Reference], out
             chart
                 .draw_series(LineSeries::new(b.iter().map(|p| (p.0, p.1)), colour.stroke_width(3)))
                 .map_err(|e| plot_error(out, e))?
-                .label(format!("{g} mean of {seeds} seeds"))
+                .label(legend(&mut labels, format!("{g} mean of {seeds} seeds")))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3)));
         }
+        let lines: Vec<&[(f64, f64)]> = curves
+            .iter()
+            .map(|c| c.points.as_slice())
+            .chain(references.iter().flat_map(|r| r.seeds.iter().map(|c| c.points.as_slice())))
+            .collect();
         chart
             .configure_series_labels()
-            .position(if metric == Metric::Success {
-                SeriesLabelPosition::LowerRight
-            } else {
-                SeriesLabelPosition::UpperLeft
-            })
+            .position(legend_corner(metric, &lines, &labels, (x0, x1, y0, y1)))
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(160, 160, 160))
             .label_font(("sans-serif", 14))
@@ -413,6 +420,54 @@ fn render_svg(metric: Metric, curves: &[RunCurve], references: &[Reference], out
         root.present().map_err(|e| plot_error(out, e))?;
     }
     Ok(svg)
+}
+
+/// The corner for the legend that covers the fewest points of the curves (each segment sampled, so a
+/// line crossing a corner counts), the legend's size estimated from its labels; on a tie, success
+/// curves keep the legend lower right (they rise toward the upper right) and returns upper left.
+fn legend_corner(
+    metric: Metric,
+    lines: &[&[(f64, f64)]],
+    labels: &[String],
+    (x0, x1, y0, y1): (f64, f64, f64, f64),
+) -> SeriesLabelPosition {
+    // The plotting area in pixels (the 900 x 560 image less margins, label areas and caption), and the
+    // legend's: 14 px text in rows of about 19 px, about 7.5 px a character, beside a 20 px sample.
+    let (area_w, area_h) = (900.0 - 2.0 * 16.0 - 64.0, 560.0 - 2.0 * 16.0 - 44.0 - 30.0);
+    let longest = labels.iter().map(|l| l.chars().count()).max().unwrap_or(0) as f64;
+    let w = ((longest * 7.5 + 45.0) / area_w).min(1.0) * (x1 - x0);
+    let h = ((labels.len() as f64 * 19.0 + 12.0) / area_h).min(1.0) * (y1 - y0);
+    use SeriesLabelPosition::*;
+    let preference = match metric {
+        Metric::Success => [LowerRight, UpperLeft, UpperRight, LowerLeft],
+        Metric::Return => [UpperLeft, LowerRight, UpperRight, LowerLeft],
+    };
+    let covered = |corner: &SeriesLabelPosition| {
+        let (left, bottom) = match corner {
+            UpperLeft => (true, false),
+            UpperRight => (false, false),
+            LowerLeft => (true, true),
+            _ => (false, true),
+        };
+        let (xa, xb) = if left { (x0, x0 + w) } else { (x1 - w, x1) };
+        let (ya, yb) = if bottom { (y0, y0 + h) } else { (y1 - h, y1) };
+        let inside = |(x, y): (f64, f64)| (xa..=xb).contains(&x) && (ya..=yb).contains(&y);
+        lines
+            .iter()
+            .flat_map(|line| line.windows(2))
+            .flat_map(|pair| {
+                let ((xp, yp), (xq, yq)) = (pair[0], pair[1]);
+                (0..8).map(move |k| {
+                    let t = f64::from(k) / 8.0;
+                    (xp + t * (xq - xp), yp + t * (yq - yp))
+                })
+            })
+            .chain(lines.iter().filter_map(|line| line.last().copied()))
+            .filter(|&p| inside(p))
+            .count()
+    };
+    // `min_by_key` keeps the first of equal counts: the preferred corner.
+    preference.into_iter().min_by_key(covered).expect("four corners")
 }
 
 /// The colour of a group's mean line and band: black for one group, a dark shade per group otherwise.
@@ -486,6 +541,26 @@ mod tests {
             assert!(svg.contains(text), "missing {text}");
         }
         assert!(svg.contains("<polygon"), "no band");
+    }
+
+    #[test]
+    fn legend_goes_where_the_curves_are_not() {
+        let labels = vec!["pick-place seed 0".to_string(), "pick-place seed 1".to_string()];
+        let corner = |ys: &[f64]| {
+            let c = curve("pick-place", 0, ys);
+            let x1 = ys.len() as f64;
+            legend_corner(Metric::Success, &[c.points.as_slice()], &labels, (0.0, x1, 0.0, 1.0))
+        };
+        let rising: Vec<f64> = (0..20).map(|i| f64::from(i) / 19.0).collect();
+        assert_eq!(corner(&rising), SeriesLabelPosition::LowerRight);
+        // Low curves, which a lower-right legend would hide: the legend goes above them.
+        assert_eq!(corner(&[0.0, 0.1, 0.0, 0.2, 0.1, 0.3, 0.1, 0.2, 0.3, 0.1]), SeriesLabelPosition::UpperLeft);
+        // High from the start: below them, on the right.
+        assert_eq!(corner(&[0.9, 1.0, 0.95, 1.0, 1.0, 0.98, 1.0, 1.0]), SeriesLabelPosition::LowerRight);
+        let returns = curve("half-cheetah", 0, &[-500.0, 1000.0, 3000.0, 4500.0, 5200.0, 5600.0]);
+        let return_corner =
+            legend_corner(Metric::Return, &[returns.points.as_slice()], &labels, (0.0, 7.0, -600.0, 5700.0));
+        assert_eq!(return_corner, SeriesLabelPosition::UpperLeft);
     }
 
     fn label(task: &str, seed: u64, settings: &[(&str, &str)]) -> Label {
