@@ -280,6 +280,21 @@ fn plot_error(out: &Path, e: impl std::fmt::Display) -> Error {
     Error::file(out, None, format!("cannot draw the plot: {e}"))
 }
 
+// The chart's layout in pixels, which `legend_corner` also reads to size the legend against the
+// plotting area.
+/// The image's width and height.
+const IMAGE_SIZE: (u32, u32) = (900, 560);
+/// The margin on every side.
+const MARGIN: u32 = 16;
+/// The height of the x axis's labels, below the plot.
+const X_LABEL_AREA: u32 = 44;
+/// The width of the y axis's labels, left of the plot.
+const Y_LABEL_AREA: u32 = 64;
+/// The caption's font size.
+const CAPTION_FONT: u32 = 22;
+/// The legend's font size.
+const LEGEND_FONT: u32 = 14;
+
 /// The grey of reference curves, apart from every run's colour.
 const REFERENCE_GREY: RGBColor = RGBColor(110, 110, 110);
 
@@ -300,10 +315,11 @@ fn render_svg(metric: Metric, curves: &[RunCurve], references: &[Reference], out
     let title =
         format!("{}: {what} ({} run{})", tasks.join(", "), curves.len(), if curves.len() == 1 { "" } else { "s" });
 
-    let reference_curves = references.iter().flat_map(|r| r.seeds.iter());
-    let all = curves.iter().chain(reference_curves).flat_map(|c| c.points.iter());
+    // Every run's and reference seed's points: the axes' ranges, and where the legend can go.
+    let lines: Vec<&[(f64, f64)]> =
+        curves.iter().chain(references.iter().flat_map(|r| r.seeds.iter())).map(|c| c.points.as_slice()).collect();
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-    for &(x, y) in all {
+    for &(x, y) in lines.iter().flat_map(|line| line.iter()) {
         x0 = x0.min(x);
         x1 = x1.max(x);
         y0 = y0.min(y);
@@ -322,13 +338,13 @@ fn render_svg(metric: Metric, curves: &[RunCurve], references: &[Reference], out
 
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, IMAGE_SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(|e| plot_error(out, e))?;
         let mut chart = ChartBuilder::on(&root)
-            .caption(&title, ("sans-serif", 22))
-            .margin(16)
-            .x_label_area_size(44)
-            .y_label_area_size(64)
+            .caption(&title, ("sans-serif", CAPTION_FONT))
+            .margin(MARGIN)
+            .x_label_area_size(X_LABEL_AREA)
+            .y_label_area_size(Y_LABEL_AREA)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(|e| plot_error(out, e))?;
         chart
@@ -404,17 +420,12 @@ fn render_svg(metric: Metric, curves: &[RunCurve], references: &[Reference], out
                 .label(legend(&mut labels, format!("{g} mean of {seeds} seeds")))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3)));
         }
-        let lines: Vec<&[(f64, f64)]> = curves
-            .iter()
-            .map(|c| c.points.as_slice())
-            .chain(references.iter().flat_map(|r| r.seeds.iter().map(|c| c.points.as_slice())))
-            .collect();
         chart
             .configure_series_labels()
             .position(legend_corner(metric, &lines, &labels, (x0, x1, y0, y1)))
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(160, 160, 160))
-            .label_font(("sans-serif", 14))
+            .label_font(("sans-serif", LEGEND_FONT))
             .draw()
             .map_err(|e| plot_error(out, e))?;
         root.present().map_err(|e| plot_error(out, e))?;
@@ -431,9 +442,12 @@ fn legend_corner(
     labels: &[String],
     (x0, x1, y0, y1): (f64, f64, f64, f64),
 ) -> SeriesLabelPosition {
-    // The plotting area in pixels (the 900 x 560 image less margins, label areas and caption), and the
-    // legend's: 14 px text in rows of about 19 px, about 7.5 px a character, beside a 20 px sample.
-    let (area_w, area_h) = (900.0 - 2.0 * 16.0 - 64.0, 560.0 - 2.0 * 16.0 - 44.0 - 30.0);
+    // The plotting area in pixels (the image less margins, label areas and the caption, about 30 px
+    // high at its font), and the legend's: its 14 px text in rows of about 19 px, about 7.5 px a
+    // character, beside a 20 px sample.
+    let margins = 2.0 * f64::from(MARGIN);
+    let area_w = f64::from(IMAGE_SIZE.0) - margins - f64::from(Y_LABEL_AREA);
+    let area_h = f64::from(IMAGE_SIZE.1) - margins - f64::from(X_LABEL_AREA) - 30.0;
     let longest = labels.iter().map(|l| l.chars().count()).max().unwrap_or(0) as f64;
     let w = ((longest * 7.5 + 45.0) / area_w).min(1.0) * (x1 - x0);
     let h = ((labels.len() as f64 * 19.0 + 12.0) / area_h).min(1.0) * (y1 - y0);
