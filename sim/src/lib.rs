@@ -11,6 +11,7 @@
 
 pub mod arm;
 pub mod cheetah;
+pub mod constraint;
 pub mod env;
 pub mod error;
 pub mod fetch;

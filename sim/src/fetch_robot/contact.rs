@@ -358,3 +358,97 @@ impl Robot {
         }
     }
 }
+
+impl Robot {
+    /// `co`'s world pose at the arm's current joint coordinates ([`Robot::frame`]).
+    fn collider_pose(&self, bodies: &RigidBodySet, co: &Collider) -> Pose {
+        match co.parent() {
+            Some(p) => self.frame(bodies, p).0 * co.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY),
+            None => *co.position(),
+        }
+    }
+
+    /// The contact points of a candidate pair at the current poses, as MuJoCo's collision gives them,
+    /// into `points`; false, leaving `points` as it was, when cheap lower bounds on the pair's distance
+    /// show it beyond the margin.
+    pub(super) fn pair_contact_points(
+        &self,
+        world: &PhysicsWorld,
+        candidate: &mut Candidate,
+        manifolds: &mut Vec<ContactManifold<(), ()>>,
+        points: &mut Vec<PointContact>,
+        sphere_cache: &mut Vec<Option<BoundingSphere>>,
+    ) -> bool {
+        let Candidate { colliders: key, margin, .. } = *candidate;
+        let (c1, c2) = (&world.colliders[key.0], &world.colliders[key.1]);
+        let (pose1, pose2) = (self.collider_pose(&world.bodies, c1), self.collider_pose(&world.bodies, c2));
+        let far = margin + SEPARATION_SLACK;
+        // Cheap lower bounds on their distance first. Any convex pair but two boxes: a bound found at
+        // an earlier step less how far the two have drifted since, then their bounding spheres' gap.
+        // Two boxes: their separation along their faces' normals (parry's box test takes the largest
+        // over these and the edges' axes, and finds nothing within the margin beyond it; its points
+        // lie along a face or edge axis, on which they may be closer than the distance).
+        let spheres = match (c1.shape().as_cuboid(), c2.shape().as_cuboid()) {
+            (Some(b1), Some(b2)) => {
+                let pos12 = pose1.inv_mul(&pose2);
+                let apart = cuboid_cuboid_find_local_separating_normal_oneway(b1, b2, &pos12)
+                    .0
+                    .max(cuboid_cuboid_find_local_separating_normal_oneway(b2, b1, &pos12.inverse()).0);
+                if apart > far {
+                    return false;
+                }
+                None
+            }
+            _ => {
+                let spheres = (bounding_sphere(sphere_cache, key.0, c1), bounding_sphere(sphere_cache, key.1, c2));
+                if let Some((gap, from1, from2)) = candidate.apart
+                    && gap - drift(&from1, &pose1, &spheres.0) - drift(&from2, &pose2, &spheres.1) > far
+                {
+                    return false;
+                }
+                Some(spheres)
+            }
+        };
+        let pos12 = pose1.inv_mul(&pose2);
+        let both_boxes = spheres.is_none();
+        if let Some((s1, s2)) = spheres {
+            let apart = (pose1 * s1.center - pose2 * s2.center).length() - s1.radius - s2.radius;
+            // A convex pair still apart along its last separating axis has no point within the margin.
+            let apart = match candidate.separating_axis {
+                Some(axis) if apart <= far => apart.max(gap_along(axis, &pos12, c1.shape(), c2.shape())),
+                _ => apart,
+            };
+            if apart > far {
+                candidate.apart = Some((apart, pose1, pose2));
+                return false;
+            }
+        }
+        // A cylinder's cap on a box face is MuJoCo's rim point, any other pair's parry's, of which
+        // MuJoCo's collision keeps what `keep_mujocos_points` says.
+        points.clear();
+        if let Some(cap) = cylinder_cap_on_box_face(c1.shape(), &pose1, c2.shape(), &pose2) {
+            points.push(cap);
+            return true;
+        }
+        manifolds.clear();
+        // Every pair of the Fetch scene is of convex shapes, which the default dispatcher supports.
+        let _ = DefaultQueryDispatcher.contact_manifolds(&pos12, c1.shape(), c2.shape(), margin, manifolds, &mut None);
+        if !both_boxes {
+            // Each point lies at least the distance apart along the direction GJK ended on (the
+            // contact normal, or a separating axis where the pair is beyond the margin).
+            candidate.separating_axis = manifolds.first().map(|m| m.local_n1).filter(|n| n.length_squared() > 0.5);
+        }
+        keep_mujocos_points(manifolds, both_boxes);
+        for manifold in manifolds.iter() {
+            let pose1 = manifold.subshape_pos1().map_or(pose1, |s| pose1 * *s);
+            let pose2 = manifold.subshape_pos2().map_or(pose2, |s| pose2 * *s);
+            let normal = (pose1.rotation * manifold.local_n1).normalize();
+            points.extend(manifold.points.iter().map(|point| PointContact {
+                point: (pose1 * point.local_p1 + pose2 * point.local_p2) * 0.5,
+                normal,
+                dist: point.dist,
+            }));
+        }
+        true
+    }
+}

@@ -65,25 +65,24 @@ use urdf_rs::{Geometry, JointType};
 /// The arm joints, shoulder to wrist, in MuJoCo's order (the `q_0..q_6` of traces).
 pub use crate::arm::ARM_JOINTS;
 
-mod cholesky;
-mod constraint;
 mod contact;
 mod kinematics;
 mod model;
+mod mujoco_constants;
 mod solve;
 #[cfg(test)]
 mod tests;
 
-use cholesky::*;
-use constraint::*;
-pub use constraint::{
-    FINGER_LIMITS, MUJOCO_ARM_DOF_INVWEIGHT0, MUJOCO_FINGER_DOF_INVWEIGHT0, MUJOCO_GRIPPER_INVWEIGHT0, SoftConstraint,
-};
+pub use crate::constraint::SoftConstraint;
 use contact::*;
 pub use contact::{CONTACT_CANDIDATE_DISTANCE, ContactSolve};
 use kinematics::*;
 use model::*;
 pub use model::{HULL_TOLERANCE, RobotModel};
+use mujoco_constants::*;
+pub use mujoco_constants::{
+    FINGER_LIMITS, MUJOCO_ARM_DOF_INVWEIGHT0, MUJOCO_FINGER_DOF_INVWEIGHT0, MUJOCO_GRIPPER_INVWEIGHT0,
+};
 use solve::*;
 
 /// The finger joints, right then left (MuJoCo's order, hence the observation's).

@@ -1,23 +1,23 @@
-//! The dense Cholesky factorisation of the solve's symmetric positive-definite matrices.
+//! The dense Cholesky factorisation of the constraint solve's symmetric positive-definite matrices.
 
 /// A dense Cholesky factorisation `L Lᵀ` of a small symmetric positive definite matrix (row-major), of
 /// which it reads the lower triangle only.
 #[derive(Debug, Clone, Default)]
-pub(super) struct Cholesky {
-    pub(super) l: Vec<f64>,
-    pub(super) n: usize,
+pub(crate) struct Cholesky {
+    pub(crate) l: Vec<f64>,
+    pub(crate) n: usize,
     /// Each row's first nonzero column ([`Cholesky::factor`]).
-    pub(super) first: Vec<usize>,
+    pub(crate) first: Vec<usize>,
 }
 
 impl Cholesky {
-    pub(super) fn new(a: Vec<f64>, n: usize) -> Option<Cholesky> {
+    pub(crate) fn new(a: Vec<f64>, n: usize) -> Option<Cholesky> {
         let mut c = Cholesky { l: a, n, first: Vec::new() };
         c.factor().then_some(c)
     }
 
     /// Factors the `n` x `n` matrix `a` into this one's storage; false where it is not positive definite.
-    pub(super) fn factor_from(&mut self, a: &[f64], n: usize) -> bool {
+    pub(crate) fn factor_from(&mut self, a: &[f64], n: usize) -> bool {
         self.l.clear();
         self.l.extend_from_slice(a);
         self.n = n;
@@ -25,7 +25,7 @@ impl Cholesky {
     }
 
     /// Factors `l` (a symmetric matrix, of which only the lower triangle is read) in place.
-    pub(super) fn factor(&mut self) -> bool {
+    pub(crate) fn factor(&mut self) -> bool {
         let n = self.n;
         // Each row's first nonzero column, which the factor keeps (its envelope): the coupled solve's
         // matrix is block-diagonal, the arm's and the object's, whenever no contact joins them. The
@@ -58,7 +58,7 @@ impl Cholesky {
         true
     }
 
-    pub(super) fn solve(&self, b: &mut [f64]) {
+    pub(crate) fn solve(&self, b: &mut [f64]) {
         let (l, n, first) = (&self.l, self.n, &self.first);
         for i in 0..n {
             let mut s = b[i];
