@@ -184,6 +184,29 @@ pub(super) struct ArmChain {
 }
 
 impl ArmChain {
+    /// Makes the world's bodies of the `moving` links (multibody link ids `link_ids`) the chain's
+    /// kinematic copies, computes the chain's kinematics and puts the copies at its poses.
+    pub(super) fn attach_proxies(
+        &mut self,
+        moving: &[(usize, RigidBodyHandle, RigidBodyHandle)],
+        link_ids: &[usize],
+        root_joint: MultibodyJointHandle,
+        moved_by: &[Vec<usize>],
+        world_bodies: &mut RigidBodySet,
+    ) {
+        self.proxies = moving.iter().zip(link_ids).map(|(&(_, body, _), &id)| (id, body)).collect();
+        let mb = self.joints.get(root_joint).expect("root joint exists").0;
+        self.kinematics = LinkKinematics::new(mb, &self.bodies, moved_by);
+        for &(link_id, body) in &self.proxies {
+            let index = body.into_raw_parts().0 as usize;
+            if self.link_of_body.len() <= index {
+                self.link_of_body.resize(index + 1, None);
+            }
+            self.link_of_body[index] = Some(link_id);
+        }
+        self.move_proxies(world_bodies);
+    }
+
     /// Puts the world's kinematic links (`proxies`) at the multibody's link poses.
     pub(super) fn move_proxies(&self, world_bodies: &mut RigidBodySet) {
         for &(link_id, body) in &self.proxies {

@@ -220,6 +220,250 @@ pub(super) fn arm_multibody<'a>(
     joints.get(root).expect("root joint exists").0
 }
 
+/// What [`Robot::insert`] put in the world per model link, before the multibody's link ids are known.
+struct InsertedLinks {
+    /// Per model link, its world body and the body the multibody holds (the same, or its copy in the
+    /// arm's own chain); `None` for sites.
+    handles: Vec<Option<RigidBodyHandle>>,
+    mb_handles: Vec<Option<RigidBodyHandle>>,
+    /// The first arm joint.
+    root_joint: MultibodyJointHandle,
+    /// (model link index, body, parent body) of each moving link, parents first.
+    moving: Vec<(usize, RigidBodyHandle, RigidBodyHandle)>,
+    /// (model link index, body, `invweight0`, contact parameters) of each link with colliders.
+    contact_bodies: Vec<(usize, RigidBodyHandle, [f32; 2], GeomContact)>,
+}
+
+/// The collision groups of the robot's colliders: the moving links, the fingers, the fixed body.
+fn robot_groups() -> [InteractionGroups; 3] {
+    use groups::*;
+    [
+        InteractionGroups::new(ARM, ARM | FINGERS | SCENE | BODY, InteractionTestMode::And),
+        InteractionGroups::new(FINGERS, ARM | SCENE | BODY, InteractionTestMode::And),
+        InteractionGroups::new(BODY, ARM | FINGERS | SCENE, InteractionTestMode::And),
+    ]
+}
+
+/// The joint of moving link `l` to its parent, in the multibody.
+fn link_joint(l: &LinkModel, block_gripper: bool) -> GenericJoint {
+    let frame1 = l.origin;
+    match l.joint_type {
+        JointType::Revolute | JointType::Continuous => {
+            // No limits here: the limits are MuJoCo's soft ones, rows of the step's solve
+            // (`Robot::apply_constraints`).
+            RevoluteJointBuilder::new(l.axis)
+                .local_anchor1(frame1.translation)
+                .local_anchor2(Vector::ZERO)
+                .contacts_enabled(false)
+                .build()
+                .into()
+        }
+        JointType::Prismatic => {
+            // Blocked fingers are held shut; free ones have MuJoCo's soft limits
+            // (`Robot::apply_constraints`).
+            let builder = PrismaticJointBuilder::new(l.axis)
+                .local_anchor1(frame1.translation)
+                .local_anchor2(Vector::ZERO)
+                .contacts_enabled(false);
+            let builder = if block_gripper { builder.limits([0.0, 0.0]) } else { builder };
+            builder.build().into()
+        }
+        _ => FixedJointBuilder::new().local_frame1(frame1).contacts_enabled(false).build().into(),
+    }
+}
+
+/// Inserts every link of `model` with a body at `poses`: its world body (fixed, or moving: kinematic
+/// when the arm is integrated here, else dynamic), its copy in the arm's own `chain` if there is one, its
+/// colliders, and its joint to its parent in the multibody.
+fn insert_links(
+    world: &mut PhysicsWorld,
+    model: &RobotModel,
+    poses: &[Pose],
+    options: RobotOptions,
+    chain: &mut Option<ArmChain>,
+) -> InsertedLinks {
+    let [arm_groups, finger_groups, body_groups] = robot_groups();
+    let finger_links = [model.dof_links[7], model.dof_links[8]];
+    let own_integration = chain.is_some();
+    // Integrated here, the world's links are kinematic bodies that carry the colliders, which must still
+    // meet the table and the robot's fixed body.
+    let link_collisions = if own_integration {
+        ActiveCollisionTypes::default()
+            | ActiveCollisionTypes::KINEMATIC_FIXED
+            | ActiveCollisionTypes::KINEMATIC_KINEMATIC
+    } else {
+        ActiveCollisionTypes::default()
+    };
+    let mut handles: Vec<Option<RigidBodyHandle>> = vec![None; model.links.len()];
+    let mut mb_handles: Vec<Option<RigidBodyHandle>> = vec![None; model.links.len()];
+    let mut root_joint = None;
+    let mut moving = Vec::new();
+    let mut contact_bodies = Vec::new();
+    for (i, l) in model.links.iter().enumerate() {
+        if l.shapes.is_empty() && l.mass.mass() == 0.0 {
+            continue; // A site such as `grip`.
+        }
+        let moves = model.moves(i);
+        let builder = if !moves {
+            RigidBodyBuilder::fixed()
+        } else if own_integration {
+            RigidBodyBuilder::kinematic_position_based().additional_mass_properties(l.mass)
+        } else {
+            RigidBodyBuilder::dynamic().additional_mass_properties(l.mass).can_sleep(false)
+        };
+        let handle = world.bodies.insert(builder.pose(poses[i]));
+        // The body the multibody holds: the world's, or its copy in the chain.
+        let mb_handle = match chain {
+            Some(c) => {
+                let body = if moves {
+                    RigidBodyBuilder::dynamic().additional_mass_properties(l.mass)
+                } else {
+                    RigidBodyBuilder::fixed()
+                };
+                c.bodies.insert(body.pose(poses[i]))
+            }
+            None => handle,
+        };
+        let groups = if finger_links.contains(&i) {
+            finger_groups
+        } else if moves {
+            arm_groups
+        } else {
+            body_groups
+        };
+        let hooks = if own_integration { ActiveHooks::FILTER_CONTACT_PAIRS } else { ActiveHooks::empty() };
+        for (shape, offset) in &l.shapes {
+            world.colliders.insert_with_parent(
+                ColliderBuilder::new(shape.clone())
+                    .position(*offset)
+                    .density(0.0)
+                    .friction(options.friction)
+                    .friction_combine_rule(CoefficientCombineRule::Max)
+                    .active_collision_types(if moves { link_collisions } else { ActiveCollisionTypes::default() })
+                    .active_hooks(hooks)
+                    .collision_groups(groups),
+                handle,
+                &mut world.bodies,
+            );
+        }
+        // rapier sums a body's mass properties at its first step; the dynamics here read them before.
+        world.bodies[handle].recompute_mass_properties_from_colliders(&world.colliders);
+        if let Some(c) = chain.as_mut() {
+            c.bodies[mb_handle].recompute_mass_properties_from_colliders(&ColliderSet::new());
+        }
+        handles[i] = Some(handle);
+        mb_handles[i] = Some(mb_handle);
+        if !l.shapes.is_empty() {
+            let invweight = MUJOCO_BODY_INVWEIGHT0.iter().find(|(n, _)| *n == l.name).map_or([0.0; 2], |(_, w)| *w);
+            let geom = if finger_links.contains(&i) { FINGER_GEOM } else { ROBOT_GEOM };
+            contact_bodies.push((i, handle, invweight, geom));
+        }
+        if moves {
+            let parent_index = l.parent.expect("moving links have parents");
+            let parent = handles[parent_index].expect("parents come first");
+            let mb_parent = mb_handles[parent_index].expect("parents come first");
+            moving.push((i, handle, parent));
+            let joint = link_joint(l, options.block_gripper);
+            if let Some(c) = chain.as_mut() {
+                // The links meet each other, as a multibody's do, but not their parents.
+                c.filter.jointed.push((parent, handle));
+            }
+            let joints = chain.as_mut().map_or(&mut world.multibody_joints, |c| &mut c.joints);
+            let inserted = joints.insert(mb_parent, mb_handle, joint, true).expect("the robot is a tree");
+            if i == model.dof_links[0] {
+                root_joint = Some(inserted);
+            }
+        }
+    }
+    InsertedLinks {
+        handles,
+        mb_handles,
+        root_joint: root_joint.expect("the arm has a first joint"),
+        moving,
+        contact_bodies,
+    }
+}
+
+/// Sets the multibody's joint damping and MuJoCo's armature per DoF, and moves it to `state` (held
+/// fingers at 0, at rest).
+fn set_joint_state(
+    mb: &mut Multibody,
+    bodies: &mut RigidBodySet,
+    model: &RobotModel,
+    dof_link_ids: &[usize; 9],
+    state: &JointState,
+    hold_fingers: bool,
+) {
+    mb.forward_kinematics(bodies, true);
+    debug_assert_eq!(mb.ndofs(), 9, "7 arm joints and 2 fingers");
+    let mut q = vec![0.0; mb.ndofs()];
+    for (k, &link_id) in dof_link_ids.iter().enumerate() {
+        let link = mb.link(link_id).expect("link exists");
+        let (l, dof) = (&model.links[model.dof_links[k]], link.assembly_id());
+        let name = &l.joint_name;
+        let armature = JOINT_ARMATURE.iter().find(|(n, _)| n == name).map_or(0.0, |(_, a)| *a);
+        mb.damping_mut()[dof] = l.damping;
+        mb.armature_mut()[dof] = armature;
+        q[dof] = if hold_fingers && k >= 7 { 0.0 } else { state.q[k] };
+    }
+    // The bodies were placed at `state.q`; the joint coordinates start at zero, so move them there.
+    mb.apply_displacements(&q);
+    for (k, &link_id) in dof_link_ids.iter().enumerate() {
+        let dof = mb.link(link_id).expect("link exists").assembly_id();
+        mb.generalized_velocity_mut()[dof] = if hold_fingers && k >= 7 { 0.0 } else { state.qd[k] };
+    }
+    mb.forward_kinematics(bodies, false);
+}
+
+/// The moving links' data for the joint-space dynamics, parents first.
+fn dyn_links(
+    model: &RobotModel,
+    mb: &Multibody,
+    moving: &[(usize, RigidBodyHandle, RigidBodyHandle)],
+    link_ids: &[usize],
+) -> Vec<DynLink> {
+    moving
+        .iter()
+        .zip(link_ids)
+        .map(|(&(i, body, parent_body), &link_id)| {
+            let l = &model.links[i];
+            let link = mb.link(link_id).expect("link exists");
+            let kind = match l.joint_type {
+                JointType::Revolute | JointType::Continuous => DofKind::Revolute,
+                JointType::Prismatic => DofKind::Prismatic,
+                _ => DofKind::Fixed,
+            };
+            DynLink {
+                body,
+                parent: moving.iter().position(|&(_, b, _)| b == parent_body),
+                parent_body,
+                anchor: l.origin.translation,
+                axis: l.axis,
+                kind,
+                dof: (kind != DofKind::Fixed).then(|| link.assembly_id()),
+                link_id,
+            }
+        })
+        .collect()
+}
+
+/// The weld's hold on the contacts, at the mocap pose: a 6-DoF joint from a fixed anchor to
+/// `gripper_link`, every axis a velocity motor toward the velocity MuJoCo's solve gives the step
+/// (`Robot::apply_constraints`). Enabled only when rapier solves the contacts: solved with the weld,
+/// rapier computes no contact impulse.
+fn insert_weld_hold(world: &mut PhysicsWorld, gripper: RigidBodyHandle, contacts: ContactSolve) -> ImpulseJointHandle {
+    let mocap = *world.bodies[gripper].position();
+    let anchor = world.bodies.insert(RigidBodyBuilder::fixed());
+    let mut hold = GenericJoint::default();
+    hold.set_contacts_enabled(false);
+    hold.set_local_frame1(mocap);
+    for axis in WELD_AXES {
+        hold.set_motor_model(axis, MotorModel::AccelerationBased);
+    }
+    hold.set_enabled(contacts == ContactSolve::Rapier);
+    world.impulse_joints.insert(anchor, gripper, hold, true)
+}
+
 impl Robot {
     /// Builds the robot in `world` with `base_link` at `base` and the joints at `state`, the weld's
     /// target on the gripper.
@@ -230,15 +474,9 @@ impl Robot {
         state: &JointState,
         options: RobotOptions,
     ) -> Robot {
-        use groups::*;
         let poses = model.link_poses(base, &state.q);
-        let arm_groups = InteractionGroups::new(ARM, ARM | FINGERS | SCENE | BODY, InteractionTestMode::And);
-        let finger_groups = InteractionGroups::new(FINGERS, ARM | SCENE | BODY, InteractionTestMode::And);
-        let body_groups = InteractionGroups::new(BODY, ARM | FINGERS | SCENE, InteractionTestMode::And);
-        let finger_links = [model.dof_links[7], model.dof_links[8]];
         // Solved with the weld, the arm is integrated here ([`Robot::integrate_positions`]): its
-        // multibody is an `ArmChain` of its own and the world's links are kinematic bodies that carry
-        // the colliders, which must still meet the table and the robot's fixed body.
+        // multibody is an `ArmChain` of its own.
         let own_integration = options.contacts == ContactSolve::WithWeld;
         // MuJoCo's tasks with `block_gripper` put the fingers back at 0 every step.
         let hold_fingers = own_integration && options.block_gripper;
@@ -250,164 +488,34 @@ impl Robot {
             link_of_body: Vec::new(),
             filter: ContactFilter::default(),
         });
-        let link_collisions = if own_integration {
-            ActiveCollisionTypes::default()
-                | ActiveCollisionTypes::KINEMATIC_FIXED
-                | ActiveCollisionTypes::KINEMATIC_KINEMATIC
-        } else {
-            ActiveCollisionTypes::default()
-        };
-        let mut handles: Vec<Option<RigidBodyHandle>> = vec![None; model.links.len()];
-        let mut mb_handles: Vec<Option<RigidBodyHandle>> = vec![None; model.links.len()];
-        let mut root_joint = None;
-        // (model link index, body, parent body) of each moving link, for `dyn_links`.
-        let mut moving = Vec::new();
-        let mut contact_bodies = Vec::new();
-        for (i, l) in model.links.iter().enumerate() {
-            if l.shapes.is_empty() && l.mass.mass() == 0.0 {
-                continue; // A site such as `grip`.
-            }
-            let moves = model.moves(i);
-            let builder = if !moves {
-                RigidBodyBuilder::fixed()
-            } else if own_integration {
-                RigidBodyBuilder::kinematic_position_based().additional_mass_properties(l.mass)
-            } else {
-                RigidBodyBuilder::dynamic().additional_mass_properties(l.mass).can_sleep(false)
-            };
-            let handle = world.bodies.insert(builder.pose(poses[i]));
-            // The body the multibody holds: the world's, or its copy in the chain.
-            let mb_handle = match &mut chain {
-                Some(c) => {
-                    let body = if moves {
-                        RigidBodyBuilder::dynamic().additional_mass_properties(l.mass)
-                    } else {
-                        RigidBodyBuilder::fixed()
-                    };
-                    c.bodies.insert(body.pose(poses[i]))
-                }
-                None => handle,
-            };
-            for (shape, offset) in &l.shapes {
-                world.colliders.insert_with_parent(
-                    ColliderBuilder::new(shape.clone())
-                        .position(*offset)
-                        .density(0.0)
-                        .friction(options.friction)
-                        .friction_combine_rule(CoefficientCombineRule::Max)
-                        .active_collision_types(if moves { link_collisions } else { ActiveCollisionTypes::default() })
-                        .active_hooks(if own_integration {
-                            ActiveHooks::FILTER_CONTACT_PAIRS
-                        } else {
-                            ActiveHooks::empty()
-                        })
-                        .collision_groups(if finger_links.contains(&i) {
-                            finger_groups
-                        } else if moves {
-                            arm_groups
-                        } else {
-                            body_groups
-                        }),
-                    handle,
-                    &mut world.bodies,
-                );
-            }
-            // rapier sums a body's mass properties at its first step; the dynamics here read them before.
-            world.bodies[handle].recompute_mass_properties_from_colliders(&world.colliders);
-            if let Some(c) = &mut chain {
-                c.bodies[mb_handle].recompute_mass_properties_from_colliders(&ColliderSet::new());
-            }
-            handles[i] = Some(handle);
-            mb_handles[i] = Some(mb_handle);
-            if !l.shapes.is_empty() {
-                let invweight = MUJOCO_BODY_INVWEIGHT0.iter().find(|(n, _)| *n == l.name).map_or([0.0; 2], |(_, w)| *w);
-                let geom = if finger_links.contains(&i) { FINGER_GEOM } else { ROBOT_GEOM };
-                contact_bodies.push((i, handle, invweight, geom));
-            }
-            if moves {
-                let parent_index = l.parent.expect("moving links have parents");
-                let parent = handles[parent_index].expect("parents come first");
-                let mb_parent = mb_handles[parent_index].expect("parents come first");
-                moving.push((i, handle, parent));
-                let frame1 = l.origin;
-                let joint: GenericJoint = match l.joint_type {
-                    JointType::Revolute | JointType::Continuous => {
-                        // The limits are MuJoCo's soft ones, motors set each step (`Robot::update_limits`).
-                        RevoluteJointBuilder::new(l.axis)
-                            .local_anchor1(frame1.translation)
-                            .local_anchor2(Vector::ZERO)
-                            .contacts_enabled(false)
-                            .build()
-                            .into()
-                    }
-                    JointType::Prismatic => {
-                        // Blocked fingers are held shut; free ones have MuJoCo's soft limits
-                        // (`Robot::apply_constraints`).
-                        let builder = PrismaticJointBuilder::new(l.axis)
-                            .local_anchor1(frame1.translation)
-                            .local_anchor2(Vector::ZERO)
-                            .contacts_enabled(false);
-                        let builder = if options.block_gripper { builder.limits([0.0, 0.0]) } else { builder };
-                        builder.build().into()
-                    }
-                    _ => FixedJointBuilder::new().local_frame1(frame1).contacts_enabled(false).build().into(),
-                };
-                if let Some(c) = &mut chain {
-                    // The links meet each other, as a multibody's do, but not their parents.
-                    c.filter.jointed.push((parent, handle));
-                }
-                let joints = chain.as_mut().map_or(&mut world.multibody_joints, |c| &mut c.joints);
-                let inserted = joints.insert(mb_parent, mb_handle, joint, true).expect("the robot is a tree");
-                if i == model.dof_links[0] {
-                    root_joint = Some(inserted);
-                }
-            }
-        }
-        let root_joint = root_joint.expect("the arm has a first joint");
-        let gripper = handles[model.gripper].expect("gripper_link is a body");
-        let fingers = [7, 8].map(|k| handles[model.dof_links[k]].expect("fingers are bodies"));
+        let links = insert_links(world, model, &poses, options, &mut chain);
+        let root_joint = links.root_joint;
+        let gripper = links.handles[model.gripper].expect("gripper_link is a body");
+        let fingers = [7, 8].map(|k| links.handles[model.dof_links[k]].expect("fingers are bodies"));
         let (mb_bodies, mb_joints) = match &mut chain {
             Some(c) => (&mut c.bodies, &mut c.joints),
             None => (&mut world.bodies, &mut world.multibody_joints),
         };
         // The multibody link id of model link `i`.
         let link_of = |joints: &MultibodyJointSet, i: usize| {
-            let body = mb_handles[i].expect("moving links are bodies");
+            let body = links.mb_handles[i].expect("moving links are bodies");
             joints.rigid_body_link(body).expect("moving links are multibody links").id
         };
         let dof_link_ids = model.dof_links.map(|i| link_of(mb_joints, i));
-        let link_ids: Vec<usize> = moving.iter().map(|&(i, _, _)| link_of(mb_joints, i)).collect();
+        let link_ids: Vec<usize> = links.moving.iter().map(|&(i, _, _)| link_of(mb_joints, i)).collect();
         let gripper_link_id = link_of(mb_joints, model.gripper);
-        let contact_bodies: Vec<ContactBody> = contact_bodies
-            .into_iter()
-            .map(|(i, body, invweight, geom)| ContactBody {
+        let contact_bodies: Vec<ContactBody> = links
+            .contact_bodies
+            .iter()
+            .map(|&(i, body, invweight, geom)| ContactBody {
                 body,
                 link_id: model.moves(i).then(|| link_of(mb_joints, i)),
                 invweight,
                 geom,
             })
             .collect();
-
         let (mb, _) = mb_joints.get_mut(root_joint).expect("root joint exists");
-        mb.forward_kinematics(mb_bodies, true);
-        debug_assert_eq!(mb.ndofs(), 9, "7 arm joints and 2 fingers");
-        let mut q = vec![0.0; mb.ndofs()];
-        for (k, &link_id) in dof_link_ids.iter().enumerate() {
-            let link = mb.link(link_id).expect("link exists");
-            let (l, dof) = (&model.links[model.dof_links[k]], link.assembly_id());
-            let name = &l.joint_name;
-            let armature = JOINT_ARMATURE.iter().find(|(n, _)| n == name).map_or(0.0, |(_, a)| *a);
-            mb.damping_mut()[dof] = l.damping;
-            mb.armature_mut()[dof] = armature;
-            q[dof] = if hold_fingers && k >= 7 { 0.0 } else { state.q[k] };
-        }
-        // The bodies were placed at `state.q`; the joint coordinates start at zero, so move them there.
-        mb.apply_displacements(&q);
-        for (k, &link_id) in dof_link_ids.iter().enumerate() {
-            let dof = mb.link(link_id).expect("link exists").assembly_id();
-            mb.generalized_velocity_mut()[dof] = if hold_fingers && k >= 7 { 0.0 } else { state.qd[k] };
-        }
-        mb.forward_kinematics(mb_bodies, false);
+        set_joint_state(mb, mb_bodies, model, &dof_link_ids, state, hold_fingers);
         if !own_integration {
             // The links are the world's bodies; in a chain of their own nothing reads their poses, only
             // their kinematic copies' in the world (`ArmChain::move_proxies`).
@@ -415,62 +523,17 @@ impl Robot {
         }
         let moved_by = dofs_moving_links(mb);
         if let Some(c) = &mut chain {
-            c.proxies = moving.iter().zip(&link_ids).map(|(&(_, body, _), &id)| (id, body)).collect();
-            let mb = c.joints.get(root_joint).expect("root joint exists").0;
-            c.kinematics = LinkKinematics::new(mb, &c.bodies, &moved_by);
-            for &(link_id, body) in &c.proxies {
-                let index = body.into_raw_parts().0 as usize;
-                if c.link_of_body.len() <= index {
-                    c.link_of_body.resize(index + 1, None);
-                }
-                c.link_of_body[index] = Some(link_id);
-            }
-            c.move_proxies(&mut world.bodies);
+            c.attach_proxies(&links.moving, &link_ids, root_joint, &moved_by, &mut world.bodies);
         }
         let mb = arm_multibody(chain.as_ref(), world, root_joint);
-
-        let dyn_links: Vec<DynLink> = moving
-            .iter()
-            .zip(&link_ids)
-            .map(|(&(i, body, parent_body), &link_id)| {
-                let l = &model.links[i];
-                let link = mb.link(link_id).expect("link exists");
-                let kind = match l.joint_type {
-                    JointType::Revolute | JointType::Continuous => DofKind::Revolute,
-                    JointType::Prismatic => DofKind::Prismatic,
-                    _ => DofKind::Fixed,
-                };
-                DynLink {
-                    body,
-                    parent: moving.iter().position(|&(_, b, _)| b == parent_body),
-                    parent_body,
-                    anchor: l.origin.translation,
-                    axis: l.axis,
-                    kind,
-                    dof: (kind != DofKind::Fixed).then(|| link.assembly_id()),
-                    link_id,
-                }
-            })
-            .collect();
+        let dyn_links = dyn_links(model, mb, &links.moving, &link_ids);
         let held_dofs: Vec<usize> = if hold_fingers {
             dof_link_ids[7..].iter().map(|&id| mb.link(id).expect("finger link exists").assembly_id()).collect()
         } else {
             Vec::new()
         };
         let mocap = *world.bodies[gripper].position();
-        // The weld's hold on the contacts: a 6-DoF joint from a fixed anchor (frame: the mocap pose) to
-        // gripper_link, every axis a velocity motor toward the velocity MuJoCo's solve gives the step
-        // (`Robot::apply_constraints`).
-        let anchor = world.bodies.insert(RigidBodyBuilder::fixed());
-        let mut hold = GenericJoint::default();
-        hold.set_contacts_enabled(false);
-        hold.set_local_frame1(mocap);
-        for axis in WELD_AXES {
-            hold.set_motor_model(axis, MotorModel::AccelerationBased);
-        }
-        // Solved with the weld, the contacts need no hold: rapier computes no contact impulse then.
-        hold.set_enabled(options.contacts == ContactSolve::Rapier);
-        let weld_hold = world.impulse_joints.insert(anchor, gripper, hold, true);
+        let weld_hold = insert_weld_hold(world, gripper, options.contacts);
         let arm_limits = std::array::from_fn(|k| model.links[model.dof_links[k]].limits);
         Robot {
             mocap,
