@@ -1,6 +1,6 @@
 //! The half-cheetah held against MuJoCo's `HalfCheetah-v5`: the traces recorded by
 //! `tools/mujoco_traces/record.py` (reset noise 0) are replayed here with the same actions and the default
-//! physics. The done-when of the issue is asserted where it is met; where it is not (the distance of
+//! physics. Each bound is the accuracy asked of the model where it is met; where it is not (the distance of
 //! `cheetah_gait_a`, which is chaotic in MuJoCo itself), the measured level is.
 
 use agent::check::crosscheck::{CheetahComparison, cheetah_report, compare_all_cheetah};

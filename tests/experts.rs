@@ -27,8 +27,8 @@ fn pick_and_place_expert_succeeds() {
 #[test]
 fn push_expert_succeeds() {
     // Measured 60 of 60 on the arm (1.000 over 200 episodes), at least 50 with rapier's contacts (0.865) and 55
-    // on the single-body model (0.910); the issue's target is 0.90 (docs/arm-physics.md, "Contacts
-    // solved with the weld").
+    // on the single-body model (0.910); the target is 0.90 (docs/physics.md, "Accuracy
+    // against MuJoCo").
     for (physics, bound) in physics_to_check().into_iter().zip([58, 50, 52]) {
         let label = format!("{:?}, contacts {}", physics.model, physics.contacts.name());
         let mut env = FetchEnv::with_physics(FetchTask::new(TaskKind::Push), physics);

@@ -17,12 +17,12 @@ fn comparisons() -> Vec<FetchComparison> {
 
 #[test]
 fn the_simulated_arm_stays_at_its_measured_distance_from_mujoco() {
-    // The simulated arm (docs/arm-physics.md) with rapier's contacts (the default until 2026-12-18), with
+    // The simulated arm (docs/physics.md) with rapier's contacts (the default until 2026-12-18), with
     // MuJoCo's constraint solve in joint space and no fitted term: measured 1.7 / 4.3 mm (reach) and 1.6 / 4.2 mm
     // (pick-and-place, read 2 ms back as gymnasium-robotics reads it, `FetchTask::observation_lag`; 4.3 / 9.5
     // before) free-space mean / max, joint angles 0.006 rad RMS; the edges 3.3 / 8.9 mm; the arm-limit
     // traces 9.8 / 130.3 mm (contact noise: 14.8 / 144.0 before the lag). A change that makes it worse
-    // fails here; the issue's target is 5 / 15 mm and 0.1 rad (10 / 30 mm at the limits). Since the object
+    // fails here; the target is 5 / 15 mm and 0.1 rad (10 / 30 mm at the limits). Since the object
     // got its own table contact (2026-12-18), 4 of 6 pushed blocks end within 3 cm of MuJoCo's (2 of 6
     // before) and 10 of 10 picked ones.
     let all = comparisons_with(FetchPhysics { contacts: ContactSolve::Rapier, ..FetchPhysics::arm() });
@@ -62,9 +62,8 @@ fn the_simulated_arm_stays_at_its_measured_distance_from_mujoco() {
 #[test]
 fn contacts_solved_with_the_weld_hold_the_arm_at_its_limits() {
     // The arm with every contact in MuJoCo's joint-space problem and MuJoCo's Euler step taken here
-    // (docs/arm-physics.md, "Contacts solved with the weld", "The arm's step taken here", "Pick-and-place
-    // read 2 ms back", "One contact point per convex pair"): the arm-limit traces measured 3.6 / 15.2 mm
-    // (the issue's bar 10 / 30; 3.8 / 39.5 with every point of rapier's manifolds, where `arm_fold_back`
+    // (docs/physics.md, "How a step is solved", "Why the defaults"): the arm-limit traces measured 3.6 / 15.2 mm
+    // (the target 10 / 30; 3.8 / 39.5 with every point of rapier's manifolds, where `arm_fold_back`
     // slid down the robot's body too slowly; 9.8 / 130.3 with rapier's contacts), pressing into the table
     // 1.6 / 1.8 mm; free space 1.6 / 4.2 in both tasks, the edges 3.3 / 7.3; 6 of 6 pushed blocks within
     // 3 cm (the farthest at 24.0 mm).
@@ -135,7 +134,7 @@ fn free_space_gripper_follows_mujoco() {
     let free = of_kind(&all, "free", 28);
     // The single-body model's measured levels: 4.2 / 13.4 mm (reach) and 5.1 / 13.0 (pick-and-place; 4.3 /
     // 12.4 before the task read its poses 2 ms back, `FetchTask::observation_lag`: the fit of its drift
-    // terms, `tools/mujoco_traces/fit_weld.py`, had absorbed part of that lag). The issue's target for the
+    // terms, `tools/mujoco_traces/fit_weld.py`, had absorbed part of that lag). The target for the
     // arm is 5 / 15 mm.
     for (env, mean_bound, max_bound) in [("reach", 0.0043, 0.0135), ("pick-place", 0.0052, 0.0131)] {
         let (mean, max) = gripper_stats(free.iter().copied().filter(|c| c.case.env == env));

@@ -2,7 +2,7 @@
 //!
 //! MuJoCo's hulls of the Fetch robot's links have up to 979 vertices each, most of them on the hulls'
 //! faces. rapier recomputes a moving convex collider's bounding box from every vertex at every step, and
-//! every contact query's support points scan them all (docs/arm-physics.md, "Cost"). A hull of
+//! every contact query's support points scan them all (docs/physics.md, "Cost"). A hull of
 //! a subset of the vertices, grown
 //! until every original vertex lies within `tolerance` of it, has far fewer. Because it is built from the
 //! original vertices it lies inside the full hull, and because the distance to a convex set is largest at

@@ -1,7 +1,7 @@
 """The contacts MuJoCo makes while it replays one recorded Fetch trace: after each control step, every
 contact between two geoms whose names contain the `--between` words (default: a finger and the object),
 with its distance, position, normal and `condim`. For comparing how many points, and where, MuJoCo's
-collision gives a pair with what rapier's manifolds give (docs/arm-physics.md, "Contacts solved with the
+collision gives a pair with what rapier's manifolds give (docs/physics.md, "Contacts solved with the
 weld").
 
     .venv/bin/python tools/mujoco_traces/contacts.py push_5 [--from 17] [--to 27] [--between finger object0]

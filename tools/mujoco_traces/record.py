@@ -634,7 +634,7 @@ def main():
         save_fetch(f"pick_{s}", r, res, "pick-place",
                    f"EXPERT_PICK closed loop, reset seed {s}", "pick-place")
     # 3a. pick and place to goals high in the air -------------------------------
-    # Where policies trained on the simulated arm and MuJoCo disagree most (docs/arm-physics.md): the block
+    # Where policies trained on the simulated arm and MuJoCo disagree most (docs/physics.md): the block
     # held near the arm's upper reach. Each seed's own goal, raised to 0.30-0.45 m above the table.
     r = FetchRunner("pick-place")
     for s, height in enumerate((0.30, 0.35, 0.40, 0.45)):

@@ -8,7 +8,7 @@
 //! each 40 ms control period and let a soft weld pull the gripper link (and the 7-joint arm behind it)
 //! toward it. Two models of that are here ([`PhysicsModel`]). The default, the simulated arm
 //! ([`PhysicsModel::Arm`], [`crate::fetch_robot`]): the 7-joint chain as a multibody behind MuJoCo's
-//! weld, nothing fitted (`docs/arm-physics.md`). And a faster approximation, [`PhysicsModel::Gripper`],
+//! weld, nothing fitted (`docs/physics.md`). And a faster approximation, [`PhysicsModel::Gripper`],
 //! described next, where the arm is not simulated: the gripper link is one rotation-locked rigid body and the
 //! weld is the spring-damper `accel = k (target - x) - c (v - v_drift)`, integrated implicitly in each
 //! physics substep, where `v_drift` stands for what the arm does to the gripper: its gravity drift at a
@@ -222,7 +222,7 @@ impl FetchEnv {
     /// `height_offset` (the goal height of on-table goals) in MuJoCo: placed on the table, left to settle
     /// for [`SETTLE_STEPS`] zero-action steps, then read. It is lower than the shapes alone say by how far
     /// the soft contact sinks the object, which for a puck resting on one point of its rim is millimetres
-    /// (docs/arm-physics.md): a goal height that the observation carries, so it must be the simulator's own.
+    /// (docs/physics.md): a goal height that the observation carries, so it must be the simulator's own.
     fn settled_object_height(&mut self) -> f32 {
         self.reset(Some(0));
         for _ in 0..SETTLE_STEPS {

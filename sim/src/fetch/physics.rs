@@ -112,14 +112,14 @@ pub struct FetchPhysics {
     /// See [`FetchPhysics::robot_contact_hz`].
     pub robot_contact_damping: f32,
     /// How the contacts are solved: with the arm's weld, MuJoCo's way (the arm's default;
-    /// `docs/arm-physics.md`, "Contacts solved with the weld"), or by rapier (the single-body model's
+    /// `docs/physics.md`, "How a step is solved"), or by rapier (the single-body model's
     /// only one). With the former the contact softness above and `table_sink` do not apply: the
     /// contacts are MuJoCo's.
     pub contacts: ContactSolve,
     /// rapier's continuous collision detection, which stops a body that would pass a fixed collider
     /// within one step at the first impact. MuJoCo has none, no replay of the arm changes without it,
-    /// and it recomputes every fast hull's bounding box each step (`docs/arm-physics.md`, "No
-    /// continuous collision").
+    /// and it recomputes every fast hull's bounding box each step (`docs/physics.md`, "Why
+    /// the defaults").
     pub continuous_collision: bool,
 }
 
@@ -182,7 +182,7 @@ impl FetchPhysics {
     /// limits and contacts are solved in one joint-space problem ([`Robot::apply_constraints`],
     /// [`ContactSolve::WithWeld`]). With [`ContactSolve::Rapier`] rapier's solver takes the contacts
     /// instead (one solver iteration, 4 Gauss-Seidel passes, the contact softness below). 2 ms steps
-    /// (MuJoCo's) are closer still and half as fast (`docs/arm-physics.md`).
+    /// (MuJoCo's) are closer still and half as fast (`docs/physics.md`).
     pub fn arm() -> Self {
         FetchPhysics {
             model: PhysicsModel::Arm,
@@ -190,7 +190,7 @@ impl FetchPhysics {
             solver_iterations: 1,
             pgs_iterations: 4,
             // The object on the table: critically damped, as MuJoCo's `solref` (0.02, 1); the frequency
-            // is tuned (docs/arm-physics.md, "The object on the table").
+            // is tuned (docs/physics.md, "The single-body model").
             table_contact_hz: 16.0,
             table_contact_damping: 1.0,
             table_sink: -GRAVITY / (2.0 * std::f32::consts::PI * 16.0).powi(2),

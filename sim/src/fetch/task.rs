@@ -204,7 +204,7 @@ impl FetchTask {
     /// gripper's and the object's poses from the start of MuJoCo's last 2 ms step (its `site_xpos`
     /// and `xpos`), and `reset_mocap2body_xpos` places the mocap from them too: the gripper and the
     /// object one step back along their velocity (about 1 mm at 0.5 m/s). Its arm then follows other
-    /// paths than reach's under the same actions (5 mm apart, `docs/arm-physics.md`). Zero for reach,
+    /// paths than reach's under the same actions (5 mm apart, `docs/physics.md`). Zero for reach,
     /// push and slide.
     pub fn observation_lag(&self) -> f32 {
         if self.block_gripper { 0.0 } else { MUJOCO_TIMESTEP }

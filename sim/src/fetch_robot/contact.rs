@@ -73,7 +73,7 @@ pub(super) struct PointContact {
 /// deepest toward the face, as MuJoCo's convex collision finds it. parry approximates a cylinder's cap
 /// by a square turned toward the contact normal, and for a puck tilted by milliradians (where the rim's
 /// depths differ by micrometres) the corner it returns wanders around the rim from step to step: a puck
-/// rocking on its rim point precessed where MuJoCo's rocks in a plane (docs/arm-physics.md). `None`
+/// rocking on its rim point precessed where MuJoCo's rocks in a plane (docs/physics.md). `None`
 /// unless `shape1` and `shape2` are a cylinder and a cuboid (either order) with the cylinder's axis
 /// within 30 degrees of the face's normal and its deepest rim point over the face.
 pub(super) fn cylinder_cap_on_box_face(

@@ -34,7 +34,7 @@ fn a_gap_along_an_axis_bounds_the_distance_where_parrys_test_sees_an_overlap() {
     let deepest = manifolds.iter().flat_map(|m| m.points.iter().map(|p| p.dist)).fold(f32::INFINITY, f32::min);
     assert!(
         deepest < 0.0,
-        "parry's test now finds the pair apart ({deepest}): the separating axes only save time (docs/arm-physics.md)"
+        "parry's test now finds the pair apart ({deepest}): the separating axes only save time (docs/physics.md)"
     );
 }
 
