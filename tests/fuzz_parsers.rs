@@ -90,7 +90,7 @@ fn fuzz_urdf(cut: usize, junk: &str) {
     let cut = (0..=cut).rev().find(|&i| valid.is_char_boundary(i)).unwrap();
     let mutated = format!("{}{}{}", &valid[..cut], junk, &valid[cut..]);
     let _ = sim::model::gripper_from_urdf("fetch.urdf", &mutated);
-    let _ = sim::arm::FetchArm::from_urdf("fetch.urdf", &mutated);
+    let _ = sim::display_arm::DisplayArm::from_urdf("fetch.urdf", &mutated);
     let _ = sim::fetch_robot::RobotModel::from_urdf("fetch.urdf", &mutated);
     let _ = sim::model::rigid_from_urdf(
         "block.urdf",

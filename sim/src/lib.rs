@@ -9,9 +9,9 @@
 // Range checks are written `!(lo <= x)` on purpose: they reject NaN as well.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-pub mod arm;
 pub mod cheetah;
-pub mod constraint;
+pub(crate) mod constraint;
+pub mod display_arm;
 pub mod env;
 pub mod error;
 pub mod fetch;

@@ -1,15 +1,25 @@
 //! Typed views of the URDF models in `robots`, parsed with `urdf-rs`.
 //!
-//! `rapier3d-urdf` inserts a whole robot with every joint; the Fetch tasks simulate only the gripper
-//! subtree (the arm is replaced by the mocap weld, see [`crate::fetch`]), so the links, joints and
-//! inertials are read here and the rapier bodies are built by the task.
+//! `rapier3d-urdf` inserts a whole robot with every joint; the single-body model
+//! ([`crate::PhysicsModel::Gripper`]) simulates only the gripper subtree, so its links, joints and
+//! inertials are read here and its rapier bodies are built by the task. The simulated arm reads the
+//! whole robot ([`crate::fetch_robot::RobotModel`]).
 
 use crate::SimError;
+use rapier3d::math::{Pose, Rotation, Vector};
 use urdf_rs::{Geometry, Robot};
 
-/// MuJoCo's joint armature of the Fetch fingers (`robot0:fetchGripper` class in `robot.xml`). URDF has no
-/// field for it; it adds this much inertia along each finger's slide axis.
-pub const FINGER_ARMATURE: f32 = 100.0;
+/// A URDF `<origin>` as a pose.
+pub(crate) fn pose_of(origin: &urdf_rs::Pose) -> Pose {
+    let [x, y, z] = origin.xyz.0.map(|v| v as f32);
+    let [roll, pitch, yaw] = origin.rpy.0.map(|v| v as f32);
+    // URDF rpy: fixed-axis roll about x, then pitch about y, then yaw about z.
+    Pose::from_parts(Vector::new(x, y, z), Rotation::from_euler(glam_zyx(), yaw, pitch, roll))
+}
+
+fn glam_zyx() -> rapier3d::glamx::EulerRot {
+    rapier3d::glamx::EulerRot::ZYX
+}
 
 /// A collision or visual shape in a link's frame.
 #[derive(Debug, Clone, Copy, PartialEq)]

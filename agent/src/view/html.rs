@@ -288,9 +288,9 @@ fn palm_link_positions(palm: &BodyTrack) -> Vec<[f32; 3]> {
 /// The arm's links (and the robot's base, torso and head) per frame: placed by forward kinematics from
 /// the trace's joint angles where it has them (`q_0..q_6`: the simulated arm's and MuJoCo's traces),
 /// and otherwise (the single-body gripper model) solved for each frame from the gripper's position
-/// ([`sim::arm::FetchArm::solve`], warm-started from the previous frame).
+/// ([`sim::display_arm::DisplayArm::solve`], warm-started from the previous frame).
 fn arm_tracks(gripper_link: &[[f32; 3]], joint_angles: Option<&[[f32; 7]]>) -> Result<Vec<BodyTrack>> {
-    let arm = sim::arm::FetchArm::new().map_err(|e| Error(e.to_string()))?;
+    let arm = sim::display_arm::DisplayArm::new().map_err(|e| Error(e.to_string()))?;
     let mut tracks: Vec<BodyTrack> = arm
         .arm_boxes()
         .map(|b| BodyTrack {
@@ -301,7 +301,7 @@ fn arm_tracks(gripper_link: &[[f32; 3]], joint_angles: Option<&[[f32; 7]]>) -> R
             arm: true,
         })
         .collect();
-    let mut angles = sim::arm::RESET_ARM_ANGLES;
+    let mut angles = sim::display_arm::RESET_ARM_ANGLES;
     for (frame, &position) in gripper_link.iter().enumerate() {
         angles = match joint_angles {
             Some(q) => q[frame],
@@ -373,14 +373,14 @@ mod tests {
     fn joint_angles_in_a_trace_place_the_arm() {
         let mut trace = tiny_trace();
         trace.columns.extend((0..7).map(|i| format!("q_{i}")));
-        let mut q = sim::arm::RESET_ARM_ANGLES;
+        let mut q = sim::display_arm::RESET_ARM_ANGLES;
         q[0] += 0.4;
         q[3] -= 0.3;
         for row in &mut trace.rows {
             row.extend(q.iter().map(|&v| v as f64));
         }
         let data = replay_from_fetch_trace(&trace, Path::new("x.csv"), TaskKind::Reach).unwrap();
-        let expected = sim::arm::FetchArm::new().unwrap().boxes(&q);
+        let expected = sim::display_arm::DisplayArm::new().unwrap().boxes(&q);
         let arm: Vec<&BodyTrack> = data.bodies.iter().filter(|b| b.arm).collect();
         assert_eq!(arm.len(), expected.len());
         for (track, pose) in arm.iter().zip(&expected) {

@@ -46,7 +46,8 @@
 use crate::SimError;
 use crate::env::{Env, GoalEnv, GoalObservation, Info, Step};
 use crate::fetch_robot::{ContactSolve, JointState, Robot, RobotModel, RobotOptions, SoftConstraint};
-use crate::model::{self, FINGER_ARMATURE, GripperModel, PlacedShape, RigidModel, Shape};
+use crate::fetch_robot::{FINGER_ARMATURE, lagged};
+use crate::model::{self, GripperModel, PlacedShape, RigidModel, Shape};
 use crate::named::Named;
 use crate::rotations::{mat2euler, quat_to_mat};
 use rand::rngs::Xoshiro256PlusPlus;
@@ -63,7 +64,7 @@ mod tests;
 
 pub use physics::{FetchPhysics, MAX_SUBSTEPS, PhysicsModel};
 use scene::*;
-pub use task::{FetchTask, TaskKind};
+pub use task::{BASE_POSITION, FetchTask, TaskKind};
 
 /// The shoulder-pan axis of the Fetch arm (world x, y; m), from `robots/urdf/fetch.urdf` at the reset pose.
 pub const SHOULDER_PAN_XY: [f32; 2] = [0.7245, 0.7441];
@@ -114,14 +115,6 @@ const GRAVITY: f32 = -9.81;
 /// Control steps the object rests on the table before its height is read as the goal height of on-table
 /// goals: gymnasium-robotics' `_env_setup` steps MuJoCo 10 times (0.4 s) before it reads `height_offset`.
 const SETTLE_STEPS: usize = 10;
-
-/// `pose` as it was `lag` seconds earlier, moving at `velocity` (of its origin) and `angular_velocity`
-/// (world frame): exact for the last step of a semi-implicit Euler integrator such as MuJoCo's, which
-/// moves the position by the end velocity times the step.
-pub(crate) fn lagged(pose: Pose, velocity: Vector, angular_velocity: Vector, lag: f32) -> Pose {
-    let rotation = Rotation::from_scaled_axis(-angular_velocity * lag) * pose.rotation;
-    Pose::from_parts(pose.translation - velocity * lag, rotation)
-}
 
 /// The state the rapier world holds between steps.
 struct Scene {
@@ -348,11 +341,6 @@ impl FetchEnv {
 
     fn body(&self, handle: RigidBodyHandle) -> &RigidBody {
         &self.scene.world.bodies[handle]
-    }
-
-    /// The grip site's position (the observed gripper position).
-    pub fn gripper_pos(&self) -> [f32; 3] {
-        to_array(self.grip_site().0)
     }
 
     /// The grip site's world position and velocity.

@@ -3,6 +3,10 @@
 
 use super::*;
 
+/// Where gymnasium-robotics places the robot's base link in Reach and PickAndPlace (its `base_link` body
+/// position plus the reset values of the base slide joints); Push's and Slide's differ slightly.
+pub const BASE_POSITION: [f32; 3] = [0.6919, 0.7441, 0.0];
+
 /// Which of the four Fetch tasks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum TaskKind {
@@ -108,7 +112,7 @@ impl FetchTask {
             table_friction: 1.0,
             object_urdf: robots::BLOCK_URDF,
             object_friction: 1.0,
-            base_position: [0.6919, 0.7441, 0.0],
+            base_position: BASE_POSITION,
             initial_joints: JointState {
                 q: [
                     0.00995056,

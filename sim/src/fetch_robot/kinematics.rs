@@ -234,3 +234,11 @@ pub(super) fn world_inertia(rb: &RigidBody, rotation: &Rotation) -> AngularInert
     lhs.z_axis *= principal.z;
     AngularInertia::from_sdp_matrix(lhs * rhs)
 }
+
+/// `pose` as it was `lag` seconds earlier, moving at `velocity` (of its origin) and `angular_velocity`
+/// (world frame): exact for the last step of a semi-implicit Euler integrator such as MuJoCo's, which
+/// moves the position by the end velocity times the step.
+pub(crate) fn lagged(pose: Pose, velocity: Vector, angular_velocity: Vector, lag: f32) -> Pose {
+    let rotation = Rotation::from_scaled_axis(-angular_velocity * lag) * pose.rotation;
+    Pose::from_parts(pose.translation - velocity * lag, rotation)
+}

@@ -49,10 +49,9 @@
 //! limits in joint space and the contacts with them (Newton's method); `cholesky` factors its matrices.
 
 use crate::SimError;
-use crate::arm::pose_of;
-use crate::fetch::lagged;
 use crate::hull::simplified_hull;
 use crate::model::parse_urdf;
+use crate::model::pose_of;
 use crate::named::Named;
 use rapier3d::parry::bounding_volume::BoundingSphere;
 use rapier3d::parry::query::sat::cuboid_cuboid_find_local_separating_normal_oneway;
@@ -62,8 +61,16 @@ use std::collections::HashSet;
 use std::sync::{Mutex, MutexGuard, PoisonError};
 use urdf_rs::{Geometry, JointType};
 
-/// The arm joints, shoulder to wrist, in MuJoCo's order (the `q_0..q_6` of traces).
-pub use crate::arm::ARM_JOINTS;
+/// The arm joints, shoulder to wrist, in MuJoCo's order (the `q_0..q_6` of traces), as named in the URDF.
+pub const ARM_JOINTS: [&str; 7] = [
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "upperarm_roll_joint",
+    "elbow_flex_joint",
+    "forearm_roll_joint",
+    "wrist_flex_joint",
+    "wrist_roll_joint",
+];
 
 mod contact;
 mod kinematics;
@@ -76,6 +83,7 @@ mod tests;
 pub use crate::constraint::SoftConstraint;
 use contact::*;
 pub use contact::{CONTACT_CANDIDATE_DISTANCE, ContactSolve};
+pub(crate) use kinematics::lagged;
 use kinematics::*;
 use model::*;
 pub use model::{HULL_TOLERANCE, RobotModel};
@@ -101,6 +109,10 @@ pub const JOINT_ARMATURE: [(&str, f32); 9] = [
     ("r_gripper_finger_joint", 100.0),
     ("l_gripper_finger_joint", 100.0),
 ];
+
+/// MuJoCo's joint armature of each finger ([`JOINT_ARMATURE`]'s), which the single-body model adds to the
+/// finger's mass along its slide axis.
+pub const FINGER_ARMATURE: f32 = JOINT_ARMATURE[7].1;
 
 /// Joints MuJoCo's heavy damping (or the absence of load) holds still, at their values after MuJoCo's
 /// reset (`tests/data/mujoco/facts.json`); every other non-arm joint is fixed in the URDF.

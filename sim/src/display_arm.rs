@@ -1,42 +1,25 @@
-//! Kinematics of the whole Fetch robot, for display.
+//! The Fetch arm's kinematics for display: the replay page draws the whole robot from observations,
+//! which hold the gripper's position but not the joint angles.
 //!
-//! The tasks simulate only the gripper: MuJoCo's Fetch moves it through a mocap weld and the arm's
-//! joints merely follow, so the arm is not part of the dynamics here (see [`crate::fetch`]). To draw
-//! the arm anyway, [`FetchArm::solve`] finds the 7 arm joint angles that put the gripper link where
-//! an observation says it is, pointing down, by damped least squares from the previous frame's
-//! angles (the first frame starts from MuJoCo's joint angles after reset), and [`FetchArm::boxes`]
-//! places every link's URDF visual box with forward kinematics.
+//! [`DisplayArm::solve`] finds the 7 arm joint angles that put the gripper link where an observation
+//! says it is, pointing down, by damped least squares from the previous frame's angles (the first frame
+//! starts from MuJoCo's joint angles after reset), and [`DisplayArm::boxes`] places every link's URDF
+//! visual box with forward kinematics. This is not the simulated arm ([`crate::fetch_robot`]): nothing
+//! here moves the physics.
 //!
 //! The chain, origins, axes, limits and boxes are read from `robots/urdf/fetch.urdf` with urdf-rs.
 
 use crate::SimError;
-use crate::model::parse_urdf;
+use crate::fetch::BASE_POSITION;
+use crate::fetch_robot::{ARM_JOINTS, HELD_JOINTS};
+use crate::model::{parse_urdf, pose_of};
 use rapier3d::math::{Pose, Rotation, Vector};
 use rapier3d::na::{Matrix6, Vector6};
 use urdf_rs::{Geometry, JointType};
 
-/// The arm joints the solver moves, shoulder to wrist, as named in the URDF.
-pub const ARM_JOINTS: [&str; 7] = [
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "upperarm_roll_joint",
-    "elbow_flex_joint",
-    "forearm_roll_joint",
-    "wrist_flex_joint",
-    "wrist_roll_joint",
-];
-
 /// MuJoCo's arm joint angles after a Fetch reset (gymnasium-robotics' FetchPickAndPlace-v4,
 /// `tests/data/mujoco/facts.json`), in [`ARM_JOINTS`] order: the solver's first starting point.
 pub const RESET_ARM_ANGLES: [f32; 7] = [0.00995, -0.82564, -0.00362, 1.44389, 0.00306, 0.95322, 0.00552];
-
-/// Joints that do not move in the tasks, at MuJoCo's values after reset.
-const FIXED_JOINT_VALUES: [(&str, f32); 3] =
-    [("torso_lift_joint", 0.00126), ("head_pan_joint", 0.0), ("head_tilt_joint", 0.06003)];
-
-/// Where gymnasium-robotics places the robot's base link (its `base_link` body position plus the
-/// reset values of the base slide joints).
-pub const BASE_POSITION: [f32; 3] = [0.6919, 0.7441, 0.0];
 
 /// The link whose pose the solver matches, and its orientation in the tasks: x pointing down.
 const END_LINK: &str = "gripper_link";
@@ -74,7 +57,7 @@ pub type BoxPose = ([f32; 3], [f32; 4]);
 
 /// The Fetch robot's kinematic tree and visual boxes.
 #[derive(Debug, Clone)]
-pub struct FetchArm {
+pub struct DisplayArm {
     frames: Vec<Frame>,
     /// The link name of each frame.
     names: Vec<String>,
@@ -83,19 +66,7 @@ pub struct FetchArm {
     boxes: Vec<LinkBox>,
 }
 
-/// A URDF `<origin>` as a pose.
-pub(crate) fn pose_of(origin: &urdf_rs::Pose) -> Pose {
-    let [x, y, z] = origin.xyz.0.map(|v| v as f32);
-    let [roll, pitch, yaw] = origin.rpy.0.map(|v| v as f32);
-    // URDF rpy: fixed-axis roll about x, then pitch about y, then yaw about z.
-    Pose::from_parts(Vector::new(x, y, z), Rotation::from_euler(glam_zyx(), yaw, pitch, roll))
-}
-
-fn glam_zyx() -> rapier3d::glamx::EulerRot {
-    rapier3d::glamx::EulerRot::ZYX
-}
-
-impl FetchArm {
+impl DisplayArm {
     /// The embedded Fetch model.
     pub fn new() -> Result<Self, SimError> {
         Self::from_urdf("fetch.urdf", robots::FETCH_URDF)
@@ -121,7 +92,7 @@ impl FetchArm {
             for joint in robot.joints.iter().filter(|j| j.parent.link == parent) {
                 let axis = joint.axis.xyz.0.map(|v| v as f32);
                 let variable = ARM_JOINTS.iter().position(|n| *n == joint.name);
-                let constant = FIXED_JOINT_VALUES.iter().find(|(n, _)| *n == joint.name).map_or(0.0, |(_, v)| *v);
+                let constant = HELD_JOINTS.iter().find(|(n, _)| *n == joint.name).map_or(0.0, |(_, v)| *v);
                 let (prismatic, moves) = match joint.joint_type {
                     JointType::Prismatic => (true, true),
                     JointType::Revolute | JointType::Continuous => (false, true),
@@ -173,7 +144,7 @@ impl FetchArm {
                 }
             }
         }
-        Ok(FetchArm { frames, names, end, limits, boxes })
+        Ok(DisplayArm { frames, names, end, limits, boxes })
     }
 
     /// World poses of every frame for arm angles `q`.
@@ -259,7 +230,7 @@ impl FetchArm {
             .filter(|b| !matches!(b.link.as_str(), "gripper_link" | "r_gripper_finger_link" | "l_gripper_finger_link"))
     }
 
-    /// World poses of [`FetchArm::arm_boxes`], in the same order, for arm angles `q`.
+    /// World poses of [`DisplayArm::arm_boxes`], in the same order, for arm angles `q`.
     pub fn boxes(&self, q: &[f32; 7]) -> Vec<BoxPose> {
         let poses = self.frame_poses(q);
         self.arm_boxes()
@@ -283,7 +254,7 @@ mod tests {
 
     #[test]
     fn reset_angles_put_the_gripper_where_mujoco_has_it() {
-        let arm = FetchArm::new().unwrap();
+        let arm = DisplayArm::new().unwrap();
         // MuJoCo's gripper_link after a FetchPickAndPlace-v4 reset (facts.json world_pose).
         let pose = arm.gripper_pose(&RESET_ARM_ANGLES);
         let expected = Vector::new(1.3419, 0.7491, 0.5547);
@@ -296,7 +267,7 @@ mod tests {
     fn reach_limit_circle_is_the_urdf_shoulder() {
         // FetchEnv's reach limit is measured from the circle the shoulder-lift joint draws around the
         // shoulder-pan axis; its constants must be this model's.
-        let arm = FetchArm::new().unwrap();
+        let arm = DisplayArm::new().unwrap();
         for pan in [0.0, 0.7, -1.2] {
             let q = [pan, 0.3, 0.0, 0.5, 0.0, 0.2, 0.0];
             let axis = arm.link_position("shoulder_pan_link", &q).unwrap();
@@ -314,7 +285,7 @@ mod tests {
 
     #[test]
     fn solver_tracks_a_path_across_the_table() {
-        let arm = FetchArm::new().unwrap();
+        let arm = DisplayArm::new().unwrap();
         let mut q = RESET_ARM_ANGLES;
         for i in 0..=20 {
             let s = i as f32 / 20.0;
