@@ -45,15 +45,14 @@
 
 use crate::SimError;
 use crate::env::{Env, GoalEnv, GoalObservation, Info, Step};
-use crate::fetch_robot::{ContactSolve, JointState, Robot, RobotModel, RobotOptions, SoftConstraint};
-use crate::fetch_robot::{FINGER_ARMATURE, lagged};
-use crate::model::{self, GripperModel, PlacedShape, RigidModel, Shape};
+use crate::fetch_robot::Robot;
+use crate::fetch_robot::lagged;
+use crate::model::{self, RigidModel};
 use crate::named::Named;
 use crate::rotations::{mat2euler, quat_to_mat};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rapier3d::prelude::*;
-use std::str::FromStr;
 use std::sync::OnceLock;
 
 mod physics;

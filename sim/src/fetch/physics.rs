@@ -1,7 +1,11 @@
 //! How a Fetch scene is simulated ([`FetchPhysics`]): the simulated arm or the single-body gripper
 //! model ([`PhysicsModel`]) with its fitted terms, the steps per action, the contacts' solve.
 
-use super::*;
+use super::{GRAVITY, SHOULDER_LIFT_RADIUS, SHOULDER_LIFT_Z, SHOULDER_PAN_XY};
+use crate::fetch_robot::SoftConstraint;
+use crate::{ContactSolve, Named, TaskKind};
+use rapier3d::prelude::Vector;
+use std::str::FromStr;
 
 /// What moves the gripper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

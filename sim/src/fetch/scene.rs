@@ -1,7 +1,14 @@
 //! The rapier scene of a task: the table, the object, and the robot (the arm, or the single gripper
 //! body), their colliders and collision groups.
 
-use super::*;
+use super::{CONTROL_DT, Drive, FINGER_KP, GRAVITY, OnceLock, Scene};
+use crate::fetch_robot::{FINGER_ARMATURE, Robot, RobotModel, RobotOptions};
+use crate::model::{GripperModel, PlacedShape, RigidModel, Shape};
+use crate::{FetchPhysics, FetchTask, PhysicsModel, model};
+use rapier3d::prelude::{
+    ActiveHooks, CoefficientCombineRule, ColliderBuilder, Group, InteractionGroups, InteractionTestMode, MotorModel,
+    PhysicsWorld, PrismaticJointBuilder, Real, RigidBodyBuilder, RigidBodyHandle, SpringCoefficients, Vector,
+};
 
 /// The parsed models, read once per process.
 pub(super) struct Models {

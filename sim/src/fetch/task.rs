@@ -1,7 +1,10 @@
 //! The four tasks as differences from the one base task ([`FetchTask`]), gymnasium-robotics' way: an
 //! object or not, the gripper blocked or not, goals in the air or not, the ranges and the table.
 
-use super::*;
+use super::MUJOCO_TIMESTEP;
+use crate::Named;
+use crate::fetch_robot::JointState;
+use std::str::FromStr;
 
 /// Where gymnasium-robotics places the robot's base link in Reach and PickAndPlace (its `base_link` body
 /// position plus the reset values of the base slide joints); Push's and Slide's differ slightly.

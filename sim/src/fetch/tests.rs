@@ -1,4 +1,5 @@
 use super::*;
+use crate::fetch_robot::ContactSolve;
 
 #[test]
 fn a_free_body_steps_as_rapiers_step_moves_it() {

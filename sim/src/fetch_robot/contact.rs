@@ -1,7 +1,17 @@
 //! Contacts as MuJoCo's collision gives them: the candidates found once per action, the pairs' cheap
 //! lower bounds, the points kept per pair, and the contact filter.
 
-use super::*;
+use super::{Robot, SoftConstraint};
+use crate::Named;
+use rapier3d::parry::bounding_volume::BoundingSphere;
+use rapier3d::parry::query::sat::cuboid_cuboid_find_local_separating_normal_oneway;
+use rapier3d::parry::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
+use rapier3d::prelude::{
+    CoefficientCombineRule, Collider, ColliderHandle, PairFilterContext, PhysicsHooks, PhysicsWorld, Pose,
+    RigidBodyHandle, RigidBodySet, Shape, SolverFlags, Vector,
+};
+use std::collections::HashSet;
+use std::sync::{Mutex, MutexGuard, PoisonError};
 
 /// How far beyond the contact margin a convex pair must be apart along its last separating axis for
 /// its contact test to be skipped: far above GJK's tolerance, so a skipped pair is one whose test would

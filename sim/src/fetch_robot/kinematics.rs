@@ -1,7 +1,12 @@
 //! The arm's chain kept apart from rapier's world: its links' poses and Jacobians computed here, and
 //! the moving links' data for the joint-space dynamics.
 
-use super::*;
+use super::contact::ContactFilter;
+use rapier3d::math::VectorExt;
+use rapier3d::prelude::{
+    AngularInertia, Multibody, MultibodyJointHandle, MultibodyJointSet, MultibodyLink, Pose, RigidBody,
+    RigidBodyHandle, RigidBodySet, Rotation, Vector,
+};
 
 /// How a moving link hangs from its parent.
 #[derive(Debug, Clone, Copy, PartialEq)]

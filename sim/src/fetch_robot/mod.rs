@@ -48,18 +48,7 @@
 //! MuJoCo's soft rows and the model constants they read; `solve` is the step's solve, the weld and
 //! limits in joint space and the contacts with them (Newton's method); `cholesky` factors its matrices.
 
-use crate::SimError;
-use crate::hull::simplified_hull;
-use crate::model::parse_urdf;
-use crate::model::pose_of;
-use crate::named::Named;
-use rapier3d::parry::bounding_volume::BoundingSphere;
-use rapier3d::parry::query::sat::cuboid_cuboid_find_local_separating_normal_oneway;
-use rapier3d::parry::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
 use rapier3d::prelude::*;
-use std::collections::HashSet;
-use std::sync::{Mutex, MutexGuard, PoisonError};
-use urdf_rs::{Geometry, JointType};
 
 /// The arm joints, shoulder to wrist, in MuJoCo's order (the `q_0..q_6` of traces), as named in the URDF.
 pub const ARM_JOINTS: [&str; 7] = [
@@ -87,7 +76,6 @@ pub(crate) use kinematics::lagged;
 use kinematics::*;
 use model::*;
 pub use model::{HULL_TOLERANCE, RobotModel};
-use mujoco_constants::*;
 pub use mujoco_constants::{
     FINGER_LIMITS, MUJOCO_ARM_DOF_INVWEIGHT0, MUJOCO_FINGER_DOF_INVWEIGHT0, MUJOCO_GRIPPER_INVWEIGHT0,
 };

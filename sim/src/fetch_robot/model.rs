@@ -1,7 +1,21 @@
 //! The robot's model read from `robots/urdf/fetch.urdf` and the collision hulls, and its insertion into a
 //! rapier world ([`Robot::insert`]).
 
-use super::*;
+use super::contact::{ContactBody, ContactFilter, FINGER_GEOM, GeomContact, ROBOT_GEOM};
+use super::kinematics::{ArmChain, DofKind, DynLink, LinkKinematics, dofs_moving_links};
+use super::mujoco_constants::{MUJOCO_BODY_INVWEIGHT0, WELD_AXES};
+use super::solve::ConstraintScratch;
+use super::{ARM_JOINTS, FINGER_JOINTS, HELD_JOINTS, JOINT_ARMATURE, JointState, Robot, RobotOptions};
+use crate::hull::simplified_hull;
+use crate::model::{parse_urdf, pose_of};
+use crate::{ContactSolve, SimError};
+use rapier3d::prelude::{
+    ActiveCollisionTypes, ActiveHooks, CoefficientCombineRule, ColliderBuilder, ColliderSet, FixedJointBuilder,
+    GenericJoint, ImpulseJointHandle, InteractionGroups, InteractionTestMode, MassProperties, MotorModel, Multibody,
+    MultibodyJointHandle, MultibodyJointSet, PhysicsWorld, Pose, PrismaticJointBuilder, RevoluteJointBuilder,
+    RigidBodyBuilder, RigidBodyHandle, RigidBodySet, Rotation, SharedShape, Vector,
+};
+use urdf_rs::{Geometry, JointType};
 
 /// One link of the tree below `base_link`, in parent-before-child order.
 #[derive(Debug, Clone)]
@@ -236,7 +250,7 @@ struct InsertedLinks {
 
 /// The collision groups of the robot's colliders: the moving links, the fingers, the fixed body.
 fn robot_groups() -> [InteractionGroups; 3] {
-    use groups::*;
+    use super::groups::{ARM, BODY, FINGERS, SCENE};
     [
         InteractionGroups::new(ARM, ARM | FINGERS | SCENE | BODY, InteractionTestMode::And),
         InteractionGroups::new(FINGERS, ARM | SCENE | BODY, InteractionTestMode::And),

@@ -1,4 +1,6 @@
 use super::*;
+use rapier3d::parry::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
+use crate::constraint::Cholesky;
 use rapier3d::parry::query::TrackedContact;
 use rapier3d::parry::shape::PackedFeatureId;
 
