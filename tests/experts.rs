@@ -17,7 +17,7 @@ fn physics_to_check() -> [FetchPhysics; 3] {
 fn pick_and_place_expert_succeeds() {
     // Measured 60 of 60 with each physics (1.000 over 200 episodes).
     for physics in physics_to_check() {
-        let label = format!("{:?}, contacts {}", physics.model, physics.contacts.name());
+        let label = format!("{:?}, contacts {}", physics.model(), physics.contacts.name());
         let mut env = FetchEnv::with_physics(FetchTask::new(TaskKind::PickAndPlace), physics);
         let successes = (0..60).filter(|&seed| run_episode::<PickPlaceExpert>(&mut env, seed).1).count();
         assert!(successes >= 58, "pick-and-place expert, {label}: {successes} / 60");
@@ -30,7 +30,7 @@ fn push_expert_succeeds() {
     // on the single-body model (0.910); the target is 0.90 (docs/physics.md, "Accuracy
     // against MuJoCo").
     for (physics, bound) in physics_to_check().into_iter().zip([58, 50, 52]) {
-        let label = format!("{:?}, contacts {}", physics.model, physics.contacts.name());
+        let label = format!("{:?}, contacts {}", physics.model(), physics.contacts.name());
         let mut env = FetchEnv::with_physics(FetchTask::new(TaskKind::Push), physics);
         let successes = (0..60).filter(|&seed| run_episode::<PushExpert>(&mut env, seed).1).count();
         assert!(successes >= bound, "push expert, {label}: {successes} / 60");

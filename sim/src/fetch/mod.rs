@@ -53,7 +53,6 @@ use crate::rotations::{mat2euler, quat_to_mat};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rapier3d::prelude::*;
-use std::sync::OnceLock;
 
 mod physics;
 mod scene;
@@ -61,7 +60,7 @@ mod task;
 #[cfg(test)]
 mod tests;
 
-pub use physics::{FetchPhysics, MAX_SUBSTEPS, PhysicsModel};
+pub use physics::{ArmParameters, FetchPhysics, GripperFit, MAX_SUBSTEPS, ModelParameters, PhysicsModel};
 use scene::*;
 pub use task::{BASE_POSITION, FetchTask, TaskKind};
 
@@ -474,9 +473,9 @@ impl FetchEnv {
         // solver has nothing to do: the robot integrates the arm, and the object is stepped here.
         let coupled = self.physics.contacts_with_weld();
         robot.detect_collisions(&mut scene.world, scene.object, CONTROL_DT);
+        let ModelParameters::Arm(arm) = &self.physics.parameters else { unreachable!("step_arm runs the arm") };
         for _ in 0..self.physics.substeps {
-            let physics = &self.physics;
-            if !robot.apply_constraints(&mut scene.world, &physics.weld, &physics.joint_limits, h, scene.object) {
+            if !robot.apply_constraints(&mut scene.world, &arm.weld, &arm.joint_limits, h, scene.object) {
                 // The state has gone non-finite: the step ends here, and `is_unstable` says so.
                 scene.blown_up = true;
                 break;
@@ -510,27 +509,29 @@ impl FetchEnv {
             }
         }
         let h = scene.world.integration_parameters.dt;
-        let (k, c) = (self.physics.weld_stiffness, self.physics.weld_damping);
+        let ModelParameters::Gripper(fit) = &self.physics.parameters else {
+            unreachable!("step_gripper runs the single-body model")
+        };
+        let (k, c) = (fit.weld_stiffness, fit.weld_damping);
         let p = self.task.initial_gripper_pos;
         let reset_site = Vector::new(p[0], p[1], p[2]);
         let site = gripper_to_world(models().gripper.grip_site);
-        let physics = &self.physics;
-        for _ in 0..physics.substeps {
+        for _ in 0..self.physics.substeps {
             let body = &scene.world.bodies[scene.gripper];
             let (x, v) = (body.translation(), body.linvel());
             let grip = x + site;
             let d = grip - reset_site;
-            let (dist, outward) = physics.reach_distance(grip);
-            let pull_back = outward * (physics.reach_pull * (dist - physics.reach).max(0.0));
-            let v_drift = physics.pose_drift(d) + *arm_recoil - pull_back;
+            let (dist, outward) = fit.reach_distance(grip);
+            let pull_back = outward * (fit.reach_pull * (dist - fit.reach).max(0.0));
+            let v_drift = fit.pose_drift(d) + *arm_recoil - pull_back;
             // Implicit Euler of the weld spring-damper: stable for any substep length.
             let mut v_next = (v + (target - x) * (h * k) + v_drift * (h * c)) / (1.0 + h * c + h * h * k);
             // No outward velocity beyond what lands the limited point on the hard reach.
-            let excess = v_next.dot(outward) - (physics.reach_hard - dist) / h;
+            let excess = v_next.dot(outward) - (fit.reach_hard - dist) / h;
             if excess > 0.0 {
                 v_next -= outward * excess;
             }
-            *arm_recoil = physics.next_recoil(*arm_recoil, v_next, d.x, h);
+            *arm_recoil = fit.next_recoil(*arm_recoil, v_next, d.x, h);
             for (&handle, &axis) in scene.fingers.iter().zip(finger_axes.iter()) {
                 // Carry the fingers along so that the joints start each solve satisfied; only their
                 // motion along the slide axis is their own.

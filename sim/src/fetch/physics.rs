@@ -41,21 +41,28 @@ impl FromStr for PhysicsModel {
 /// finer than MuJoCo's.
 pub const MAX_SUBSTEPS: usize = 200;
 
-/// Physics settings of the Fetch scenes. The defaults are the ones the MuJoCo cross-check was run with.
+/// The parameters of one model of what moves the gripper ([`PhysicsModel`]).
 #[derive(Debug, Clone, PartialEq)]
-pub struct FetchPhysics {
-    /// What moves the gripper.
-    pub model: PhysicsModel,
-    /// rapier steps per action (each of `CONTROL_DT / substeps` seconds).
-    pub substeps: usize,
-    /// rapier's solver iterations per step (its internal substeps).
-    pub solver_iterations: usize,
-    /// Gauss-Seidel passes of each solver iteration.
-    pub pgs_iterations: usize,
-    /// The mocap weld's MuJoCo softness ([`PhysicsModel::Arm`]).
+pub enum ModelParameters {
+    /// The simulated arm: MuJoCo's softness of its weld and joint limits, nothing fitted.
+    Arm(ArmParameters),
+    /// The single-body approximation: the arm's effects as terms fitted to MuJoCo's traces.
+    Gripper(GripperFit),
+}
+
+/// The simulated arm's parameters ([`PhysicsModel::Arm`]), MuJoCo's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmParameters {
+    /// The mocap weld's MuJoCo softness.
     pub weld: SoftConstraint,
-    /// The arm joint limits' MuJoCo softness ([`PhysicsModel::Arm`]).
+    /// The arm joint limits' MuJoCo softness.
     pub joint_limits: SoftConstraint,
+}
+
+/// The single-body approximation's fitted terms ([`PhysicsModel::Gripper`]), fitted to MuJoCo's
+/// free-space traces by `tools/mujoco_traces/fit_weld.py`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GripperFit {
     /// Weld stiffness `k` (1/s²): acceleration per metre of gripper-to-mocap error.
     pub weld_stiffness: f32,
     /// Weld damping `c` (1/s): acceleration per m/s of gripper velocity.
@@ -84,12 +91,25 @@ pub struct FetchPhysics {
     /// `reach_pull` times the excess, and at `reach_hard` it stops. The point and the distances are
     /// fitted rather than the wrist and the arm's length, because the weld's tilt moves them.
     pub reach: f32,
-    /// See [`FetchPhysics::reach`]: the limited point's offset from the grip site, [outward, up] (m).
+    /// See [`GripperFit::reach`]: the limited point's offset from the grip site, [outward, up] (m).
     pub reach_offset: [f32; 2],
-    /// See [`FetchPhysics::reach`]: pull-back rate (1/s) per metre beyond `reach`.
+    /// See [`GripperFit::reach`]: pull-back rate (1/s) per metre beyond `reach`.
     pub reach_pull: f32,
-    /// See [`FetchPhysics::reach`]: where the gripper stops (m).
+    /// See [`GripperFit::reach`]: where the gripper stops (m).
     pub reach_hard: f32,
+}
+
+/// Physics settings of the Fetch scenes. The defaults are the ones the MuJoCo cross-check was run with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FetchPhysics {
+    /// What moves the gripper, with that model's own parameters.
+    pub parameters: ModelParameters,
+    /// rapier steps per action (each of `CONTROL_DT / substeps` seconds).
+    pub substeps: usize,
+    /// rapier's solver iterations per step (its internal substeps).
+    pub solver_iterations: usize,
+    /// Gauss-Seidel passes of each solver iteration.
+    pub pgs_iterations: usize,
     /// Softness of contacts with fixed bodies, the table above all: rapier's contact spring, natural
     /// frequency (Hz) and damping ratio. MuJoCo's contacts are soft (solref 0.02 s); on rapier's stiff
     /// default (60 Hz) a block pushed along the table pivots on its front edge and tips or turns where
@@ -135,6 +155,14 @@ impl Default for FetchPhysics {
 }
 
 impl FetchPhysics {
+    /// What moves the gripper.
+    pub fn model(&self) -> PhysicsModel {
+        match self.parameters {
+            ModelParameters::Arm(_) => PhysicsModel::Arm,
+            ModelParameters::Gripper(_) => PhysicsModel::Gripper,
+        }
+    }
+
     /// The physics of `model`: [`FetchPhysics::arm`] or [`FetchPhysics::gripper`].
     pub fn of_model(model: PhysicsModel) -> Self {
         match model {
@@ -156,7 +184,7 @@ impl FetchPhysics {
     /// robot then integrates the arm itself and steps the object here, rapier's detection finds the
     /// contact candidates once per action, and its solver has nothing to do.
     pub fn contacts_with_weld(&self) -> bool {
-        self.model == PhysicsModel::Arm && self.contacts == ContactSolve::WithWeld
+        self.model() == PhysicsModel::Arm && self.contacts == ContactSolve::WithWeld
     }
 
     /// These physics with `substeps` rapier steps per action, each of `CONTROL_DT / substeps`; refused
@@ -179,7 +207,7 @@ impl FetchPhysics {
     /// These physics with the steps per action a `kind` task takes unless told otherwise
     /// ([`FetchPhysics::default_substeps`]).
     pub fn for_task(self, kind: TaskKind) -> Self {
-        FetchPhysics { substeps: FetchPhysics::default_substeps(kind, self.model), ..self }
+        FetchPhysics { substeps: FetchPhysics::default_substeps(kind, self.model()), ..self }
     }
 
     /// The simulated arm ([`PhysicsModel::Arm`]): steps of 4 ms; before each, MuJoCo's weld, joint
@@ -189,7 +217,10 @@ impl FetchPhysics {
     /// (MuJoCo's) are closer still and half as fast (`docs/physics.md`).
     pub fn arm() -> Self {
         FetchPhysics {
-            model: PhysicsModel::Arm,
+            parameters: ModelParameters::Arm(ArmParameters {
+                weld: SoftConstraint::MUJOCO_DEFAULT,
+                joint_limits: SoftConstraint::MUJOCO_DEFAULT,
+            }),
             substeps: 10,
             solver_iterations: 1,
             pgs_iterations: 4,
@@ -205,39 +236,36 @@ impl FetchPhysics {
             robot_contact_damping: 10.0,
             contacts: ContactSolve::WithWeld,
             continuous_collision: false,
-            ..FetchPhysics::gripper()
         }
     }
 
     /// The single-body approximation ([`PhysicsModel::Gripper`]), as fitted.
     pub fn gripper() -> Self {
-        // Fitted to MuJoCo's free-space traces by tools/mujoco_traces/fit_weld.py.
         FetchPhysics {
-            model: PhysicsModel::Gripper,
+            parameters: ModelParameters::Gripper(GripperFit {
+                weld_stiffness: 2811.1,
+                weld_damping: 97.13,
+                gripper_mass: 200.0,
+                drift_weights: [
+                    [0.018887, 0.003503, 0.019954, 0.796283, -0.256316],
+                    [-0.005411, -0.005119, -0.000961, 0.019933, 0.007531],
+                    [-0.012811, -0.001503, 0.018031, -0.283586, -0.189505],
+                ],
+                recoil_gain: [
+                    [1.264599, -0.022086, 0.277994],
+                    [-0.188985, 1.845814, -0.99773],
+                    [-0.229087, 0.008971, 0.513685],
+                ],
+                recoil_log_time: [-2.623986, -6.224131, -3.259479],
+                recoil_log_time_per_dx: [8.821381, 11.224245, -14.226546],
+                reach: 0.4493,
+                reach_offset: [-0.24209, 0.23468],
+                reach_pull: 3.043,
+                reach_hard: 0.64608,
+            }),
             substeps: 4,
             solver_iterations: 4,
             pgs_iterations: 1,
-            weld: SoftConstraint::MUJOCO_DEFAULT,
-            joint_limits: SoftConstraint::MUJOCO_DEFAULT,
-            weld_stiffness: 2811.1,
-            weld_damping: 97.13,
-            gripper_mass: 200.0,
-            drift_weights: [
-                [0.018887, 0.003503, 0.019954, 0.796283, -0.256316],
-                [-0.005411, -0.005119, -0.000961, 0.019933, 0.007531],
-                [-0.012811, -0.001503, 0.018031, -0.283586, -0.189505],
-            ],
-            recoil_gain: [
-                [1.264599, -0.022086, 0.277994],
-                [-0.188985, 1.845814, -0.99773],
-                [-0.229087, 0.008971, 0.513685],
-            ],
-            recoil_log_time: [-2.623986, -6.224131, -3.259479],
-            recoil_log_time_per_dx: [8.821381, 11.224245, -14.226546],
-            reach: 0.4493,
-            reach_offset: [-0.24209, 0.23468],
-            reach_pull: 3.043,
-            reach_hard: 0.64608,
             table_contact_hz: 8.0,
             table_contact_damping: 5.0,
             table_sink: 0.0036,
@@ -249,7 +277,7 @@ impl FetchPhysics {
     }
 }
 
-impl FetchPhysics {
+impl GripperFit {
     /// The arm's gravity drift (m/s) with the grip site at offset `d` from its reset position.
     pub(super) fn pose_drift(&self, d: Vector) -> Vector {
         let features = [d.x, d.y, d.z, d.x * d.x, d.z * d.z];
@@ -257,7 +285,7 @@ impl FetchPhysics {
         Vector::new(row(&self.drift_weights[0]), row(&self.drift_weights[1]), row(&self.drift_weights[2]))
     }
 
-    /// The distance that [`FetchPhysics::reach`] limits, with the grip site at `grip`, and the
+    /// The distance that [`GripperFit::reach`] limits, with the grip site at `grip`, and the
     /// direction in which it grows (zero on the shoulder's axis or circle, where it has none).
     pub(super) fn reach_distance(&self, grip: Vector) -> (f32, Vector) {
         let radial = Vector::new(grip.x - SHOULDER_PAN_XY[0], grip.y - SHOULDER_PAN_XY[1], 0.0);
@@ -273,7 +301,7 @@ impl FetchPhysics {
     }
 
     /// The recoil after a substep of `h` seconds at gripper velocity `v`, `dx` the grip site's x offset
-    /// from its reset position ([`FetchPhysics::recoil_gain`]).
+    /// from its reset position ([`GripperFit::recoil_gain`]).
     pub(super) fn next_recoil(&self, recoil: Vector, v: Vector, dx: f32, h: f32) -> Vector {
         let g = &self.recoil_gain;
         let pull = [0, 1, 2].map(|i| g[i][0] * v.x + g[i][1] * v.y + g[i][2] * v.z);

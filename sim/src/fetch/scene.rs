@@ -1,7 +1,8 @@
 //! The rapier scene of a task: the table, the object, and the robot (the arm, or the single gripper
 //! body), their colliders and collision groups.
 
-use super::{CONTROL_DT, Drive, FINGER_KP, GRAVITY, OnceLock, Scene};
+use super::physics::ModelParameters;
+use super::{CONTROL_DT, Drive, FINGER_KP, GRAVITY, Scene};
 use crate::fetch_robot::{FINGER_ARMATURE, Robot, RobotModel, RobotOptions};
 use crate::model::{GripperModel, PlacedShape, RigidModel, Shape};
 use crate::{FetchPhysics, FetchTask, PhysicsModel, model};
@@ -9,6 +10,7 @@ use rapier3d::prelude::{
     ActiveHooks, CoefficientCombineRule, ColliderBuilder, Group, InteractionGroups, InteractionTestMode, MotorModel,
     PhysicsWorld, PrismaticJointBuilder, Real, RigidBodyBuilder, RigidBodyHandle, SpringCoefficients, Vector,
 };
+use std::sync::OnceLock;
 
 /// The parsed models, read once per process.
 pub(super) struct Models {
@@ -76,7 +78,7 @@ pub(super) fn build_scene(
         world.integration_parameters.max_ccd_substeps = 0;
     }
     let scene_groups = InteractionGroups::new(SCENE_GROUP, Group::ALL, InteractionTestMode::And);
-    let (gripper, fingers, drive) = match physics.model {
+    let (gripper, fingers, drive) = match physics.model() {
         PhysicsModel::Arm => {
             let b = task.base_position;
             let options = RobotOptions { block_gripper: task.block_gripper, friction: 1.0, contacts: physics.contacts };
@@ -103,13 +105,13 @@ pub(super) fn build_scene(
     let coupled = physics.contacts_with_weld();
     let sink = if coupled { 0.0 } else { physics.table_sink };
     let table = world.bodies.insert(RigidBodyBuilder::fixed().translation(table_at(sink)));
-    let table_groups = match physics.model {
+    let table_groups = match physics.model() {
         // The object alone touches the fixed table; the robot touches its kinematic copy below.
         PhysicsModel::Arm => InteractionGroups::new(SCENE_GROUP, OBJECT_GROUP, InteractionTestMode::And),
         PhysicsModel::Gripper => scene_groups,
     };
     world.colliders.insert_with_parent(table_collider().collision_groups(table_groups), table, &mut world.bodies);
-    if physics.model == PhysicsModel::Arm {
+    if physics.model() == PhysicsModel::Arm {
         // A kinematic body at rest, so that rapier gives its contacts the moving bodies' softness
         // (`robot_contact_hz`). It is not raised by `table_sink`: the stiff contact barely sinks.
         // Solved with the weld, the softness is MuJoCo's (the coupled solve's), so the copy need not
@@ -177,6 +179,10 @@ pub(super) fn insert_gripper(
     physics: &FetchPhysics,
 ) -> (RigidBodyHandle, [RigidBodyHandle; 2], Drive) {
     let gripper_model = &models().gripper;
+    let ModelParameters::Gripper(fit) = &physics.parameters else {
+        unreachable!("the single-body gripper is the single-body model's")
+    };
+    let gripper_mass = fit.gripper_mass;
     let robot_groups = InteractionGroups::new(ROBOT_GROUP, SCENE_GROUP, InteractionTestMode::And);
     let site = gripper_to_world(gripper_model.grip_site);
     let p = task.initial_gripper_pos;
@@ -187,7 +193,7 @@ pub(super) fn insert_gripper(
             .translation(gripper_origin)
             .lock_rotations()
             .gravity_scale(0.0)
-            .additional_mass(physics.gripper_mass)
+            .additional_mass(gripper_mass)
             .can_sleep(false),
     );
     let palm = &gripper_model.palm;

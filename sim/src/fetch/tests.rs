@@ -282,7 +282,7 @@ fn a_launched_block_slides_as_mujocos_when_contacts_are_solved_with_the_weld() {
 fn a_launched_puck_stops_where_coulomb_friction_says() {
     let rapier = |model| FetchPhysics::of_model_with(model, ContactSolve::Rapier).unwrap();
     for physics in [rapier(PhysicsModel::Arm), rapier(PhysicsModel::Gripper)] {
-        let model = physics.model;
+        let model = physics.model();
         for (vx, vy) in [(0.5f32, 0.0f32), (0.0, 1.0), (0.7, 0.7)] {
             let env = FetchEnv::with_physics(FetchTask::new(TaskKind::Slide), physics.clone());
             let mu = env.task().table_friction.max(env.task().object_friction);

@@ -1,7 +1,7 @@
 use super::*;
-use rapier3d::parry::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
 use crate::constraint::Cholesky;
 use rapier3d::parry::query::TrackedContact;
+use rapier3d::parry::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
 use rapier3d::parry::shape::PackedFeatureId;
 
 #[test]
