@@ -121,8 +121,11 @@ fn rollout_rejects_an_object_off_the_table_and_bad_flags() {
 
 #[test]
 fn training_flags_and_run_folders_are_checked() {
-    assert!(usage_error(&["pick-place", "--epochs", "-3"]).contains("unexpected argument '-3'"));
-    assert_eq!(failure(&["pick-place", "--epochs", "0"]), "--epochs must be at least 1");
+    assert_eq!(
+        usage_error(&["pick-place", "--epochs", "-3"]),
+        "error: --epochs must be a whole number of at least 1\n"
+    );
+    assert_eq!(usage_error(&["pick-place", "--epochs", "0"]), "error: --epochs must be at least 1\n");
     assert!(usage_error(&["fly"]).contains("unrecognized subcommand 'fly'"));
     let dir = scratch("train-flags");
     let out = dir.join("run");
@@ -156,6 +159,35 @@ fn training_flags_and_run_folders_are_checked() {
     assert!(!out.exists(), "no run folder for rejected flags");
     let no_run = failure(&["eval", "--run", "/no/such/run"]);
     assert_eq!(no_run, "/no/such/run: no such run folder");
+}
+
+#[test]
+fn whole_number_flags_name_their_range_in_one_line() {
+    // Each refusal is clap's usage error (exit status 2) with one line of its own, negative numbers included.
+    let cases: [(&[&str], &str); 12] = [
+        (&["eval", "--run", "r", "--episodes", "0"], "--episodes must be at least 1"),
+        (&["eval", "--run", "r", "--episodes", "-1"], "--episodes must be a whole number of at least 1"),
+        (&["eval", "--run", "r", "--seed", "-1"], "--seed must be a whole number, 0 or more"),
+        (&["expert", "--env", "push", "--episodes", "0"], "--episodes must be at least 1"),
+        (&["replay", "--run", "r", "--html", "x.html", "--episodes", "1001"], "--episodes must be between 1 and 1000"),
+        (&["bench", "env", "--env", "push", "--steps", "0"], "--steps must be at least 1"),
+        (&["bench", "updates", "--batch", "0"], "--batch must be between 1 and 65536"),
+        (&["bench", "updates", "--threads", "3"], "--threads must be between 1 and 2"),
+        (&["bench", "updates", "--obs-dim", "x"], "--obs-dim must be a whole number between 1 and 4096"),
+        (&["push", "--cycles", "1.5"], "--cycles must be a whole number of at least 1"),
+        (&["push", "--policy-delay", "99999999999"], "--policy-delay must be at most 4294967295"),
+        (&["crosscheck", "--substeps", "0"], "--substeps must be between 1 and 200"),
+    ];
+    for (args, expected) in cases {
+        assert_eq!(usage_error(args), format!("error: {expected}\n"), "{args:?}");
+    }
+    // Negative values of the other numeric settings reach their range checks.
+    let dir = scratch("negative-flags");
+    let out = dir.join("run");
+    let o = out.to_str().unwrap();
+    assert_eq!(failure(&["reach", "--tau", "-0.5", "--out", o]), "--tau must be in (0, 1], got -0.5");
+    assert_eq!(failure(&["bench", "updates", "--seconds", "-1"]), "--seconds must be positive, got -1");
+    assert!(!out.exists(), "no run folder for rejected flags");
 }
 
 #[test]

@@ -81,53 +81,54 @@ pub struct TrainConfig {
     #[arg(skip = Task::Reach)]
     pub task: Task,
     /// Seed of everything: networks, environments, exploration, replay sampling.
-    #[arg(long, required = false, conflicts_with = "seeds")]
+    #[arg(long, required = false, conflicts_with = "seeds", allow_negative_numbers = true)]
+    #[arg(value_parser = at_least::<u64>(0))]
     pub seed: u64,
     /// Goal tasks: epochs to train (report: 2 for reach, 100 for pick-and-place).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub epochs: usize,
     /// Goal tasks: cycles per epoch (report: 50; reach defaults to 10).
-    #[arg(long = "cycles", required = false)]
+    #[arg(long = "cycles", required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub cycles_per_epoch: usize,
     /// Goal tasks: episodes per cycle (report: 16).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub episodes_per_cycle: usize,
     /// Goal tasks: optimisation steps P per collected episode (report: 40).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(0))]
     pub updates_per_episode: usize,
     /// Cheetah: environment steps to train (report: 200,000).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub steps: usize,
     /// Cheetah: environment steps between evaluations (TD3 protocol: 5,000).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub eval_every: usize,
     /// First environment steps with uniformly random actions ("random start"; report: 25,000).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(0))]
     pub random_steps: usize,
     /// Episodes per evaluation with the deterministic policy (report: 10).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub eval_episodes: usize,
     /// HER: relabelled goals per real transition, `future` strategy (report: k = 4).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(0))]
     pub her_k: usize,
     /// Replay capacity in transitions (1e6).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub buffer_size: usize,
     /// Mini-batch size N (report: 256; 128 with HER).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub batch_size: usize,
     /// Normaliser floor eps of sigma (report: 1e-2).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true)]
     pub norm_eps: f32,
     /// Normaliser clip z (report: 5).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true)]
     pub norm_clip: f32,
     /// Environments stepped in lockstep, their actions computed in one forward pass. Episodes are
     /// collected this many at a time, followed by their `updates_per_episode` updates each.
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub envs: usize,
     /// Worker threads for rollouts and updates (1 or 2 are used by the update).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub threads: usize,
     /// Goal tasks: also save the replay buffer with each checkpoint, so that a resumed run continues
     /// exactly as an uninterrupted one (costs disk: about 0.2 KB per stored transition).
@@ -137,20 +138,20 @@ pub struct TrainConfig {
     /// Goal tasks: stop after the first epoch whose evaluation success rate reaches this (the
     /// end-to-end benchmark's rule); `None` trains all `epochs`.
     #[serde(default)]
-    #[arg(long, value_name = "X")]
+    #[arg(long, value_name = "X", allow_negative_numbers = true)]
     pub stop_at_success: Option<f64>,
     /// Pick-and-place: share of training episodes that start with the block already in the gripper
     /// (the scripted expert grasps it, then the episode starts; evaluation always starts from the task's
     /// reset). The HER paper starts half of its pick-and-place training episodes that way.
     #[serde(default)]
-    #[arg(long, required = false, value_name = "P")]
+    #[arg(long, required = false, value_name = "P", allow_negative_numbers = true)]
     pub grasped_starts: f32,
     /// Goal tasks: draw replayed episodes by the rank of how rare their achieved-goal trajectory is,
     /// with weight `rank^X` (MEP's rank-based prioritisation, Zhao, Sun and Tresp 2019, is X = 1; 0
     /// draws uniformly, as HER does). The fast preset uses 1 for push and slide and 0 for the other
     /// tasks. See `HerBuffer::refresh_priorities`.
     #[serde(default)]
-    #[arg(long, required = false, value_name = "X")]
+    #[arg(long, required = false, value_name = "X", allow_negative_numbers = true)]
     pub rarity_priority: f32,
     /// Goal tasks: what moves the gripper, `arm` (the simulated 7-joint arm, `sim::fetch_robot`, the
     /// default) or `gripper` (the single-body approximation, faster). Training, evaluation and replay
@@ -170,7 +171,7 @@ pub struct TrainConfig {
     /// takes 10, except on slide, whose strike is chaotic, where it takes MuJoCo's 20; the single-body
     /// model takes 4. A `config.json` without it ran its model's default.
     #[serde(default)]
-    #[arg(long, required = false, value_name = "N")]
+    #[arg(long, required = false, value_name = "N", allow_negative_numbers = true, value_parser = substeps_parser())]
     pub substeps: Option<usize>,
     /// TD3 (or DDPG) hyper-parameters.
     #[command(flatten)]
@@ -204,6 +205,122 @@ pub(crate) fn parse_physics(s: &str) -> Result<sim::PhysicsModel, String> {
 /// Parses `--contacts` (`rapier` or `with-weld`), for every command that takes it.
 pub(crate) fn parse_contacts(s: &str) -> Result<sim::ContactSolve, String> {
     s.parse()
+}
+
+/// The unsigned integer types a [`WholeNumber`] flag parses to.
+pub(crate) trait WholeNumberType: Copy + Send + Sync + 'static {
+    /// The largest value of the type.
+    const MAX: u64;
+    /// `n`, which is at most [`Self::MAX`].
+    fn from_u64(n: u64) -> Self;
+}
+
+impl WholeNumberType for u64 {
+    const MAX: u64 = u64::MAX;
+    fn from_u64(n: u64) -> Self {
+        n
+    }
+}
+
+impl WholeNumberType for usize {
+    const MAX: u64 = usize::MAX as u64;
+    fn from_u64(n: u64) -> Self {
+        n as usize
+    }
+}
+
+impl WholeNumberType for u32 {
+    const MAX: u64 = u32::MAX as u64;
+    fn from_u64(n: u64) -> Self {
+        n as u32
+    }
+}
+
+/// The value parser of a whole-number flag between `min` and `max`. It parses what `u64`'s `FromStr`
+/// parses; anything else (a negative number, a fraction, a word, a number out of range) is refused with
+/// one line that names the flag and its range: `--episodes must be at least 1`, `--epochs must be a
+/// whole number of at least 1`. Give the flag `allow_negative_numbers`, so that `-1` reaches it as a
+/// value rather than as an unknown flag.
+#[derive(Debug)]
+pub(crate) struct WholeNumber<T> {
+    min: u64,
+    max: u64,
+    value: std::marker::PhantomData<fn() -> T>,
+}
+
+// Written out: derived, they would need `T: Clone` and `T: Copy`.
+impl<T> Clone for WholeNumber<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<T> Copy for WholeNumber<T> {}
+
+/// A whole-number flag of at least `min`.
+pub(crate) fn at_least<T: WholeNumberType>(min: u64) -> WholeNumber<T> {
+    WholeNumber { min, max: T::MAX, value: std::marker::PhantomData }
+}
+
+/// A whole-number flag from `min` to `max`.
+pub(crate) fn between<T: WholeNumberType>(min: u64, max: u64) -> WholeNumber<T> {
+    WholeNumber { min, max: max.min(T::MAX), value: std::marker::PhantomData }
+}
+
+impl<T: WholeNumberType> WholeNumber<T> {
+    /// The line that refuses `text` for `flag`.
+    fn refusal(&self, flag: &str, text: &str) -> String {
+        let unbounded = self.max == T::MAX;
+        let range =
+            if unbounded { format!("at least {}", self.min) } else { format!("between {} and {}", self.min, self.max) };
+        let digits = text.strip_prefix('+').unwrap_or(text);
+        if !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()) {
+            // A whole number out of range: below it, or above the largest value of the type.
+            let too_large = digits.parse::<u128>().map_or(true, |n| n > u128::from(self.max));
+            return if too_large && unbounded {
+                format!("{flag} must be at most {}", self.max)
+            } else {
+                format!("{flag} must be {range}")
+            };
+        }
+        match (self.min, unbounded) {
+            (0, true) => format!("{flag} must be a whole number, 0 or more"),
+            (_, true) => format!("{flag} must be a whole number of {range}"),
+            _ => format!("{flag} must be a whole number {range}"),
+        }
+    }
+}
+
+impl<T: WholeNumberType> clap::builder::TypedValueParser for WholeNumber<T> {
+    type Value = T;
+
+    fn parse_ref(
+        &self,
+        _cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<T, clap::Error> {
+        let text = value.to_string_lossy();
+        match text.parse::<u64>() {
+            Ok(n) if (self.min..=self.max).contains(&n) => Ok(T::from_u64(n)),
+            _ => {
+                let flag = arg.map_or("the value".to_string(), |a| match a.get_long() {
+                    Some(long) => format!("--{long}"),
+                    None => a.get_id().to_string(),
+                });
+                // A message of its own, printed as `error: <line>` without clap's context around it.
+                Err(clap::Error::raw(
+                    clap::error::ErrorKind::ValueValidation,
+                    format!("{}\n", self.refusal(&flag, &text)),
+                ))
+            }
+        }
+    }
+}
+
+/// The value parser of `--substeps`: 1 to [`sim::MAX_SUBSTEPS`].
+pub(crate) fn substeps_parser() -> WholeNumber<usize> {
+    between(1, sim::MAX_SUBSTEPS as u64)
 }
 
 /// The physics that `--physics` and `--contacts` name, or the line that says why they do not go together.
@@ -482,6 +599,27 @@ mod tests {
             config.substeps = Some(n);
             assert!(config.validate().unwrap_err().starts_with("--substeps must be between 1 and"));
         }
+    }
+
+    #[test]
+    fn whole_number_flags_take_what_u64_parses_and_name_their_range() {
+        let parse = |parser: WholeNumber<u32>, value: &str| {
+            let arg = clap::Arg::new("n").long("count").allow_negative_numbers(true).value_parser(parser);
+            let matches = clap::Command::new("t").arg(arg).try_get_matches_from(["t", "--count", value]);
+            matches.map(|m| m.get_one::<u32>("n").copied()).map_err(|e| e.to_string())
+        };
+        assert_eq!(parse(at_least(1), "+7"), Ok(Some(7)));
+        assert_eq!(parse(at_least(1), "007"), Ok(Some(7)));
+        assert_eq!(parse(between(1, 3), "3"), Ok(Some(3)));
+        let refused = |parser: WholeNumber<u32>, value: &str| parse(parser, value).unwrap_err();
+        assert_eq!(refused(at_least(1), "0"), "error: --count must be at least 1\n");
+        assert_eq!(refused(at_least(1), "-1"), "error: --count must be a whole number of at least 1\n");
+        assert_eq!(refused(at_least(0), "-1"), "error: --count must be a whole number, 0 or more\n");
+        assert_eq!(refused(at_least(0), "1e3"), "error: --count must be a whole number, 0 or more\n");
+        assert_eq!(refused(at_least(0), "4294967296"), "error: --count must be at most 4294967295\n");
+        assert_eq!(refused(at_least(0), &"9".repeat(50)), "error: --count must be at most 4294967295\n");
+        assert_eq!(refused(between(1, 3), "4"), "error: --count must be between 1 and 3\n");
+        assert_eq!(refused(between(1, 3), ""), "error: --count must be a whole number between 1 and 3\n");
     }
 
     #[test]

@@ -16,10 +16,10 @@ pub(super) struct BenchEnvArgs {
     #[arg(long, value_enum)]
     pub(super) env: Task,
     /// Environment steps to time.
-    #[arg(long, default_value_t = 20_000, value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, default_value_t = 20_000, allow_negative_numbers = true, value_parser = at_least::<u64>(1))]
     pub(super) steps: u64,
     /// Seed.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = at_least::<u64>(0))]
     pub(super) seed: u64,
     #[command(flatten)]
     pub(super) physics: PhysicsArg,
@@ -28,19 +28,20 @@ pub(super) struct BenchEnvArgs {
 #[derive(Args, Debug)]
 pub(super) struct BenchUpdatesArgs {
     /// Mini-batch size N.
-    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u64).range(1..=65536))]
+    #[arg(long, default_value_t = 256, allow_negative_numbers = true, value_parser = between::<u64>(1, 65536))]
     pub(super) batch: u64,
     /// Observation + goal width fed to the networks (FetchPickAndPlace: 25 + 3).
-    #[arg(long, default_value_t = 28, value_parser = clap::value_parser!(u64).range(1..=4096))]
+    #[arg(long, default_value_t = 28, allow_negative_numbers = true, value_parser = between::<u64>(1, 4096))]
     pub(super) obs_dim: u64,
     /// Action width.
-    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u64).range(1..=256))]
+    #[arg(long, default_value_t = 4, allow_negative_numbers = true, value_parser = between::<u64>(1, 256))]
     pub(super) action_dim: u64,
     /// Threads (1 or 2).
-    #[arg(long, default_value_t = default_threads(), value_parser = clap::value_parser!(u64).range(1..=2))]
+    #[arg(long, default_value_t = default_threads(), allow_negative_numbers = true)]
+    #[arg(value_parser = between::<u64>(1, 2))]
     pub(super) threads: u64,
     /// Seconds to time.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
     pub(super) seconds: f64,
 }
 

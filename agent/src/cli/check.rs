@@ -39,7 +39,7 @@ pub(super) struct RolloutArgs {
     #[arg(long, value_parser = parse_xyz)]
     pub(super) goal: Option<[f32; 3]>,
     /// Seed of the reset.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = at_least::<u64>(0))]
     pub(super) seed: u64,
     /// Half-cheetah: start exactly at MuJoCo's init_qpos / init_qvel.
     #[arg(long)]
@@ -61,10 +61,10 @@ pub(super) struct ExpertArgs {
     #[arg(long, value_enum)]
     pub(super) env: Task,
     /// Episodes to run.
-    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, default_value_t = 100, allow_negative_numbers = true, value_parser = at_least::<u64>(1))]
     pub(super) episodes: u64,
     /// Seed of the first episode; episode i uses seed + i.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = at_least::<u64>(0))]
     pub(super) seed: u64,
     #[command(flatten)]
     pub(super) physics: PhysicsArg,

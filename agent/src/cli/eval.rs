@@ -13,10 +13,10 @@ pub(super) struct EvalArgs {
     #[arg(long, value_enum, default_value_t)]
     pub(super) checkpoint: Checkpoint,
     /// Episodes to evaluate.
-    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, default_value_t = 100, allow_negative_numbers = true, value_parser = at_least::<u64>(1))]
     pub(super) episodes: u64,
     /// Seed of the first evaluation episode.
-    #[arg(long, default_value_t = 1 << 41)]
+    #[arg(long, default_value_t = 1 << 41, allow_negative_numbers = true, value_parser = at_least::<u64>(0))]
     pub(super) seed: u64,
 }
 

@@ -4,6 +4,7 @@ use crate::check::expert::{PickPlaceExpert, PushExpert, run_episode};
 use crate::check::rollout::rollout_fetch;
 use crate::config::Task;
 use crate::config::TrainConfig;
+use crate::config::{at_least, between};
 use crate::config::{flag_of, setting_args, setting_value};
 use crate::error::{Error, Result};
 use crate::io::checkpoint::Checkpoint;
@@ -81,7 +82,7 @@ struct PhysicsArg {
     /// Physics steps per action, each of 40 ms / N (MuJoCo's Fetch tasks: 20 of 2 ms) [default: the task's,
     /// 10 on the arm (slide: 20), 4 on the single-body model; `crosscheck` replays every trace at the
     /// model's]
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = crate::config::substeps_parser())]
     substeps: Option<usize>,
 }
 

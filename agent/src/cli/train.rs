@@ -21,7 +21,8 @@ pub(super) struct RunFlags {
     pub(super) preset: Option<PresetName>,
     /// Several seeds, comma-separated: one run each, one after another (each in `--out DIR/seed-S`, or
     /// its own default folder), then a table of their median and range.
-    #[arg(long, value_delimiter = ',', num_args = 1.., conflicts_with = "resume")]
+    #[arg(long, value_delimiter = ',', num_args = 1.., conflicts_with = "resume", allow_negative_numbers = true)]
+    #[arg(value_parser = at_least::<u64>(0))]
     pub(super) seeds: Option<Vec<u64>>,
 }
 

@@ -27,10 +27,10 @@ pub(super) struct ReplayArgs {
     #[arg(long, value_enum, default_value_t, requires = "run")]
     pub(super) checkpoint: Checkpoint,
     /// Episodes to roll out with --run.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = between::<u64>(1, 1000))]
     pub(super) episodes: u64,
     /// Seed of the first episode with --run.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = at_least::<u64>(0))]
     pub(super) seed: u64,
     /// Trace CSV (t,obs_..,ag_..,dg_..,reward,success) to show instead, e.g. from `agent rollout`.
     #[arg(long, requires = "env")]

@@ -21,6 +21,7 @@
 //! than either alone). So [`Td3::new`] picks 2 threads only when `MATMUL_NUM_THREADS=1`, else 1
 //! (and sgemm splits the products itself when the variable is unset or > 1).
 
+use crate::config::at_least;
 use crate::learn::nn::{Activation, Adam, Mlp, NnError, Workspace};
 use crate::train::parallel;
 use rand::{Rng, RngExt};
@@ -48,38 +49,39 @@ pub enum Algo {
 #[serde(default)]
 pub struct Td3Config {
     /// Hidden layer widths of the actor and of each critic (report: two ReLU layers of 256).
-    #[arg(long, required = false, value_delimiter = ',', num_args = 1)]
+    #[arg(long, required = false, value_delimiter = ',', num_args = 1, allow_negative_numbers = true)]
+    #[arg(value_parser = at_least::<usize>(1))]
     pub hidden: Vec<usize>,
     /// Adam learning rate of the actor. 3e-4 as in sfujim/TD3; baselines' HER uses 1e-3.
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true)]
     pub actor_lr: f32,
     /// Adam learning rate of each critic. 3e-4 as in sfujim/TD3; baselines' HER uses 1e-3.
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true)]
     pub critic_lr: f32,
     /// Discount gamma (Table 1: 0.99; baselines' HER uses 0.98).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true)]
     pub discount: f32,
     /// Polyak coefficient tau of the soft target update (Table 1: 0.005).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true)]
     pub tau: f32,
     /// Std of the target-smoothing noise, as a fraction of `max_action` (Table 1: 0.2).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true)]
     pub policy_noise: f32,
     /// Clip of the target-smoothing noise, as a fraction of `max_action` (Table 1: 0.5).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true)]
     pub noise_clip: f32,
     /// The actor and the targets are updated every `policy_delay`-th update (Table 1: 2).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<u32>(1))]
     pub policy_delay: u32,
     /// Std of the Gaussian exploration noise, a fraction of `max_action` (Table 1: 0.1).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true)]
     pub exploration_noise: f32,
     /// Actions lie in `[-max_action, max_action]` (the Fetch tasks clip to 1).
     #[arg(skip = 1.0)]
     pub max_action: f32,
     /// Coefficient of `mean((pi(s) / max_action)^2)` added to the actor loss; baselines' HER uses
     /// 1.0 to keep actions off the tanh saturation, TD3 none (0.0).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true)]
     pub action_l2: f32,
     /// Clip each target y to `[-1 / (1 - discount), 0]`, the range of discounted returns of rewards
     /// in [-1, 0] (baselines' HER `clip_return`): for the sparse goal tasks, whose early critics
@@ -89,7 +91,7 @@ pub struct Td3Config {
     /// Probability that an exploration action is drawn uniformly from the action box instead of
     /// from the noisy policy (baselines' HER `random_eps`: 0.3; TD3: 0). Applied per action in the
     /// goal-task rollouts, after the random start.
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true)]
     pub random_action_prob: f32,
     /// TD3 or the DDPG baseline.
     #[arg(long, required = false, value_enum)]
