@@ -191,6 +191,17 @@ fn whole_number_flags_name_their_range_in_one_line() {
 }
 
 #[test]
+fn a_file_given_for_a_run_folder_names_the_folder_that_holds_it() {
+    let dir = scratch("run-file");
+    let file = dir.join("config.json");
+    fs::write(&file, "{}").unwrap();
+    let expected = format!("{}: is a file: give the run folder that holds it ({})", file.display(), dir.display());
+    assert_eq!(failure(&["eval", "--run", file.to_str().unwrap()]), expected);
+    assert_eq!(failure(&["reach", "--resume", file.to_str().unwrap()]), expected);
+    assert_eq!(failure(&["plot", file.to_str().unwrap(), "--out", dir.join("c.svg").to_str().unwrap()]), expected);
+}
+
+#[test]
 fn eval_rejects_corrupt_run_folders() {
     let dir = scratch("eval-corrupt");
     fs::write(dir.join("config.json"), "{ not json").unwrap();

@@ -175,11 +175,23 @@ impl RunDir {
     }
 }
 
-/// Reads a run's `config.json`, naming the file in errors.
-pub fn read_config(run: &Path) -> Result<TrainConfig> {
+/// Checks that `run` is a folder; the message names the folder to give instead when it is a file in one
+/// (`runs/x/config.json`).
+pub fn check_run_folder(run: &Path) -> Result<()> {
+    if run.is_file() {
+        let parent = run.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let what = format!("is a file: give the run folder that holds it ({})", parent.display());
+        return Err(Error::file(run, None, what));
+    }
     if !run.is_dir() {
         return Err(Error::file(run, None, "no such run folder"));
     }
+    Ok(())
+}
+
+/// Reads a run's `config.json`, naming the file in errors.
+pub fn read_config(run: &Path) -> Result<TrainConfig> {
+    check_run_folder(run)?;
     let file = run.join(CONFIG_FILE);
     let text = std::fs::read_to_string(&file).map_err(|e| Error::file(&file, None, format!("cannot read: {e}")))?;
     let config: TrainConfig = serde_json::from_str(&text)

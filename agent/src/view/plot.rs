@@ -139,9 +139,7 @@ type Curve = Vec<(f64, f64)>;
 
 /// Reads one run folder: its label and both candidate curves (success per epoch, return per step).
 fn read_run(run: &Path) -> Result<(Label, Curve, Curve)> {
-    if !run.is_dir() {
-        return Err(Error::file(run, None, "no such run folder"));
-    }
+    crate::io::run_dir::check_run_folder(run)?;
     let label = read_label(run)?;
     let file = run.join("progress.csv");
     if !file.is_file() {
