@@ -67,11 +67,13 @@ pub(super) fn eval(args: EvalArgs) -> Result<()> {
                 band.success_rate, band.episodes, band.mean_start_value
             );
         }
-        // Past mean + clip * std the observation normaliser clips, so the networks cannot tell higher apart.
+        // The normaliser clips each observation at mean + clip * std: a gripper or block higher than that
+        // reaches the networks as if it were there, so they cannot tell the heights above it apart.
         let (mean, std) = (agent.obs_norm.mean(), agent.obs_norm.std());
         let seen_up_to = |i: usize| mean[i] + config.norm_clip * std[i] - probe.height_offset();
         println!(
-            "heights the clipped observation tells apart, above the table: gripper up to {:.2} m, block up to {:.2} m",
+            "heights above the table where the observation normaliser starts clipping (the networks see every \
+             higher position as that one): gripper {:.2} m, block {:.2} m",
             seen_up_to(sim::fetch::OBS_GRIPPER_POS + 2),
             seen_up_to(sim::fetch::OBS_OBJECT_POS + 2)
         );
