@@ -74,7 +74,7 @@ def test_step_before_reset_and_unknown_task():
         fetch_rapier.FetchRapierEnv("push").step(np.zeros(4))
     with pytest.raises(ValueError, match="unknown Fetch task 'lift'"):
         fetch_rapier.FetchRapierEnv("lift")
-    with pytest.raises(TypeError):
+    with pytest.raises(ValueError, match=r"unknown keyword argument\(s\) \['friction'\] for FetchPush-v4"):
         gym.make("fetch_rapier/FetchPush-v4", friction=2.0)
     with pytest.raises(ValueError, match=r"unknown Fetch task 'jump' \(expected one of: reach, push, pick-place, slide\), or half-cheetah"):
         _core.SingleEnv("jump")
@@ -137,6 +137,32 @@ def test_policy_bad_input(tmp_path, reach_run):
         policy({"observation": np.zeros((2, 10)), "desired_goal": np.zeros((3, 3))})
 
 
+def test_an_unknown_keyword_is_named_beside_the_accepted_ones():
+    # One line of its own: gym.make re-raises a TypeError with the registration's keywords (the task) appended.
+    expected = (
+        "unknown keyword argument(s) ['physic'] for FetchPickAndPlace-v4; it takes 'render_mode', 'physics', "
+        "'contacts' and 'substeps' ('physic': did you mean 'physics'?)"
+    )
+    for make in (
+        lambda: gym.make("fetch_rapier/FetchPickAndPlace-v4", physic="arm"),
+        lambda: fetch_rapier.FetchRapierEnv("pick-place", physic="arm"),
+    ):
+        with pytest.raises(ValueError) as raised:
+            make()
+        assert str(raised.value) == expected
+        assert raised.value.__cause__ is None and raised.value.__context__ is None
+    with pytest.raises(ValueError) as raised:
+        gym.make_vec("fetch_rapier/FetchPickAndPlace-v4", num_envs=2, physic="arm", speed=2)
+    assert str(raised.value) == (
+        "unknown keyword argument(s) ['physic', 'speed'] for FetchPickAndPlace-v4; it takes 'max_episode_steps', "
+        "'threads', 'render_mode', 'physics', 'contacts' and 'substeps' ('physic': did you mean 'physics'?)"
+    )
+    with pytest.raises(ValueError, match=r"\['renders'\] for HalfCheetah-v5; it takes 'render_mode' \('renders': did you"):
+        gym.make("fetch_rapier/HalfCheetah-v5", renders=True)
+    with pytest.raises(ValueError, match=r"\['seed'\] for HalfCheetah-v5; it takes 'max_episode_steps', 'threads' and"):
+        gym.make_vec("fetch_rapier/HalfCheetah-v5", num_envs=2, seed=3)
+
+
 def test_unknown_physics():
     with pytest.raises(ValueError, match="physics: unknown physics model 'wheels' \\(expected one of: arm, gripper\\)"):
         gym.make("fetch_rapier/FetchPush-v4", physics="wheels")
@@ -146,7 +172,7 @@ def test_unknown_physics():
         _core.SingleEnv("half-cheetah", "arm")
     with pytest.raises(ValueError, match="physics='gripper': the half-cheetah has one physics model"):
         fetch_rapier.vector.FetchRapierVectorEnv(2, "half-cheetah", physics="gripper")
-    with pytest.raises(TypeError, match="physics"):
+    with pytest.raises(ValueError, match="physics='gripper': the half-cheetah has one physics model"):
         gym.make_vec("fetch_rapier/HalfCheetah-v5", num_envs=2, physics="gripper")
 
 

@@ -6,6 +6,7 @@ that no bad value reaches the Rust side (which checks again, and never panics on
 
 from __future__ import annotations
 
+import difflib
 from typing import Any
 
 import numpy as np
@@ -102,6 +103,29 @@ def fetch_options(options: Any, env_id: str) -> tuple[list[float] | None, list[f
             raise ValueError(f"options[{key!r}] must be finite, got {array.tolist()}")
         out.append([float(v) for v in array])
     return out[0], out[1]
+
+
+def no_unknown_keywords(unknown: dict[str, Any], accepted: tuple[str, ...], env_id: str) -> None:
+    """Checks that an environment's constructor got no keyword argument beyond ``accepted``; ``unknown``
+    holds the others (its ``**kwargs``).
+
+    Raises:
+        ValueError: an unknown keyword, named beside the accepted ones (and the accepted one it is closest
+            to, if any). A ValueError, as for unknown reset options, and not Python's TypeError, which
+            ``gym.make`` would raise again with the registration's own keyword arguments appended.
+    """
+    if not unknown:
+        return
+    names = sorted(unknown)
+    quoted = [repr(k) for k in accepted]
+    takes = quoted[0] if len(quoted) == 1 else ", ".join(quoted[:-1]) + f" and {quoted[-1]}"
+    hints = []
+    for name in names:
+        close = difflib.get_close_matches(name, accepted, n=1)
+        if close:
+            hints.append(f"{name!r}: did you mean {close[0]!r}?")
+    hint = f" ({'; '.join(hints)})" if hints else ""
+    raise ValueError(f"unknown keyword argument(s) {names} for {env_id}; it takes {takes}{hint}")
 
 
 def no_options(options: Any, env_id: str) -> None:

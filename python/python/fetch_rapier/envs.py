@@ -77,11 +77,18 @@ class FetchRapierEnv(gym.Env):
         physics: str = "arm",
         contacts: str | None = None,
         substeps: int | None = None,
+        **unknown: Any,
     ):
-        """Makes the task ``task`` (``reach``, ``push``, ``pick-place``, ``slide`` or the Gymnasium id)."""
+        """Makes the task ``task`` (``reach``, ``push``, ``pick-place``, ``slide`` or the Gymnasium id).
+
+        Raises:
+            ValueError: an unknown task, a bad value, or a keyword argument it does not take.
+        """
         task = FETCH_TASKS.get(task, task)
         if task not in GYM_IDS:
             raise ValueError(f"unknown Fetch task {task!r}; expected one of {sorted(GYM_IDS)} or {sorted(FETCH_TASKS)}")
+        # The task is named by the id, so only the other keywords are listed.
+        _checks.no_unknown_keywords(unknown, ("render_mode", "physics", "contacts", "substeps"), GYM_IDS[task])
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r} is not supported; the Fetch tasks render 'rgb_array' (or None)")
         if not isinstance(physics, str):
@@ -189,8 +196,13 @@ class HalfCheetahRapierEnv(gym.Env):
 
     metadata = {"render_modes": [], "render_fps": 20}
 
-    def __init__(self, render_mode: str | None = None):
-        """Makes the task."""
+    def __init__(self, render_mode: str | None = None, **unknown: Any):
+        """Makes the task.
+
+        Raises:
+            ValueError: a render mode, or a keyword argument it does not take.
+        """
+        _checks.no_unknown_keywords(unknown, ("render_mode",), "HalfCheetah-v5")
         if render_mode is not None:
             raise ValueError(f"render_mode {render_mode!r} is not supported: HalfCheetah-v5 here has no renderer")
         self.render_mode = None

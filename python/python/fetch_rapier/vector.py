@@ -42,6 +42,7 @@ class FetchRapierVectorEnv(VectorEnv):
         physics: str | None = None,
         contacts: str | None = None,
         substeps: int | None = None,
+        **unknown: Any,
     ):
         """``num_envs`` environments of ``task`` (a simulator name or Gymnasium id), truncated after
         ``max_episode_steps`` steps (default: the task's own), the Fetch gripper moved by ``physics``
@@ -51,6 +52,12 @@ class FetchRapierVectorEnv(VectorEnv):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         task = FETCH_TASKS.get(task, "half-cheetah" if task == "HalfCheetah-v5" else task)
+        if task == "half-cheetah":
+            accepted = ("max_episode_steps", "threads", "render_mode")
+            _checks.no_unknown_keywords(unknown, accepted, "HalfCheetah-v5")
+        elif task in GYM_IDS:
+            accepted = ("max_episode_steps", "threads", "render_mode", "physics", "contacts", "substeps")
+            _checks.no_unknown_keywords(unknown, accepted, GYM_IDS[task])
         for name, value in (("max_episode_steps", max_episode_steps), ("threads", threads)):
             if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1):
                 raise ValueError(f"{name} must be None or a positive integer, got {value!r}")
@@ -188,6 +195,13 @@ class FetchRapierVectorEnv(VectorEnv):
 class HalfCheetahRapierVectorEnv(FetchRapierVectorEnv):
     """``fetch_rapier/HalfCheetah-v5``'s vector env: :class:`FetchRapierVectorEnv` of the half-cheetah."""
 
-    def __init__(self, num_envs: int, max_episode_steps: int | None = None, threads: int | None = None, render_mode: str | None = None):
+    def __init__(
+        self,
+        num_envs: int,
+        max_episode_steps: int | None = None,
+        threads: int | None = None,
+        render_mode: str | None = None,
+        **unknown: Any,
+    ):
         """``num_envs`` half-cheetahs, truncated after ``max_episode_steps`` steps (default 1000)."""
-        super().__init__(num_envs, "half-cheetah", max_episode_steps, threads, render_mode)
+        super().__init__(num_envs, "half-cheetah", max_episode_steps, threads, render_mode, **unknown)
