@@ -2,6 +2,7 @@
 //! CleanRL does). It is written to the run's `config.json` and is what `--resume` and `agent eval` read.
 
 use crate::learn::td3::Td3Config;
+use serde::ser::{SerializeStruct, Serializer};
 use serde::{Deserialize, Serialize};
 use sim::{Named, TaskKind};
 
@@ -41,7 +42,36 @@ impl Task {
     pub fn has_goals(self) -> bool {
         self.fetch().is_some()
     }
+
+    /// Whether the task uses the setting `id` (a field of [`TrainConfig`] or of its TD3 part): the goal
+    /// tasks use all but [`CHEETAH_ONLY`], the half-cheetah all but [`GOAL_ONLY`]. A setting a task does
+    /// not use is refused as a flag and left out of its `config.json`.
+    pub fn uses(self, id: &str) -> bool {
+        let others: &[&str] = if self.has_goals() { &CHEETAH_ONLY } else { &GOAL_ONLY };
+        !others.contains(&id)
+    }
 }
+
+/// The settings that only the goal tasks use. (`--stop-at-success` and `--grasped-starts` apply to goal
+/// tasks too, but are kept everywhere: [`TrainConfig::validate`] refuses them with messages of their own.)
+pub const GOAL_ONLY: [&str; 13] = [
+    "epochs",
+    "cycles_per_epoch",
+    "episodes_per_cycle",
+    "updates_per_episode",
+    "her_k",
+    "envs",
+    "norm_eps",
+    "norm_clip",
+    "random_action_prob",
+    "rarity_priority",
+    "physics",
+    "contacts",
+    "substeps",
+];
+
+/// The settings that only the half-cheetah uses.
+pub const CHEETAH_ONLY: [&str; 2] = ["steps", "eval_every"];
 
 impl std::fmt::Display for Task {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -74,7 +104,11 @@ impl std::str::FromStr for Task {
 /// This is the one declaration of each setting: its type, its doc comment (which is also its flag's
 /// help) and its flag (`#[arg]`). [`TrainConfig::preset`] gives the defaults, [`TrainConfig::validate`]
 /// the ranges, and `agent`'s `--help` shows each task's and preset's default from them.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, clap::Args)]
+///
+/// Serialised (to `config.json`), it holds only the settings its task uses ([`Task::uses`]). A file
+/// without the others takes for them the values every run of its task holds; one with them (runs saved
+/// before they were left out) loads as well.
+#[derive(Debug, Clone, PartialEq, Deserialize, clap::Args)]
 #[serde(deny_unknown_fields)]
 pub struct TrainConfig {
     /// The task trained on.
@@ -85,21 +119,27 @@ pub struct TrainConfig {
     #[arg(value_parser = at_least::<u64>(0))]
     pub seed: u64,
     /// Goal tasks: epochs to train (report: 2 for reach, 100 for pick-and-place).
+    #[serde(default = "not_written::epochs")]
     #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub epochs: usize,
     /// Goal tasks: cycles per epoch (report: 50; reach defaults to 10).
+    #[serde(default = "not_written::cycles_per_epoch")]
     #[arg(long = "cycles", required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub cycles_per_epoch: usize,
     /// Goal tasks: episodes per cycle (report: 16).
+    #[serde(default = "not_written::episodes_per_cycle")]
     #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub episodes_per_cycle: usize,
     /// Goal tasks: optimisation steps P per collected episode (report: 40).
+    #[serde(default = "not_written::updates_per_episode")]
     #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(0))]
     pub updates_per_episode: usize,
     /// Cheetah: environment steps to train (report: 200,000).
+    #[serde(default = "not_written::steps")]
     #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub steps: usize,
     /// Cheetah: environment steps between evaluations (TD3 protocol: 5,000).
+    #[serde(default = "not_written::eval_every")]
     #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub eval_every: usize,
     /// First environment steps with uniformly random actions ("random start"; report: 25,000).
@@ -109,6 +149,7 @@ pub struct TrainConfig {
     #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub eval_episodes: usize,
     /// HER: relabelled goals per real transition, `future` strategy (report: k = 4).
+    #[serde(default = "not_written::her_k")]
     #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(0))]
     pub her_k: usize,
     /// Replay capacity in transitions (1e6).
@@ -118,13 +159,16 @@ pub struct TrainConfig {
     #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub batch_size: usize,
     /// Normaliser floor eps of sigma (report: 1e-2).
+    #[serde(default = "not_written::norm_eps")]
     #[arg(long, required = false, allow_negative_numbers = true)]
     pub norm_eps: f32,
     /// Normaliser clip z (report: 5).
+    #[serde(default = "not_written::norm_clip")]
     #[arg(long, required = false, allow_negative_numbers = true)]
     pub norm_clip: f32,
     /// Environments stepped in lockstep, their actions computed in one forward pass. Episodes are
     /// collected this many at a time, followed by their `updates_per_episode` updates each.
+    #[serde(default = "not_written::envs")]
     #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub envs: usize,
     /// Worker threads for rollouts and updates (1 or 2 are used by the update).
@@ -156,14 +200,14 @@ pub struct TrainConfig {
     /// Goal tasks: what moves the gripper, `arm` (the simulated 7-joint arm, `sim::fetch_robot`, the
     /// default) or `gripper` (the single-body approximation, faster). Training, evaluation and replay
     /// use the run's; a `config.json` without it is a run from before the arm, on `gripper`.
-    #[serde(default = "physics_before_the_arm", with = "by_name")]
+    #[serde(default = "physics_before_the_arm", deserialize_with = "by_name::deserialize")]
     #[arg(long, required = false, value_name = "PHYSICS", value_parser = parse_physics)]
     pub physics: sim::PhysicsModel,
     /// Goal tasks: how the contacts are solved, `with-weld` (in one joint-space problem with the arm's
     /// weld, MuJoCo's way, the arm's default; see docs/arm-physics.md) or `rapier` (rapier's solver
     /// after the weld's; the single-body model's only one). A `config.json` without it is a run on
     /// `rapier`, from before the field.
-    #[serde(default = "contacts_before_the_weld", with = "by_name")]
+    #[serde(default = "contacts_before_the_weld", deserialize_with = "by_name::deserialize")]
     #[arg(long, required = false, value_name = "SOLVE", value_parser = parse_contacts)]
     pub contacts: sim::ContactSolve,
     /// Goal tasks: physics steps per action, each of 40 ms / N. MuJoCo's Fetch tasks take 20 of 2 ms,
@@ -334,14 +378,138 @@ pub(crate) fn physics_from_flags(
 
 /// Serde for [`sim::Named`] settings: `config.json` stores them by their command-line names.
 mod by_name {
-    use serde::{Deserialize, Deserializer, Serializer, de::Error};
+    use serde::{Deserialize, Deserializer, Serialize, Serializer, de::Error};
 
-    pub fn serialize<T: sim::Named, S: Serializer>(value: &T, serializer: S) -> Result<S::Ok, S::Error> {
-        serializer.serialize_str(value.name())
+    /// A setting serialised by its name.
+    pub struct ByName<'a, T>(pub &'a T);
+
+    impl<T: sim::Named> Serialize for ByName<'_, T> {
+        fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+            serializer.serialize_str(self.0.name())
+        }
     }
 
     pub fn deserialize<'de, T: sim::Named, D: Deserializer<'de>>(deserializer: D) -> Result<T, D::Error> {
         T::from_name(&String::deserialize(deserializer)?).map_err(D::Error::custom)
+    }
+}
+
+/// The defaults of the settings that a `config.json` leaves out because its task does not use them: the
+/// values that every run of that task holds (their flags are refused), from the preset of a task that
+/// does not use them either, so that the file reads back as the config that wrote it. (`physics`,
+/// `contacts` and `substeps` keep the defaults of goal-task runs saved before they existed; the
+/// half-cheetah reads none of them.)
+mod not_written {
+    use super::{Task, TrainConfig};
+
+    macro_rules! preset_values {
+        ($task:ident: $($field:ident: $type:ty),* $(,)?) => {$(
+            pub(super) fn $field() -> $type {
+                TrainConfig::for_task(Task::$task).$field
+            }
+        )*};
+    }
+
+    // The goal tasks' settings, which the half-cheetah leaves out.
+    preset_values!(HalfCheetah: epochs: usize, cycles_per_epoch: usize, episodes_per_cycle: usize,
+        updates_per_episode: usize, her_k: usize, envs: usize, norm_eps: f32, norm_clip: f32);
+    // The half-cheetah's, which the goal tasks leave out.
+    preset_values!(Reach: steps: usize, eval_every: usize);
+}
+
+/// Serialises the named bindings (of a destructured struct) as the fields of a struct named `$name`,
+/// leaving out those that `$task` does not use ([`Task::uses`]); `field as Wrapper` serialises
+/// `Wrapper(field)`. The order is that of the list.
+macro_rules! serialize_used_fields {
+    (@value $field:ident) => {
+        $field
+    };
+    (@value $field:ident $wrap:ident) => {
+        $wrap($field)
+    };
+    ($serializer:expr, $name:literal, $task:expr; $($field:ident $(as $wrap:ident)?),* $(,)?) => {{
+        let task: Task = $task;
+        let len = 0 $(+ usize::from(task.uses(stringify!($field))))*;
+        let mut out = $serializer.serialize_struct($name, len)?;
+        $(
+            if task.uses(stringify!($field)) {
+                out.serialize_field(stringify!($field), &serialize_used_fields!(@value $field $($wrap)?))?;
+            } else {
+                out.skip_field(stringify!($field))?;
+            }
+        )*
+        out.end()
+    }};
+}
+
+impl Serialize for TrainConfig {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use by_name::ByName;
+        // Destructured, so that a new field cannot be left out of `config.json` by mistake.
+        let TrainConfig {
+            task,
+            seed,
+            epochs,
+            cycles_per_epoch,
+            episodes_per_cycle,
+            updates_per_episode,
+            steps,
+            eval_every,
+            random_steps,
+            eval_episodes,
+            her_k,
+            buffer_size,
+            batch_size,
+            norm_eps,
+            norm_clip,
+            envs,
+            threads,
+            save_buffer,
+            stop_at_success,
+            grasped_starts,
+            rarity_priority,
+            physics,
+            contacts,
+            substeps,
+            td3,
+        } = self;
+        let td3 = Td3Fields { td3, task: *task };
+        serialize_used_fields!(serializer, "TrainConfig", *task;
+            task, seed, epochs, cycles_per_epoch, episodes_per_cycle, updates_per_episode, steps, eval_every,
+            random_steps, eval_episodes, her_k, buffer_size, batch_size, norm_eps, norm_clip, envs, threads,
+            save_buffer, stop_at_success, grasped_starts, rarity_priority, physics as ByName, contacts as ByName,
+            substeps, td3)
+    }
+}
+
+/// The TD3 part of a `config.json`: the fields of [`Td3Config`] (as its own `Serialize` writes them) that
+/// the task uses.
+struct Td3Fields<'a> {
+    td3: &'a Td3Config,
+    task: Task,
+}
+
+impl Serialize for Td3Fields<'_> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let Td3Config {
+            hidden,
+            actor_lr,
+            critic_lr,
+            discount,
+            tau,
+            policy_noise,
+            noise_clip,
+            policy_delay,
+            exploration_noise,
+            max_action,
+            action_l2,
+            clip_target,
+            random_action_prob,
+            algo,
+        } = self.td3;
+        serialize_used_fields!(serializer, "Td3Config", self.task;
+            hidden, actor_lr, critic_lr, discount, tau, policy_noise, noise_clip, policy_delay, exploration_noise,
+            max_action, action_l2, clip_target, random_action_prob, algo)
     }
 }
 
@@ -598,6 +766,82 @@ mod tests {
         for n in [0, sim::MAX_SUBSTEPS + 1] {
             config.substeps = Some(n);
             assert!(config.validate().unwrap_err().starts_with("--substeps must be between 1 and"));
+        }
+    }
+
+    /// The ids of the settings in a config's JSON, its TD3 part's included.
+    fn written_ids(json: &serde_json::Value) -> Vec<String> {
+        let td3 = json["td3"].as_object().unwrap().keys();
+        json.as_object().unwrap().keys().chain(td3).cloned().collect()
+    }
+
+    #[test]
+    fn config_json_holds_the_settings_its_task_uses_and_reads_back_as_written() {
+        for task in Task::ALL {
+            for preset in [Preset::Fast, Preset::Report] {
+                let config = TrainConfig::preset(task, preset);
+                let text = serde_json::to_string_pretty(&config).unwrap();
+                let written = written_ids(&serde_json::from_str(&text).unwrap());
+                for arg in setting_args().get_arguments() {
+                    let id = arg.get_id().as_str();
+                    assert_eq!(written.iter().any(|w| w == id), task.uses(id), "{task}: {id}");
+                }
+                let read: TrainConfig = serde_json::from_str(&text).unwrap();
+                assert_eq!(read.validate(), Ok(()));
+                assert_eq!(serde_json::to_string_pretty(&read).unwrap(), text, "{task}");
+                if task.has_goals() {
+                    assert_eq!(read, config, "{task}");
+                } else {
+                    // The Fetch physics keep the defaults of goal-task runs saved before they existed.
+                    let fetch = TrainConfig {
+                        physics: read.physics,
+                        contacts: read.contacts,
+                        substeps: None,
+                        ..config.clone()
+                    };
+                    assert_eq!(read, fetch);
+                }
+                // The TD3 part as Td3Config's own serialisation writes it, less what the task does not use.
+                let mut td3 = serde_json::to_value(&config.td3).unwrap();
+                if !task.has_goals() {
+                    td3.as_object_mut().unwrap().remove("random_action_prob");
+                }
+                assert_eq!(serde_json::to_value(&config).unwrap()["td3"], td3);
+            }
+        }
+    }
+
+    #[test]
+    fn configs_saved_with_every_setting_still_load() {
+        // Runs saved before config.json left out what their task does not use.
+        for task in Task::ALL {
+            let mut config = TrainConfig::for_task(task);
+            config.substeps = Some(7);
+            let mut json = serde_json::to_value(&config).unwrap();
+            let fields = json.as_object_mut().unwrap();
+            for (id, value) in [
+                ("steps", serde_json::json!(config.steps)),
+                ("eval_every", serde_json::json!(config.eval_every)),
+                ("epochs", serde_json::json!(config.epochs)),
+                ("cycles_per_epoch", serde_json::json!(config.cycles_per_epoch)),
+                ("episodes_per_cycle", serde_json::json!(config.episodes_per_cycle)),
+                ("updates_per_episode", serde_json::json!(config.updates_per_episode)),
+                ("her_k", serde_json::json!(config.her_k)),
+                ("envs", serde_json::json!(config.envs)),
+                ("norm_eps", serde_json::json!(config.norm_eps)),
+                ("norm_clip", serde_json::json!(config.norm_clip)),
+                ("rarity_priority", serde_json::json!(config.rarity_priority)),
+                ("physics", serde_json::json!(config.physics.name())),
+                ("contacts", serde_json::json!(config.contacts.name())),
+                ("substeps", serde_json::json!(config.substeps)),
+            ] {
+                fields.entry(id).or_insert(value);
+            }
+            let td3 = fields["td3"].as_object_mut().unwrap();
+            td3.entry("random_action_prob").or_insert(serde_json::json!(config.td3.random_action_prob));
+            assert_eq!(written_ids(&json).len(), 25 + 14, "{task}: every setting");
+            let old: TrainConfig = serde_json::from_value(json).unwrap();
+            assert_eq!(old, config, "{task}");
         }
     }
 

@@ -4,7 +4,7 @@ use crate::check::expert::{PickPlaceExpert, PushExpert, run_episode};
 use crate::check::rollout::rollout_fetch;
 use crate::config::Task;
 use crate::config::TrainConfig;
-use crate::config::{at_least, between};
+use crate::config::{CHEETAH_ONLY, GOAL_ONLY, at_least, between};
 use crate::config::{flag_of, setting_args, setting_value};
 use crate::error::{Error, Result};
 use crate::io::checkpoint::Checkpoint;

@@ -87,32 +87,15 @@ pub(super) const RUN_LENGTH: [&str; 2] = ["epochs", "steps"];
 /// (resuming a run must not change it), except the run's length ([`RUN_LENGTH`]).
 pub(super) fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> Result<()> {
     // Flags a task does not use are refused rather than silently ignored.
-    let goal_only = [
-        "epochs",
-        "cycles_per_epoch",
-        "episodes_per_cycle",
-        "updates_per_episode",
-        "her_k",
-        "envs",
-        "norm_eps",
-        "norm_clip",
-        "random_action_prob",
-        "rarity_priority",
-        "physics",
-        "contacts",
-        "substeps",
-    ];
-    // (--stop-at-success and --grasped-starts have their own, more specific messages in validate.)
-    let cheetah_only = ["steps", "eval_every"];
     if !config.task.has_goals() {
-        if let Some(id) = goal_only.iter().find(|id| args.gives(id)) {
+        if let Some(id) = GOAL_ONLY.iter().find(|id| args.gives(id)) {
             return Err(Error(format!(
                 "{} applies to the goal tasks (reach, push, pick-place, slide), not half-cheetah, which trains \
                  for --steps with one update per step",
                 flag_of(id)
             )));
         }
-    } else if let Some(id) = cheetah_only.iter().find(|id| args.gives(id)) {
+    } else if let Some(id) = CHEETAH_ONLY.iter().find(|id| args.gives(id)) {
         return Err(Error(format!(
             "{} applies to half-cheetah only; {} trains for --epochs of --cycles",
             flag_of(id),

@@ -9,9 +9,11 @@
 //! seeds dashed, with its min-max band, in grey. Text is left to the SVG viewer's fonts (plotters' SVG
 //! backend without a font library), so no system font or C library is needed.
 
+use crate::config::Task;
 use crate::error::{Error, Result};
 use crate::io::csv::{Table, write_atomic};
 use plotters::prelude::*;
+use sim::Named;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -77,11 +79,14 @@ fn read_label(run: &Path) -> Result<Label> {
 }
 
 /// The training settings a config records, as `--flag value` pairs written as the user would type them
-/// (the command line's own flags and formatting, [`crate::config::setting_value`]).
+/// (the command line's own flags and formatting, [`crate::config::setting_value`]). Settings its task
+/// does not use are left out, as `config.json` now leaves them out: older configs, which hold them, group
+/// with newer ones.
 fn flatten_settings(config: &serde_json::Value, out: &mut BTreeMap<String, String>) {
+    let task = config.get("task").and_then(|t| t.as_str()).and_then(|t| Task::from_name(t).ok());
     for arg in crate::config::setting_args().get_arguments() {
         let id = arg.get_id().as_str();
-        if NOT_GROUPED.contains(&id) {
+        if NOT_GROUPED.contains(&id) || task.is_some_and(|task| !task.uses(id)) {
             continue;
         }
         if let Some(value) = crate::config::setting_value(config, id) {
