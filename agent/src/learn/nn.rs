@@ -372,11 +372,6 @@ impl Mlp {
         *self.sizes.last().unwrap()
     }
 
-    /// The last layer's activation.
-    pub fn output_activation(&self) -> Activation {
-        self.output
-    }
-
     /// Total number of scalars (the length of [`Mlp::parameters`] and of a gradient buffer).
     pub fn num_params(&self) -> usize {
         self.params.len()

@@ -142,9 +142,7 @@ pub fn write_replay_html(data: &ReplayData, out: &Path) -> Result<()> {
     write_atomic(out, html.as_bytes())
 }
 
-/// The table's colour (RGB in 0..1).
-pub const TABLE_COLOR: [f32; 3] = [0.82, 0.82, 0.80];
-/// The gripper's and fingers' colour.
+/// The gripper's and fingers' colour (RGB in 0..1).
 pub const GRIPPER_COLOR: [f32; 3] = [0.33, 0.34, 0.37];
 /// The block's colour.
 pub const BLOCK_COLOR: [f32; 3] = [0.10, 0.16, 0.38];
@@ -155,12 +153,14 @@ fn distance(a: [f32; 3], b: [f32; 3]) -> f32 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
-/// The table of a task: centre and half extents (from the MuJoCo scenes).
+/// The table of a task: centre (the simulator's, [`sim::FetchTask::table_center`]) and half extents
+/// (from the MuJoCo scenes).
 pub fn fetch_table(task: TaskKind) -> ([f32; 3], [f32; 3]) {
-    match task {
-        TaskKind::Slide => ([1.324419, 0.750184, 0.2], [0.625, 0.45, 0.2]),
-        _ => ([1.3, 0.75, 0.2], [0.25, 0.35, 0.2]),
-    }
+    let half_extents = match task {
+        TaskKind::Slide => [0.625, 0.45, 0.2],
+        _ => [0.25, 0.35, 0.2],
+    };
+    (sim::FetchTask::new(task).table_center, half_extents)
 }
 
 /// Gripper geometry, world frame with the gripper pointing down: the gripper link origin is this far
