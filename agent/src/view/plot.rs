@@ -12,6 +12,8 @@
 use crate::config::Task;
 use crate::error::{Error, Result};
 use crate::io::csv::{Table, write_atomic};
+use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use sim::Named;
 use std::collections::BTreeMap;
@@ -301,26 +303,41 @@ const LEGEND_FONT: u32 = 14;
 /// The grey of reference curves, apart from every run's colour.
 const REFERENCE_GREY: RGBColor = RGBColor(110, 110, 110);
 
+/// The chart's plotting area, in data units on both axes.
+type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// A band: `(x, mean, min, max)` at each x ([`band`]).
+type Band = Vec<(f64, f64, f64, f64)>;
+
 /// Renders the curves, and the reference curves beside them, as SVG text.
 fn render_svg(metric: Metric, curves: &[RunCurve], references: &[Reference], out: &Path) -> Result<String> {
-    let mut groups: BTreeMap<&str, Vec<&RunCurve>> = BTreeMap::new();
-    for c in curves {
-        groups.entry(c.group.as_str()).or_default().push(c);
-    }
-    let group_names: Vec<&str> = groups.keys().cloned().collect();
-    let (x_desc, y_desc, what) = match metric {
-        Metric::Success => ("epoch", "evaluation success rate", "success rate"),
-        Metric::Return => ("environment steps", "mean evaluation return", "return"),
-    };
-    // The title names the tasks only: group names can be long, and the legend carries them.
-    let tasks: std::collections::BTreeSet<&str> = curves.iter().map(|c| c.task.as_str()).collect();
-    let tasks: Vec<&str> = tasks.into_iter().collect();
-    let title =
-        format!("{}: {what} ({} run{})", tasks.join(", "), curves.len(), if curves.len() == 1 { "" } else { "s" });
-
+    let series = Series::new(curves, references);
     // Every run's and reference seed's points: the axes' ranges, and where the legend can go.
     let lines: Vec<&[(f64, f64)]> =
         curves.iter().chain(references.iter().flat_map(|r| r.seeds.iter())).map(|c| c.points.as_slice()).collect();
+    let ranges = axis_ranges(metric, &lines);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, IMAGE_SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| plot_error(out, e))?;
+        let mut chart = build_chart(&root, metric, curves, ranges, out)?;
+        let labels = series.draw(&mut chart, out)?;
+        chart
+            .configure_series_labels()
+            .position(legend_corner(metric, &lines, &labels, ranges))
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(160, 160, 160))
+            .label_font(("sans-serif", LEGEND_FONT))
+            .draw()
+            .map_err(|e| plot_error(out, e))?;
+        root.present().map_err(|e| plot_error(out, e))?;
+    }
+    Ok(svg)
+}
+
+/// The axes' ranges `(x0, x1, y0, y1)` over every point of `lines`: success rates from 0 to 1 and from
+/// epoch 0 at most, returns padded by 5 % of their range.
+fn axis_ranges(metric: Metric, lines: &[&[(f64, f64)]]) -> (f64, f64, f64, f64) {
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for &(x, y) in lines.iter().flat_map(|line| line.iter()) {
         x0 = x0.min(x);
@@ -338,102 +355,165 @@ fn render_svg(metric: Metric, curves: &[RunCurve], references: &[Reference], out
     if x1 <= x0 {
         x1 = x0 + 1.0;
     }
+    (x0, x1, y0, y1)
+}
 
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, IMAGE_SIZE).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| plot_error(out, e))?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(&title, ("sans-serif", CAPTION_FONT))
-            .margin(MARGIN)
-            .x_label_area_size(X_LABEL_AREA)
-            .y_label_area_size(Y_LABEL_AREA)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| plot_error(out, e))?;
-        chart
-            .configure_mesh()
-            .x_desc(x_desc)
-            .y_desc(y_desc)
-            .light_line_style(RGBColor(246, 246, 246))
-            .draw()
-            .map_err(|e| plot_error(out, e))?;
+/// The chart on `root`: its caption (the tasks, the metric, the number of runs), the axes over `ranges`
+/// with their descriptions, and the grid.
+fn build_chart<'a, 'b>(
+    root: &'a DrawingArea<SVGBackend<'b>, Shift>,
+    metric: Metric,
+    curves: &[RunCurve],
+    (x0, x1, y0, y1): (f64, f64, f64, f64),
+    out: &Path,
+) -> Result<Chart<'a, 'b>> {
+    let (x_desc, y_desc, what) = match metric {
+        Metric::Success => ("epoch", "evaluation success rate", "success rate"),
+        Metric::Return => ("environment steps", "mean evaluation return", "return"),
+    };
+    // The title names the tasks only: group names can be long, and the legend carries them.
+    let tasks: std::collections::BTreeSet<&str> = curves.iter().map(|c| c.task.as_str()).collect();
+    let tasks: Vec<&str> = tasks.into_iter().collect();
+    let title =
+        format!("{}: {what} ({} run{})", tasks.join(", "), curves.len(), if curves.len() == 1 { "" } else { "s" });
+    let mut chart = ChartBuilder::on(root)
+        .caption(&title, ("sans-serif", CAPTION_FONT))
+        .margin(MARGIN)
+        .x_label_area_size(X_LABEL_AREA)
+        .y_label_area_size(Y_LABEL_AREA)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| plot_error(out, e))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .light_line_style(RGBColor(246, 246, 246))
+        .draw()
+        .map_err(|e| plot_error(out, e))?;
+    Ok(chart)
+}
 
-        // Each group's and reference's band once, for its area and its mean line.
-        let group_bands: BTreeMap<&str, Vec<(f64, f64, f64, f64)>> =
+/// What the chart draws: the runs, their groups with each group's band (two runs or more), and the
+/// reference curves with theirs, each band computed once for its area and its mean line.
+struct Series<'c> {
+    curves: &'c [RunCurve],
+    references: &'c [Reference],
+    groups: BTreeMap<&'c str, Vec<&'c RunCurve>>,
+    group_bands: BTreeMap<&'c str, Band>,
+    reference_bands: Vec<Band>,
+}
+
+impl<'c> Series<'c> {
+    fn new(curves: &'c [RunCurve], references: &'c [Reference]) -> Self {
+        let mut groups: BTreeMap<&str, Vec<&RunCurve>> = BTreeMap::new();
+        for c in curves {
+            groups.entry(c.group.as_str()).or_default().push(c);
+        }
+        let group_bands =
             groups.iter().filter(|(_, group)| group.len() >= 2).map(|(g, group)| (*g, band(group))).collect();
-        let reference_bands: Vec<Vec<(f64, f64, f64, f64)>> =
-            references.iter().map(|r| band(&r.seeds.iter().collect::<Vec<_>>())).collect();
+        let reference_bands = references.iter().map(|r| band(&r.seeds.iter().collect::<Vec<_>>())).collect();
+        Series { curves, references, groups, group_bands, reference_bands }
+    }
 
-        // Every series' legend entry, for placing the legend.
-        let mut labels: Vec<String> = Vec::new();
-        let legend = |labels: &mut Vec<String>, label: String| {
-            labels.push(label.clone());
-            label
-        };
-        // Bands first, so every line stays visible on top of them; the references' first of all.
-        for (reference, b) in references.iter().zip(&reference_bands) {
+    /// Draws every series, bands first so that every line stays visible on top of them (the
+    /// references' first of all), and returns the legend's entries in order, for placing the legend.
+    fn draw(&self, chart: &mut Chart, out: &Path) -> Result<Vec<String>> {
+        let mut labels = Vec::new();
+        self.draw_reference_bands(chart, &mut labels, out)?;
+        self.draw_reference_means(chart, &mut labels, out)?;
+        self.draw_group_bands(chart, &mut labels, out)?;
+        self.draw_runs(chart, &mut labels, out)?;
+        self.draw_group_means(chart, &mut labels, out)?;
+        Ok(labels)
+    }
+
+    /// The colour of a group's band and mean line.
+    fn group_colour(&self, group: &str) -> RGBColor {
+        group_colour(&self.groups.keys().cloned().collect::<Vec<_>>(), group)
+    }
+
+    /// Each reference's min-max band over its seeds (two seeds or more).
+    fn draw_reference_bands(&self, chart: &mut Chart, labels: &mut Vec<String>, out: &Path) -> Result<()> {
+        for (reference, b) in self.references.iter().zip(&self.reference_bands) {
             if reference.seeds.len() < 2 || b.len() < 2 {
                 continue;
             }
             chart
                 .draw_series(std::iter::once(Polygon::new(band_outline(b), REFERENCE_GREY.mix(0.15).filled())))
                 .map_err(|e| plot_error(out, e))?
-                .label(legend(&mut labels, format!("{} min-max ({} seeds)", reference.name, reference.seeds.len())))
+                .label(legend_entry(labels, format!("{} min-max ({} seeds)", reference.name, reference.seeds.len())))
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], REFERENCE_GREY.mix(0.15).filled()));
         }
-        for (reference, b) in references.iter().zip(&reference_bands) {
+        Ok(())
+    }
+
+    /// Each reference's mean over its seeds, dashed.
+    fn draw_reference_means(&self, chart: &mut Chart, labels: &mut Vec<String>, out: &Path) -> Result<()> {
+        for (reference, b) in self.references.iter().zip(&self.reference_bands) {
             let n = reference.seeds.len();
             let what = if n == 1 { String::new() } else { format!(" mean of {n} seeds") };
             chart
                 .draw_series(DashedLineSeries::new(b.iter().map(|p| (p.0, p.1)), 8, 5, REFERENCE_GREY.stroke_width(3)))
                 .map_err(|e| plot_error(out, e))?
-                .label(legend(&mut labels, format!("{}{what}", reference.name)))
+                .label(legend_entry(labels, format!("{}{what}", reference.name)))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], REFERENCE_GREY.stroke_width(3)));
         }
-        for (g, b) in &group_bands {
+        Ok(())
+    }
+
+    /// Each group's min-max band over its runs.
+    fn draw_group_bands(&self, chart: &mut Chart, labels: &mut Vec<String>, out: &Path) -> Result<()> {
+        for (g, b) in &self.group_bands {
             if b.len() < 2 {
                 continue;
             }
-            let colour = group_colour(&group_names, g);
-            let seeds = groups[g].len();
+            let colour = self.group_colour(g);
+            let seeds = self.groups[g].len();
             chart
                 .draw_series(std::iter::once(Polygon::new(band_outline(b), colour.mix(0.18).filled())))
                 .map_err(|e| plot_error(out, e))?
-                .label(legend(&mut labels, format!("{g} min-max ({seeds} seeds)")))
+                .label(legend_entry(labels, format!("{g} min-max ({seeds} seeds)")))
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], colour.mix(0.18).filled()));
         }
-        for (i, c) in curves.iter().enumerate() {
+        Ok(())
+    }
+
+    /// Every run as a thin line, in a colour of its own.
+    fn draw_runs(&self, chart: &mut Chart, labels: &mut Vec<String>, out: &Path) -> Result<()> {
+        for (i, c) in self.curves.iter().enumerate() {
             let (r, g, b) = PALETTE[i % PALETTE.len()];
             let colour = RGBColor(r, g, b);
             chart
                 .draw_series(LineSeries::new(c.points.iter().cloned(), colour.stroke_width(1)))
                 .map_err(|e| plot_error(out, e))?
-                .label(legend(&mut labels, format!("{} seed {}", c.group, c.seed)))
+                .label(legend_entry(labels, format!("{} seed {}", c.group, c.seed)))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
         }
-        for (g, b) in &group_bands {
+        Ok(())
+    }
+
+    /// Each group's mean over its runs, thick.
+    fn draw_group_means(&self, chart: &mut Chart, labels: &mut Vec<String>, out: &Path) -> Result<()> {
+        for (g, b) in &self.group_bands {
             if b.is_empty() {
                 continue;
             }
-            let colour = group_colour(&group_names, g);
-            let seeds = groups[g].len();
+            let colour = self.group_colour(g);
+            let seeds = self.groups[g].len();
             chart
                 .draw_series(LineSeries::new(b.iter().map(|p| (p.0, p.1)), colour.stroke_width(3)))
                 .map_err(|e| plot_error(out, e))?
-                .label(legend(&mut labels, format!("{g} mean of {seeds} seeds")))
+                .label(legend_entry(labels, format!("{g} mean of {seeds} seeds")))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3)));
         }
-        chart
-            .configure_series_labels()
-            .position(legend_corner(metric, &lines, &labels, (x0, x1, y0, y1)))
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font(("sans-serif", LEGEND_FONT))
-            .draw()
-            .map_err(|e| plot_error(out, e))?;
-        root.present().map_err(|e| plot_error(out, e))?;
+        Ok(())
     }
-    Ok(svg)
+}
+
+/// Records a legend entry in `labels` (for placing the legend) and returns it, for the series' label.
+fn legend_entry(labels: &mut Vec<String>, label: String) -> String {
+    labels.push(label.clone());
+    label
 }
 
 /// The corner for the legend that covers the fewest points of the curves (each segment sampled, so a
