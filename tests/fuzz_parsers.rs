@@ -2,9 +2,9 @@
 //! `config.json`, safetensors checkpoints and replay buffers. Whatever the bytes, the answer is a value
 //! or an error, never a panic.
 //!
-//! `cargo test` runs 256 cases of each. A timed session runs each target for `FUZZ_SECONDS` (default
+//! `cargo test` runs 256 cases of each. A timed campaign runs each target for `FUZZ_SECONDS` (default
 //! 600) and prints how many inputs it tried:
-//! `FUZZ_SECONDS=600 cargo test --test fuzz_parsers -- --ignored --nocapture fuzz_session`
+//! `FUZZ_SECONDS=600 cargo test --test fuzz_parsers -- --ignored --nocapture fuzz_timed`
 //! (`FUZZ_TARGETS=csv,urdf` picks targets).
 
 use agent::config::TrainConfig;
@@ -72,7 +72,7 @@ fn load_buffer(bytes: &[u8]) -> bool {
     checkpoint::load_buffer(&path, &mut HerBuffer::new(2, 1, 3, 100)).is_ok()
 }
 
-// ---- the targets: one function per parser, fed by proptest below and by `fuzz_session` ----
+// ---- the targets: one function per parser, fed by proptest below and by `fuzz_timed` ----
 
 fn fuzz_tables(text: &str, raw: &[u8]) {
     let _ = Table::parse(Path::new("T.csv"), text, true);
@@ -172,7 +172,7 @@ proptest! {
 
 /// Draws inputs from `strategy` and feeds them to `target` until `seconds` pass; returns the count.
 /// A panic fails the test with the input that caused it.
-fn session<S: Strategy>(name: &str, seconds: f64, strategy: S, target: impl Fn(&S::Value)) -> u64
+fn campaign<S: Strategy>(name: &str, seconds: f64, strategy: S, target: impl Fn(&S::Value)) -> u64
 where
     S::Value: std::fmt::Debug,
 {
@@ -191,22 +191,26 @@ where
 }
 
 #[test]
-#[ignore = "a timed fuzz session: FUZZ_SECONDS per target (default 600)"]
-fn fuzz_session() {
+#[ignore = "a timed fuzz campaign: FUZZ_SECONDS per target (default 600)"]
+fn fuzz_timed() {
     let seconds: f64 = std::env::var("FUZZ_SECONDS").ok().and_then(|v| v.parse().ok()).unwrap_or(600.0);
     let wanted = std::env::var("FUZZ_TARGETS").unwrap_or_else(|_| "csv,urdf,config,safetensors".into());
     for target in wanted.split(',') {
         match target.trim() {
-            "csv" => session("csv", seconds, (csv_like(), proptest::collection::vec(any::<u8>(), 0..200)), |(t, r)| {
-                fuzz_tables(t, r)
-            }),
-            "urdf" => session("urdf", seconds, (0usize..4000, urdf_junk()), |(c, j)| fuzz_urdf(*c, j)),
-            "config" => session("config", seconds, (config_text(), 0usize..20, number_text()), |(t, f, v)| {
+            "csv" => {
+                campaign("csv", seconds, (csv_like(), proptest::collection::vec(any::<u8>(), 0..200)), |(t, r)| {
+                    fuzz_tables(t, r)
+                })
+            }
+            "urdf" => campaign("urdf", seconds, (0usize..4000, urdf_junk()), |(c, j)| fuzz_urdf(*c, j)),
+            "config" => campaign("config", seconds, (config_text(), 0usize..20, number_text()), |(t, f, v)| {
                 fuzz_config(t, *f, v)
             }),
-            "safetensors" => session("safetensors", seconds, (0usize..4000, 0usize..4000, any::<u8>()), |(c, f, b)| {
-                fuzz_safetensors(*c, *f, *b)
-            }),
+            "safetensors" => {
+                campaign("safetensors", seconds, (0usize..4000, 0usize..4000, any::<u8>()), |(c, f, b)| {
+                    fuzz_safetensors(*c, *f, *b)
+                })
+            }
             other => panic!("unknown fuzz target '{other}' (csv, urdf, config, safetensors)"),
         };
     }

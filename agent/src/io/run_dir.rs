@@ -164,7 +164,7 @@ impl RunDir {
         &self.path
     }
 
-    /// Wall time of earlier sessions of this run (resumed runs).
+    /// Wall time of the earlier invocations of a resumed run (0 for a new run).
     pub fn elapsed_before(&self) -> f64 {
         self.elapsed_before
     }
