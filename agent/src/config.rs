@@ -730,7 +730,8 @@ pub fn setting_value(config: &serde_json::Value, id: &str) -> Option<String> {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::{Preset, Task, TrainConfig, WholeNumber, at_least, between, setting_args};
+    use sim::Named;
 
     #[test]
     fn physics_and_contacts_are_saved_by_name_and_older_configs_load_as_they_trained() {

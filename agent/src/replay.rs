@@ -447,7 +447,7 @@ impl StoredBuffer for TransitionBuffer {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::{Episode, GoalBatch, HerBuffer, TransitionBuffer};
     use rand::SeedableRng;
     use sim::{Env, FetchEnv, TaskKind};
 

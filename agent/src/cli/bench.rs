@@ -1,6 +1,13 @@
 //! `agent bench env | updates`: environment and TD3-update throughput.
 
-use super::*;
+use super::{PhysicsArg, default_threads};
+use crate::config::{Task, at_least, between};
+use crate::error::{Error, Result};
+use clap::{Args, Subcommand};
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
+use sim::{Env, HalfCheetahEnv};
+use std::time::Instant;
 
 #[derive(Subcommand, Debug)]
 pub(super) enum BenchCommand {

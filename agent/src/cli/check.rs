@@ -1,7 +1,15 @@
 //! `agent rollout`, `agent expert` and `agent crosscheck`: open-loop replays, the scripted experts and
 //! the MuJoCo cross-check.
 
-use super::*;
+use super::PhysicsArg;
+use crate::check::expert::{PickPlaceExpert, PushExpert, run_episode};
+use crate::check::rollout::rollout_fetch;
+use crate::config::{Task, at_least};
+use crate::error::{Error, Result};
+use crate::io::csv::{Table, read_actions};
+use clap::{Args, ValueEnum};
+use sim::{Env, HalfCheetahEnv};
+use std::path::PathBuf;
 
 pub(super) fn parse_floats<const N: usize>(flag: &str, text: &str) -> Result<[f32; N], String> {
     let parts: Vec<&str> = text.split(',').collect();

@@ -1,6 +1,13 @@
 //! `agent eval`: a saved policy on fresh episodes (pick-and-place: also by goal height).
 
-use super::*;
+use super::all_cores;
+use crate::config::at_least;
+use crate::error::Result;
+use crate::io::checkpoint::Checkpoint;
+use crate::io::run_dir::read_config;
+use clap::Args;
+use sim::{FetchEnv, HalfCheetahEnv};
+use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub(super) struct EvalArgs {

@@ -1,22 +1,10 @@
 //! Argument parsing (clap) and the dispatch of every `agent` subcommand.
 
-use crate::check::expert::{PickPlaceExpert, PushExpert, run_episode};
-use crate::check::rollout::rollout_fetch;
-use crate::config::Task;
-use crate::config::TrainConfig;
-use crate::config::{CHEETAH_ONLY, GOAL_ONLY, at_least, between};
-use crate::config::{flag_of, setting_args, setting_value};
+use crate::config::{Task, TrainConfig, setting_args, setting_value};
 use crate::error::{Error, Result};
-use crate::io::checkpoint::Checkpoint;
-use crate::io::csv::{Table, read_actions};
-use crate::io::run_dir::{Progress, RunDir, read_config};
-use clap::{Args, Parser, Subcommand, ValueEnum};
-use rand::rngs::Xoshiro256PlusPlus;
-use rand::{RngExt, SeedableRng};
-use sim::{Env, FetchEnv, HalfCheetahEnv, Named, TaskKind};
+use clap::{Args, Parser, Subcommand};
+use sim::{FetchEnv, Named, TaskKind};
 use std::ffi::OsString;
-use std::path::PathBuf;
-use std::time::Instant;
 
 mod bench;
 mod check;
@@ -24,11 +12,11 @@ mod eval;
 mod train;
 mod view;
 
-use bench::*;
-use check::*;
-use eval::*;
-use train::*;
-use view::*;
+use bench::{BenchCommand, bench_env, bench_updates};
+use check::{CrosscheckArgs, ExpertArgs, RolloutArgs, crosscheck, expert, rollout};
+use eval::{EvalArgs, eval};
+use train::{TrainArgs, train};
+use view::{PlotArgs, ReplayArgs, replay};
 
 /// TD3 + Hindsight Experience Replay on rapier's Fetch arm and half-cheetah.
 #[derive(Parser, Debug)]

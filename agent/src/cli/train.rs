@@ -1,7 +1,13 @@
 //! `agent reach | push | pick-place | slide | half-cheetah`: the training flags, merged into a
 //! [`TrainConfig`], and the runs they start (one, or one per seed with its summary table).
 
-use super::*;
+use crate::config::{CHEETAH_ONLY, GOAL_ONLY, Task, TrainConfig, at_least, flag_of, setting_args, setting_value};
+use crate::error::{Error, Result};
+use crate::io::csv::Table;
+use crate::io::run_dir::{Progress, RunDir};
+use clap::{Args, ValueEnum};
+use sim::HalfCheetahEnv;
+use std::path::PathBuf;
 
 /// Training flags: the run's own (folder, resume, preset, seeds), then every setting of [`TrainConfig`]
 /// (and its TD3 part), which declares each flag once; a flag overrides the task's default, and all are

@@ -1,6 +1,14 @@
 //! `agent plot` and `agent replay`: learning curves and the 3D replay page.
 
-use super::*;
+use super::fetch_task_of;
+use crate::config::{Task, at_least, between};
+use crate::error::{Error, Result};
+use crate::io::checkpoint::Checkpoint;
+use crate::io::csv::Table;
+use crate::io::run_dir::read_config;
+use clap::Args;
+use sim::{FetchEnv, Named};
+use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub(super) struct PlotArgs {

@@ -330,8 +330,9 @@ pub fn load_buffer<B: StoredBuffer>(path: &Path, buffer: &mut B) -> Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::{RunCounters, read_run_metadata, run_metadata};
     use rand::SeedableRng;
+    use std::path::Path;
 
     #[test]
     fn run_metadata_reads_back_and_names_what_is_missing() {

@@ -196,7 +196,10 @@ pub fn read_actions(path: &Path, dim: usize) -> Result<Vec<Vec<f32>>> {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::{Table, format_row, read_actions};
+    use crate::error::{Error, Result};
+    use std::fs;
+    use std::path::Path;
 
     fn parse_actions(text: &str) -> Result<Vec<Vec<f32>>> {
         let dir = std::env::temp_dir().join(format!("csvio-{}-{}", std::process::id(), text.len()));

@@ -650,7 +650,8 @@ impl Adam {
 #[cfg(test)]
 #[allow(clippy::needless_range_loop)]
 mod tests {
-    use super::*;
+    use super::{Activation, Adam, Mlp, Workspace, gemm, soft_update};
+    use rand::RngExt;
     use rand::SeedableRng;
     use rand::rngs::StdRng;
 

@@ -117,7 +117,7 @@ impl Normalizer {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::Normalizer;
 
     #[test]
     fn statistics_match_the_report_formula() {

@@ -638,9 +638,12 @@ fn on_row_halves<R: Send>(
 #[cfg(test)]
 #[allow(clippy::needless_range_loop)]
 mod tests {
-    use super::*;
+    use super::{Algo, Batch, Td3, Td3Config, concat_rows};
+    use crate::learn::nn::Mlp;
+    use rand::RngExt;
     use rand::SeedableRng;
     use rand::rngs::StdRng;
+    use rand_distr::StandardNormal;
 
     /// Tiny agent (obs 1, action 1, one hidden layer of 2) with hand-set target networks:
     /// pi_t(s) = tanh(0.5 |s|), Q1_t(s, a) = relu(s) + 2 relu(a) + 0.1, Q2_t = relu(s) + relu(-a) + 0.5.

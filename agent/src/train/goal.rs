@@ -701,7 +701,11 @@ impl HerTrainer {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::{BLOWN_UP_DIR, BlownUpEpisode, EvalEpisode, Evaluation, HerTrainer, episode_seed};
+    use crate::config::TrainConfig;
+    use crate::io::run_dir::RunDir;
+    use sim::fetch::ACTION_DIM;
+    use sim::{Env, FetchEnv, FetchTask, TaskKind};
 
     #[test]
     fn a_blown_up_episode_is_kept_as_the_rollout_that_replays_it() {

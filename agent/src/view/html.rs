@@ -316,8 +316,11 @@ fn arm_tracks(gripper_link: &[[f32; 3]], joint_angles: Option<&[[f32; 7]]>) -> R
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::{BodyTrack, PLACEHOLDER, ReplayData, euler_to_quat, replay_from_fetch_trace, replay_html};
+    use crate::io::csv::Table;
+    use sim::TaskKind;
     use sim::rotations::{mat2euler, quat_to_mat};
+    use std::path::Path;
 
     #[test]
     fn euler_to_quat_inverts_mat2euler() {

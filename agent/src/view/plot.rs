@@ -609,7 +609,10 @@ pub fn plot_runs(runs: &[PathBuf], references: &[PathBuf], out: &Path) -> Result
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::{Label, Metric, RunCurve, band, flatten_settings, group_names, legend_corner, plot_runs, render_svg};
+    use plotters::prelude::SeriesLabelPosition;
+    use std::collections::BTreeMap;
+    use std::path::{Path, PathBuf};
 
     fn curve(group: &str, seed: u64, ys: &[f64]) -> RunCurve {
         RunCurve {
