@@ -2,6 +2,7 @@
 //! CleanRL does). It is written to the run's `config.json` and is what `--resume` and `agent eval` read.
 
 use crate::learn::td3::Td3Config;
+use serde::ser::{SerializeStruct, Serializer};
 use serde::{Deserialize, Serialize};
 use sim::{Named, TaskKind};
 
@@ -41,7 +42,36 @@ impl Task {
     pub fn has_goals(self) -> bool {
         self.fetch().is_some()
     }
+
+    /// Whether the task uses the setting `id` (a field of [`TrainConfig`] or of its TD3 part): the goal
+    /// tasks use all but [`CHEETAH_ONLY`], the half-cheetah all but [`GOAL_ONLY`]. A setting a task does
+    /// not use is refused as a flag and left out of its `config.json`.
+    pub fn uses(self, id: &str) -> bool {
+        let others: &[&str] = if self.has_goals() { &CHEETAH_ONLY } else { &GOAL_ONLY };
+        !others.contains(&id)
+    }
 }
+
+/// The settings that only the goal tasks use. (`--stop-at-success` and `--grasped-starts` apply to goal
+/// tasks too, but are kept everywhere: [`TrainConfig::validate`] refuses them with messages of their own.)
+pub const GOAL_ONLY: [&str; 13] = [
+    "epochs",
+    "cycles_per_epoch",
+    "episodes_per_cycle",
+    "updates_per_episode",
+    "her_k",
+    "envs",
+    "norm_eps",
+    "norm_clip",
+    "random_action_prob",
+    "rarity_priority",
+    "physics",
+    "contacts",
+    "substeps",
+];
+
+/// The settings that only the half-cheetah uses.
+pub const CHEETAH_ONLY: [&str; 2] = ["steps", "eval_every"];
 
 impl std::fmt::Display for Task {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -74,60 +104,75 @@ impl std::str::FromStr for Task {
 /// This is the one declaration of each setting: its type, its doc comment (which is also its flag's
 /// help) and its flag (`#[arg]`). [`TrainConfig::preset`] gives the defaults, [`TrainConfig::validate`]
 /// the ranges, and `agent`'s `--help` shows each task's and preset's default from them.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, clap::Args)]
+///
+/// Serialised (to `config.json`), it holds only the settings its task uses ([`Task::uses`]). A file
+/// without the others takes for them the values every run of its task holds; one with them (runs saved
+/// before they were left out) loads as well.
+#[derive(Debug, Clone, PartialEq, Deserialize, clap::Args)]
 #[serde(deny_unknown_fields)]
 pub struct TrainConfig {
     /// The task trained on.
     #[arg(skip = Task::Reach)]
     pub task: Task,
     /// Seed of everything: networks, environments, exploration, replay sampling.
-    #[arg(long, required = false, conflicts_with = "seeds")]
+    #[arg(long, required = false, conflicts_with = "seeds", allow_negative_numbers = true)]
+    #[arg(value_parser = at_least::<u64>(0))]
     pub seed: u64,
     /// Goal tasks: epochs to train (report: 2 for reach, 100 for pick-and-place).
-    #[arg(long, required = false)]
+    #[serde(default = "not_written::epochs")]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub epochs: usize,
     /// Goal tasks: cycles per epoch (report: 50; reach defaults to 10).
-    #[arg(long = "cycles", required = false)]
+    #[serde(default = "not_written::cycles_per_epoch")]
+    #[arg(long = "cycles", required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub cycles_per_epoch: usize,
     /// Goal tasks: episodes per cycle (report: 16).
-    #[arg(long, required = false)]
+    #[serde(default = "not_written::episodes_per_cycle")]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub episodes_per_cycle: usize,
     /// Goal tasks: optimisation steps P per collected episode (report: 40).
-    #[arg(long, required = false)]
+    #[serde(default = "not_written::updates_per_episode")]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(0))]
     pub updates_per_episode: usize,
     /// Cheetah: environment steps to train (report: 200,000).
-    #[arg(long, required = false)]
+    #[serde(default = "not_written::steps")]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub steps: usize,
     /// Cheetah: environment steps between evaluations (TD3 protocol: 5,000).
-    #[arg(long, required = false)]
+    #[serde(default = "not_written::eval_every")]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub eval_every: usize,
     /// First environment steps with uniformly random actions ("random start"; report: 25,000).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(0))]
     pub random_steps: usize,
     /// Episodes per evaluation with the deterministic policy (report: 10).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub eval_episodes: usize,
     /// HER: relabelled goals per real transition, `future` strategy (report: k = 4).
-    #[arg(long, required = false)]
+    #[serde(default = "not_written::her_k")]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(0))]
     pub her_k: usize,
     /// Replay capacity in transitions (1e6).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub buffer_size: usize,
     /// Mini-batch size N (report: 256; 128 with HER).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub batch_size: usize,
     /// Normaliser floor eps of sigma (report: 1e-2).
-    #[arg(long, required = false)]
+    #[serde(default = "not_written::norm_eps")]
+    #[arg(long, required = false, allow_negative_numbers = true)]
     pub norm_eps: f32,
     /// Normaliser clip z (report: 5).
-    #[arg(long, required = false)]
+    #[serde(default = "not_written::norm_clip")]
+    #[arg(long, required = false, allow_negative_numbers = true)]
     pub norm_clip: f32,
     /// Environments stepped in lockstep, their actions computed in one forward pass. Episodes are
     /// collected this many at a time, followed by their `updates_per_episode` updates each.
-    #[arg(long, required = false)]
+    #[serde(default = "not_written::envs")]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub envs: usize,
     /// Worker threads for rollouts and updates (1 or 2 are used by the update).
-    #[arg(long, required = false)]
+    #[arg(long, required = false, allow_negative_numbers = true, value_parser = at_least::<usize>(1))]
     pub threads: usize,
     /// Goal tasks: also save the replay buffer with each checkpoint, so that a resumed run continues
     /// exactly as an uninterrupted one (costs disk: about 0.2 KB per stored transition).
@@ -137,32 +182,32 @@ pub struct TrainConfig {
     /// Goal tasks: stop after the first epoch whose evaluation success rate reaches this (the
     /// end-to-end benchmark's rule); `None` trains all `epochs`.
     #[serde(default)]
-    #[arg(long, value_name = "X")]
+    #[arg(long, value_name = "X", allow_negative_numbers = true)]
     pub stop_at_success: Option<f64>,
     /// Pick-and-place: share of training episodes that start with the block already in the gripper
     /// (the scripted expert grasps it, then the episode starts; evaluation always starts from the task's
     /// reset). The HER paper starts half of its pick-and-place training episodes that way.
     #[serde(default)]
-    #[arg(long, required = false, value_name = "P")]
+    #[arg(long, required = false, value_name = "P", allow_negative_numbers = true)]
     pub grasped_starts: f32,
     /// Goal tasks: draw replayed episodes by the rank of how rare their achieved-goal trajectory is,
     /// with weight `rank^X` (MEP's rank-based prioritisation, Zhao, Sun and Tresp 2019, is X = 1; 0
     /// draws uniformly, as HER does). The fast preset uses 1 for push and slide and 0 for the other
     /// tasks. See `HerBuffer::refresh_priorities`.
     #[serde(default)]
-    #[arg(long, required = false, value_name = "X")]
+    #[arg(long, required = false, value_name = "X", allow_negative_numbers = true)]
     pub rarity_priority: f32,
     /// Goal tasks: what moves the gripper, `arm` (the simulated 7-joint arm, `sim::fetch_robot`, the
     /// default) or `gripper` (the single-body approximation, faster). Training, evaluation and replay
     /// use the run's; a `config.json` without it is a run from before the arm, on `gripper`.
-    #[serde(default = "physics_before_the_arm", with = "by_name")]
+    #[serde(default = "physics_before_the_arm", deserialize_with = "by_name::deserialize")]
     #[arg(long, required = false, value_name = "PHYSICS", value_parser = parse_physics)]
     pub physics: sim::PhysicsModel,
     /// Goal tasks: how the contacts are solved, `with-weld` (in one joint-space problem with the arm's
     /// weld, MuJoCo's way, the arm's default; see docs/arm-physics.md) or `rapier` (rapier's solver
     /// after the weld's; the single-body model's only one). A `config.json` without it is a run on
     /// `rapier`, from before the field.
-    #[serde(default = "contacts_before_the_weld", with = "by_name")]
+    #[serde(default = "contacts_before_the_weld", deserialize_with = "by_name::deserialize")]
     #[arg(long, required = false, value_name = "SOLVE", value_parser = parse_contacts)]
     pub contacts: sim::ContactSolve,
     /// Goal tasks: physics steps per action, each of 40 ms / N. MuJoCo's Fetch tasks take 20 of 2 ms,
@@ -170,7 +215,7 @@ pub struct TrainConfig {
     /// takes 10, except on slide, whose strike is chaotic, where it takes MuJoCo's 20; the single-body
     /// model takes 4. A `config.json` without it ran its model's default.
     #[serde(default)]
-    #[arg(long, required = false, value_name = "N")]
+    #[arg(long, required = false, value_name = "N", allow_negative_numbers = true, value_parser = substeps_parser())]
     pub substeps: Option<usize>,
     /// TD3 (or DDPG) hyper-parameters.
     #[command(flatten)]
@@ -206,6 +251,122 @@ pub(crate) fn parse_contacts(s: &str) -> Result<sim::ContactSolve, String> {
     s.parse()
 }
 
+/// The unsigned integer types a [`WholeNumber`] flag parses to.
+pub(crate) trait WholeNumberType: Copy + Send + Sync + 'static {
+    /// The largest value of the type.
+    const MAX: u64;
+    /// `n`, which is at most [`Self::MAX`].
+    fn from_u64(n: u64) -> Self;
+}
+
+impl WholeNumberType for u64 {
+    const MAX: u64 = u64::MAX;
+    fn from_u64(n: u64) -> Self {
+        n
+    }
+}
+
+impl WholeNumberType for usize {
+    const MAX: u64 = usize::MAX as u64;
+    fn from_u64(n: u64) -> Self {
+        n as usize
+    }
+}
+
+impl WholeNumberType for u32 {
+    const MAX: u64 = u32::MAX as u64;
+    fn from_u64(n: u64) -> Self {
+        n as u32
+    }
+}
+
+/// The value parser of a whole-number flag between `min` and `max`. It parses what `u64`'s `FromStr`
+/// parses; anything else (a negative number, a fraction, a word, a number out of range) is refused with
+/// one line that names the flag and its range: `--episodes must be at least 1`, `--epochs must be a
+/// whole number of at least 1`. Give the flag `allow_negative_numbers`, so that `-1` reaches it as a
+/// value rather than as an unknown flag.
+#[derive(Debug)]
+pub(crate) struct WholeNumber<T> {
+    min: u64,
+    max: u64,
+    value: std::marker::PhantomData<fn() -> T>,
+}
+
+// Written out: derived, they would need `T: Clone` and `T: Copy`.
+impl<T> Clone for WholeNumber<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<T> Copy for WholeNumber<T> {}
+
+/// A whole-number flag of at least `min`.
+pub(crate) fn at_least<T: WholeNumberType>(min: u64) -> WholeNumber<T> {
+    WholeNumber { min, max: T::MAX, value: std::marker::PhantomData }
+}
+
+/// A whole-number flag from `min` to `max`.
+pub(crate) fn between<T: WholeNumberType>(min: u64, max: u64) -> WholeNumber<T> {
+    WholeNumber { min, max: max.min(T::MAX), value: std::marker::PhantomData }
+}
+
+impl<T: WholeNumberType> WholeNumber<T> {
+    /// The line that refuses `text` for `flag`.
+    fn refusal(&self, flag: &str, text: &str) -> String {
+        let unbounded = self.max == T::MAX;
+        let range =
+            if unbounded { format!("at least {}", self.min) } else { format!("between {} and {}", self.min, self.max) };
+        let digits = text.strip_prefix('+').unwrap_or(text);
+        if !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()) {
+            // A whole number out of range: below it, or above the largest value of the type.
+            let too_large = digits.parse::<u128>().map_or(true, |n| n > u128::from(self.max));
+            return if too_large && unbounded {
+                format!("{flag} must be at most {}", self.max)
+            } else {
+                format!("{flag} must be {range}")
+            };
+        }
+        match (self.min, unbounded) {
+            (0, true) => format!("{flag} must be a whole number, 0 or more"),
+            (_, true) => format!("{flag} must be a whole number of {range}"),
+            _ => format!("{flag} must be a whole number {range}"),
+        }
+    }
+}
+
+impl<T: WholeNumberType> clap::builder::TypedValueParser for WholeNumber<T> {
+    type Value = T;
+
+    fn parse_ref(
+        &self,
+        _cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<T, clap::Error> {
+        let text = value.to_string_lossy();
+        match text.parse::<u64>() {
+            Ok(n) if (self.min..=self.max).contains(&n) => Ok(T::from_u64(n)),
+            _ => {
+                let flag = arg.map_or("the value".to_string(), |a| match a.get_long() {
+                    Some(long) => format!("--{long}"),
+                    None => a.get_id().to_string(),
+                });
+                // A message of its own, printed as `error: <line>` without clap's context around it.
+                Err(clap::Error::raw(
+                    clap::error::ErrorKind::ValueValidation,
+                    format!("{}\n", self.refusal(&flag, &text)),
+                ))
+            }
+        }
+    }
+}
+
+/// The value parser of `--substeps`: 1 to [`sim::MAX_SUBSTEPS`].
+pub(crate) fn substeps_parser() -> WholeNumber<usize> {
+    between(1, sim::MAX_SUBSTEPS as u64)
+}
+
 /// The physics that `--physics` and `--contacts` name, or the line that says why they do not go together.
 pub(crate) fn physics_from_flags(
     model: sim::PhysicsModel,
@@ -217,14 +378,138 @@ pub(crate) fn physics_from_flags(
 
 /// Serde for [`sim::Named`] settings: `config.json` stores them by their command-line names.
 mod by_name {
-    use serde::{Deserialize, Deserializer, Serializer, de::Error};
+    use serde::{Deserialize, Deserializer, Serialize, Serializer, de::Error};
 
-    pub fn serialize<T: sim::Named, S: Serializer>(value: &T, serializer: S) -> Result<S::Ok, S::Error> {
-        serializer.serialize_str(value.name())
+    /// A setting serialised by its name.
+    pub struct ByName<'a, T>(pub &'a T);
+
+    impl<T: sim::Named> Serialize for ByName<'_, T> {
+        fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+            serializer.serialize_str(self.0.name())
+        }
     }
 
     pub fn deserialize<'de, T: sim::Named, D: Deserializer<'de>>(deserializer: D) -> Result<T, D::Error> {
         T::from_name(&String::deserialize(deserializer)?).map_err(D::Error::custom)
+    }
+}
+
+/// The defaults of the settings that a `config.json` leaves out because its task does not use them: the
+/// values that every run of that task holds (their flags are refused), from the preset of a task that
+/// does not use them either, so that the file reads back as the config that wrote it. (`physics`,
+/// `contacts` and `substeps` keep the defaults of goal-task runs saved before they existed; the
+/// half-cheetah reads none of them.)
+mod not_written {
+    use super::{Task, TrainConfig};
+
+    macro_rules! preset_values {
+        ($task:ident: $($field:ident: $type:ty),* $(,)?) => {$(
+            pub(super) fn $field() -> $type {
+                TrainConfig::for_task(Task::$task).$field
+            }
+        )*};
+    }
+
+    // The goal tasks' settings, which the half-cheetah leaves out.
+    preset_values!(HalfCheetah: epochs: usize, cycles_per_epoch: usize, episodes_per_cycle: usize,
+        updates_per_episode: usize, her_k: usize, envs: usize, norm_eps: f32, norm_clip: f32);
+    // The half-cheetah's, which the goal tasks leave out.
+    preset_values!(Reach: steps: usize, eval_every: usize);
+}
+
+/// Serialises the named bindings (of a destructured struct) as the fields of a struct named `$name`,
+/// leaving out those that `$task` does not use ([`Task::uses`]); `field as Wrapper` serialises
+/// `Wrapper(field)`. The order is that of the list.
+macro_rules! serialize_used_fields {
+    (@value $field:ident) => {
+        $field
+    };
+    (@value $field:ident $wrap:ident) => {
+        $wrap($field)
+    };
+    ($serializer:expr, $name:literal, $task:expr; $($field:ident $(as $wrap:ident)?),* $(,)?) => {{
+        let task: Task = $task;
+        let len = 0 $(+ usize::from(task.uses(stringify!($field))))*;
+        let mut out = $serializer.serialize_struct($name, len)?;
+        $(
+            if task.uses(stringify!($field)) {
+                out.serialize_field(stringify!($field), &serialize_used_fields!(@value $field $($wrap)?))?;
+            } else {
+                out.skip_field(stringify!($field))?;
+            }
+        )*
+        out.end()
+    }};
+}
+
+impl Serialize for TrainConfig {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use by_name::ByName;
+        // Destructured, so that a new field cannot be left out of `config.json` by mistake.
+        let TrainConfig {
+            task,
+            seed,
+            epochs,
+            cycles_per_epoch,
+            episodes_per_cycle,
+            updates_per_episode,
+            steps,
+            eval_every,
+            random_steps,
+            eval_episodes,
+            her_k,
+            buffer_size,
+            batch_size,
+            norm_eps,
+            norm_clip,
+            envs,
+            threads,
+            save_buffer,
+            stop_at_success,
+            grasped_starts,
+            rarity_priority,
+            physics,
+            contacts,
+            substeps,
+            td3,
+        } = self;
+        let td3 = Td3Fields { td3, task: *task };
+        serialize_used_fields!(serializer, "TrainConfig", *task;
+            task, seed, epochs, cycles_per_epoch, episodes_per_cycle, updates_per_episode, steps, eval_every,
+            random_steps, eval_episodes, her_k, buffer_size, batch_size, norm_eps, norm_clip, envs, threads,
+            save_buffer, stop_at_success, grasped_starts, rarity_priority, physics as ByName, contacts as ByName,
+            substeps, td3)
+    }
+}
+
+/// The TD3 part of a `config.json`: the fields of [`Td3Config`] (as its own `Serialize` writes them) that
+/// the task uses.
+struct Td3Fields<'a> {
+    td3: &'a Td3Config,
+    task: Task,
+}
+
+impl Serialize for Td3Fields<'_> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let Td3Config {
+            hidden,
+            actor_lr,
+            critic_lr,
+            discount,
+            tau,
+            policy_noise,
+            noise_clip,
+            policy_delay,
+            exploration_noise,
+            max_action,
+            action_l2,
+            clip_target,
+            random_action_prob,
+            algo,
+        } = self.td3;
+        serialize_used_fields!(serializer, "Td3Config", self.task;
+            hidden, actor_lr, critic_lr, discount, tau, policy_noise, noise_clip, policy_delay, exploration_noise,
+            max_action, action_l2, clip_target, random_action_prob, algo)
     }
 }
 
@@ -445,7 +730,8 @@ pub fn setting_value(config: &serde_json::Value, id: &str) -> Option<String> {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use super::{Preset, Task, TrainConfig, WholeNumber, at_least, between, setting_args};
+    use sim::Named;
 
     #[test]
     fn physics_and_contacts_are_saved_by_name_and_older_configs_load_as_they_trained() {
@@ -482,6 +768,103 @@ mod tests {
             config.substeps = Some(n);
             assert!(config.validate().unwrap_err().starts_with("--substeps must be between 1 and"));
         }
+    }
+
+    /// The ids of the settings in a config's JSON, its TD3 part's included.
+    fn written_ids(json: &serde_json::Value) -> Vec<String> {
+        let td3 = json["td3"].as_object().unwrap().keys();
+        json.as_object().unwrap().keys().chain(td3).cloned().collect()
+    }
+
+    #[test]
+    fn config_json_holds_the_settings_its_task_uses_and_reads_back_as_written() {
+        for task in Task::ALL {
+            for preset in [Preset::Fast, Preset::Report] {
+                let config = TrainConfig::preset(task, preset);
+                let text = serde_json::to_string_pretty(&config).unwrap();
+                let written = written_ids(&serde_json::from_str(&text).unwrap());
+                for arg in setting_args().get_arguments() {
+                    let id = arg.get_id().as_str();
+                    assert_eq!(written.iter().any(|w| w == id), task.uses(id), "{task}: {id}");
+                }
+                let read: TrainConfig = serde_json::from_str(&text).unwrap();
+                assert_eq!(read.validate(), Ok(()));
+                assert_eq!(serde_json::to_string_pretty(&read).unwrap(), text, "{task}");
+                if task.has_goals() {
+                    assert_eq!(read, config, "{task}");
+                } else {
+                    // The Fetch physics keep the defaults of goal-task runs saved before they existed.
+                    let fetch = TrainConfig {
+                        physics: read.physics,
+                        contacts: read.contacts,
+                        substeps: None,
+                        ..config.clone()
+                    };
+                    assert_eq!(read, fetch);
+                }
+                // The TD3 part as Td3Config's own serialisation writes it, less what the task does not use.
+                let mut td3 = serde_json::to_value(&config.td3).unwrap();
+                if !task.has_goals() {
+                    td3.as_object_mut().unwrap().remove("random_action_prob");
+                }
+                assert_eq!(serde_json::to_value(&config).unwrap()["td3"], td3);
+            }
+        }
+    }
+
+    #[test]
+    fn configs_saved_with_every_setting_still_load() {
+        // Runs saved before config.json left out what their task does not use.
+        for task in Task::ALL {
+            let mut config = TrainConfig::for_task(task);
+            config.substeps = Some(7);
+            let mut json = serde_json::to_value(&config).unwrap();
+            let fields = json.as_object_mut().unwrap();
+            for (id, value) in [
+                ("steps", serde_json::json!(config.steps)),
+                ("eval_every", serde_json::json!(config.eval_every)),
+                ("epochs", serde_json::json!(config.epochs)),
+                ("cycles_per_epoch", serde_json::json!(config.cycles_per_epoch)),
+                ("episodes_per_cycle", serde_json::json!(config.episodes_per_cycle)),
+                ("updates_per_episode", serde_json::json!(config.updates_per_episode)),
+                ("her_k", serde_json::json!(config.her_k)),
+                ("envs", serde_json::json!(config.envs)),
+                ("norm_eps", serde_json::json!(config.norm_eps)),
+                ("norm_clip", serde_json::json!(config.norm_clip)),
+                ("rarity_priority", serde_json::json!(config.rarity_priority)),
+                ("physics", serde_json::json!(config.physics.name())),
+                ("contacts", serde_json::json!(config.contacts.name())),
+                ("substeps", serde_json::json!(config.substeps)),
+            ] {
+                fields.entry(id).or_insert(value);
+            }
+            let td3 = fields["td3"].as_object_mut().unwrap();
+            td3.entry("random_action_prob").or_insert(serde_json::json!(config.td3.random_action_prob));
+            assert_eq!(written_ids(&json).len(), 25 + 14, "{task}: every setting");
+            let old: TrainConfig = serde_json::from_value(json).unwrap();
+            assert_eq!(old, config, "{task}");
+        }
+    }
+
+    #[test]
+    fn whole_number_flags_take_what_u64_parses_and_name_their_range() {
+        let parse = |parser: WholeNumber<u32>, value: &str| {
+            let arg = clap::Arg::new("n").long("count").allow_negative_numbers(true).value_parser(parser);
+            let matches = clap::Command::new("t").arg(arg).try_get_matches_from(["t", "--count", value]);
+            matches.map(|m| m.get_one::<u32>("n").copied()).map_err(|e| e.to_string())
+        };
+        assert_eq!(parse(at_least(1), "+7"), Ok(Some(7)));
+        assert_eq!(parse(at_least(1), "007"), Ok(Some(7)));
+        assert_eq!(parse(between(1, 3), "3"), Ok(Some(3)));
+        let refused = |parser: WholeNumber<u32>, value: &str| parse(parser, value).unwrap_err();
+        assert_eq!(refused(at_least(1), "0"), "error: --count must be at least 1\n");
+        assert_eq!(refused(at_least(1), "-1"), "error: --count must be a whole number of at least 1\n");
+        assert_eq!(refused(at_least(0), "-1"), "error: --count must be a whole number, 0 or more\n");
+        assert_eq!(refused(at_least(0), "1e3"), "error: --count must be a whole number, 0 or more\n");
+        assert_eq!(refused(at_least(0), "4294967296"), "error: --count must be at most 4294967295\n");
+        assert_eq!(refused(at_least(0), &"9".repeat(50)), "error: --count must be at most 4294967295\n");
+        assert_eq!(refused(between(1, 3), "4"), "error: --count must be between 1 and 3\n");
+        assert_eq!(refused(between(1, 3), ""), "error: --count must be a whole number between 1 and 3\n");
     }
 
     #[test]

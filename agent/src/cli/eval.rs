@@ -1,6 +1,13 @@
 //! `agent eval`: a saved policy on fresh episodes (pick-and-place: also by goal height).
 
-use super::*;
+use super::all_cores;
+use crate::config::at_least;
+use crate::error::Result;
+use crate::io::checkpoint::Checkpoint;
+use crate::io::run_dir::read_config;
+use clap::Args;
+use sim::{FetchEnv, HalfCheetahEnv};
+use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub(super) struct EvalArgs {
@@ -13,10 +20,10 @@ pub(super) struct EvalArgs {
     #[arg(long, value_enum, default_value_t)]
     pub(super) checkpoint: Checkpoint,
     /// Episodes to evaluate.
-    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, default_value_t = 100, allow_negative_numbers = true, value_parser = at_least::<u64>(1))]
     pub(super) episodes: u64,
     /// Seed of the first evaluation episode.
-    #[arg(long, default_value_t = 1 << 41)]
+    #[arg(long, default_value_t = 1 << 41, allow_negative_numbers = true, value_parser = at_least::<u64>(0))]
     pub(super) seed: u64,
 }
 
@@ -67,11 +74,13 @@ pub(super) fn eval(args: EvalArgs) -> Result<()> {
                 band.success_rate, band.episodes, band.mean_start_value
             );
         }
-        // Past mean + clip * std the observation normaliser clips, so the networks cannot tell higher apart.
+        // The normaliser clips each observation at mean + clip * std: a gripper or block higher than that
+        // reaches the networks as if it were there, so they cannot tell the heights above it apart.
         let (mean, std) = (agent.obs_norm.mean(), agent.obs_norm.std());
         let seen_up_to = |i: usize| mean[i] + config.norm_clip * std[i] - probe.height_offset();
         println!(
-            "heights the clipped observation tells apart, above the table: gripper up to {:.2} m, block up to {:.2} m",
+            "heights above the table where the observation normaliser starts clipping (the networks see every \
+             higher position as that one): gripper {:.2} m, block {:.2} m",
             seen_up_to(sim::fetch::OBS_GRIPPER_POS + 2),
             seen_up_to(sim::fetch::OBS_OBJECT_POS + 2)
         );

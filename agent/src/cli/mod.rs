@@ -1,21 +1,10 @@
 //! Argument parsing (clap) and the dispatch of every `agent` subcommand.
 
-use crate::check::expert::{PickPlaceExpert, PushExpert, run_episode};
-use crate::check::rollout::rollout_fetch;
-use crate::config::Task;
-use crate::config::TrainConfig;
-use crate::config::{flag_of, setting_args, setting_value};
+use crate::config::{Task, TrainConfig, setting_args, setting_value};
 use crate::error::{Error, Result};
-use crate::io::checkpoint::Checkpoint;
-use crate::io::csv::{Table, read_actions};
-use crate::io::run_dir::{Progress, RunDir, read_config};
-use clap::{Args, Parser, Subcommand, ValueEnum};
-use rand::rngs::Xoshiro256PlusPlus;
-use rand::{RngExt, SeedableRng};
-use sim::{Env, FetchEnv, HalfCheetahEnv, Named, TaskKind};
+use clap::{Args, Parser, Subcommand};
+use sim::{FetchEnv, Named, TaskKind};
 use std::ffi::OsString;
-use std::path::PathBuf;
-use std::time::Instant;
 
 mod bench;
 mod check;
@@ -23,11 +12,11 @@ mod eval;
 mod train;
 mod view;
 
-use bench::*;
-use check::*;
-use eval::*;
-use train::*;
-use view::*;
+use bench::{BenchCommand, bench_env, bench_updates};
+use check::{CrosscheckArgs, ExpertArgs, RolloutArgs, crosscheck, expert, rollout};
+use eval::{EvalArgs, eval};
+use train::{TrainArgs, train};
+use view::{PlotArgs, ReplayArgs, replay};
 
 /// TD3 + Hindsight Experience Replay on rapier's Fetch arm and half-cheetah.
 #[derive(Parser, Debug)]
@@ -81,7 +70,7 @@ struct PhysicsArg {
     /// Physics steps per action, each of 40 ms / N (MuJoCo's Fetch tasks: 20 of 2 ms) [default: the task's,
     /// 10 on the arm (slide: 20), 4 on the single-body model; `crosscheck` replays every trace at the
     /// model's]
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = crate::config::substeps_parser())]
     substeps: Option<usize>,
 }
 

@@ -1,7 +1,13 @@
 //! `agent reach | push | pick-place | slide | half-cheetah`: the training flags, merged into a
 //! [`TrainConfig`], and the runs they start (one, or one per seed with its summary table).
 
-use super::*;
+use crate::config::{CHEETAH_ONLY, GOAL_ONLY, Task, TrainConfig, at_least, flag_of, setting_args, setting_value};
+use crate::error::{Error, Result};
+use crate::io::csv::Table;
+use crate::io::run_dir::{Progress, RunDir};
+use clap::{Args, ValueEnum};
+use sim::HalfCheetahEnv;
+use std::path::PathBuf;
 
 /// Training flags: the run's own (folder, resume, preset, seeds), then every setting of [`TrainConfig`]
 /// (and its TD3 part), which declares each flag once; a flag overrides the task's default, and all are
@@ -21,7 +27,8 @@ pub(super) struct RunFlags {
     pub(super) preset: Option<PresetName>,
     /// Several seeds, comma-separated: one run each, one after another (each in `--out DIR/seed-S`, or
     /// its own default folder), then a table of their median and range.
-    #[arg(long, value_delimiter = ',', num_args = 1.., conflicts_with = "resume")]
+    #[arg(long, value_delimiter = ',', num_args = 1.., conflicts_with = "resume", allow_negative_numbers = true)]
+    #[arg(value_parser = at_least::<u64>(0))]
     pub(super) seeds: Option<Vec<u64>>,
 }
 
@@ -86,32 +93,15 @@ pub(super) const RUN_LENGTH: [&str; 2] = ["epochs", "steps"];
 /// (resuming a run must not change it), except the run's length ([`RUN_LENGTH`]).
 pub(super) fn apply_flags(args: &TrainArgs, config: &mut TrainConfig, strict: bool) -> Result<()> {
     // Flags a task does not use are refused rather than silently ignored.
-    let goal_only = [
-        "epochs",
-        "cycles_per_epoch",
-        "episodes_per_cycle",
-        "updates_per_episode",
-        "her_k",
-        "envs",
-        "norm_eps",
-        "norm_clip",
-        "random_action_prob",
-        "rarity_priority",
-        "physics",
-        "contacts",
-        "substeps",
-    ];
-    // (--stop-at-success and --grasped-starts have their own, more specific messages in validate.)
-    let cheetah_only = ["steps", "eval_every"];
     if !config.task.has_goals() {
-        if let Some(id) = goal_only.iter().find(|id| args.gives(id)) {
+        if let Some(id) = GOAL_ONLY.iter().find(|id| args.gives(id)) {
             return Err(Error(format!(
                 "{} applies to the goal tasks (reach, push, pick-place, slide), not half-cheetah, which trains \
                  for --steps with one update per step",
                 flag_of(id)
             )));
         }
-    } else if let Some(id) = cheetah_only.iter().find(|id| args.gives(id)) {
+    } else if let Some(id) = CHEETAH_ONLY.iter().find(|id| args.gives(id)) {
         return Err(Error(format!(
             "{} applies to half-cheetah only; {} trains for --epochs of --cycles",
             flag_of(id),

@@ -1,6 +1,14 @@
 //! `agent plot` and `agent replay`: learning curves and the 3D replay page.
 
-use super::*;
+use super::fetch_task_of;
+use crate::config::{Task, at_least, between};
+use crate::error::{Error, Result};
+use crate::io::checkpoint::Checkpoint;
+use crate::io::csv::Table;
+use crate::io::run_dir::read_config;
+use clap::Args;
+use sim::{FetchEnv, Named};
+use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub(super) struct PlotArgs {
@@ -27,10 +35,10 @@ pub(super) struct ReplayArgs {
     #[arg(long, value_enum, default_value_t, requires = "run")]
     pub(super) checkpoint: Checkpoint,
     /// Episodes to roll out with --run.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = between::<u64>(1, 1000))]
     pub(super) episodes: u64,
     /// Seed of the first episode with --run.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = at_least::<u64>(0))]
     pub(super) seed: u64,
     /// Trace CSV (t,obs_..,ag_..,dg_..,reward,success) to show instead, e.g. from `agent rollout`.
     #[arg(long, requires = "env")]

@@ -372,11 +372,6 @@ impl Mlp {
         *self.sizes.last().unwrap()
     }
 
-    /// The last layer's activation.
-    pub fn output_activation(&self) -> Activation {
-        self.output
-    }
-
     /// Total number of scalars (the length of [`Mlp::parameters`] and of a gradient buffer).
     pub fn num_params(&self) -> usize {
         self.params.len()
@@ -655,7 +650,8 @@ impl Adam {
 #[cfg(test)]
 #[allow(clippy::needless_range_loop)]
 mod tests {
-    use super::*;
+    use super::{Activation, Adam, Mlp, Workspace, gemm, soft_update};
+    use rand::RngExt;
     use rand::SeedableRng;
     use rand::rngs::StdRng;
 
