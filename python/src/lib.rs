@@ -814,9 +814,7 @@ impl Policy {
     fn new(run_dir: PathBuf, checkpoint: &str) -> PyResult<Self> {
         let which: agent::io::checkpoint::Checkpoint =
             checkpoint.parse().map_err(|e: String| PyValueError::new_err(format!("checkpoint: {e}")))?;
-        if !run_dir.is_dir() {
-            return Err(PyFileNotFoundError::new_err(format!("{}: no such run folder", run_dir.display())));
-        }
+        agent::io::run_dir::check_run_folder(&run_dir).map_err(|e| PyFileNotFoundError::new_err(e.to_string()))?;
         let config_file = run_dir.join("config.json");
         if !config_file.is_file() {
             return Err(PyFileNotFoundError::new_err(format!(

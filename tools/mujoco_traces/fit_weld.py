@@ -38,7 +38,7 @@ SUBSTEPS = 4
 CONTROL_DT = 0.04
 H = CONTROL_DT / SUBSTEPS
 # The shoulder-lift joint's circle around the shoulder-pan axis, from robots/urdf/fetch.urdf at the
-# reset torso height (checked against sim::arm by a Rust test).
+# reset torso height (checked against sim::display_arm by a Rust test).
 SHOULDER_PAN_XY = np.array([0.7245, 0.7441])
 SHOULDER_LIFT_RADIUS = 0.117
 SHOULDER_LIFT_Z = 0.78726
