@@ -8,7 +8,8 @@ use sim::{Env, FetchEnv, Named, PhysicsModel, TaskKind};
 
 fn env_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("env_step");
-    for (kind, physics) in TaskKind::ALL.into_iter().flat_map(|k| [(k, PhysicsModel::Gripper), (k, PhysicsModel::Arm)])
+    for (kind, physics) in
+        TaskKind::ALL.into_iter().flat_map(|k| [(k, PhysicsModel::SingleBody), (k, PhysicsModel::Arm)])
     {
         let mut env = FetchEnv::with_model(kind, physics);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);

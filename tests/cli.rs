@@ -212,7 +212,7 @@ fn eval_rejects_corrupt_run_folders() {
     fs::write(dir.join("config.json"), json.replace(r#""physics":"arm""#, r#""physics":"wheels""#)).unwrap();
     let message = failure(&["eval", "--run", dir.to_str().unwrap()]);
     assert!(message.starts_with(&format!("{}/config.json:1: bad config", dir.display())), "{message}");
-    assert!(message.contains("unknown physics model 'wheels' (expected one of: arm, gripper)"), "{message}");
+    assert!(message.contains("unknown physics model 'wheels' (expected one of: arm, single-body)"), "{message}");
     fs::write(dir.join("config.json"), json).unwrap();
     assert_eq!(
         failure(&["eval", "--run", dir.to_str().unwrap()]),
@@ -272,10 +272,10 @@ fn several_seeds_run_one_after_another_each_in_its_own_folder() {
 
 #[test]
 fn a_run_on_the_single_body_model_takes_its_contacts() {
-    // The arm solves its contacts with the weld by default; `--physics gripper` alone takes rapier's.
+    // The arm solves its contacts with the weld by default; `--physics single-body` alone takes rapier's.
     let dir = scratch("gripper-contacts");
     let tiny = ["--epochs", "1", "--cycles", "1", "--episodes-per-cycle", "2", "--eval-episodes", "2", "--envs", "2"];
-    for (physics, contacts) in [("arm", "with-weld"), ("gripper", "rapier")] {
+    for (physics, contacts) in [("arm", "with-weld"), ("single-body", "rapier")] {
         let out = dir.join(physics);
         let mut args = vec!["agent", "reach", "--physics", physics, "--threads", "1", "--out", out.to_str().unwrap()];
         args.extend(tiny);
@@ -289,13 +289,13 @@ fn a_run_on_the_single_body_model_takes_its_contacts() {
 #[test]
 fn contacts_with_the_weld_need_the_arm() {
     assert_eq!(
-        failure(&["expert", "--env", "push", "--episodes", "1", "--physics", "gripper", "--contacts", "with-weld"]),
+        failure(&["expert", "--env", "push", "--episodes", "1", "--physics", "single-body", "--contacts", "with-weld"]),
         "--contacts with-weld applies to --physics arm"
     );
     let dir = scratch("contacts");
     let out = dir.join("run");
     assert_eq!(
-        failure(&["pick-place", "--physics", "gripper", "--contacts", "with-weld", "--out", out.to_str().unwrap()]),
+        failure(&["pick-place", "--physics", "single-body", "--contacts", "with-weld", "--out", out.to_str().unwrap()]),
         "--contacts with-weld applies to --physics arm"
     );
     assert!(!out.exists(), "no run folder for rejected flags");

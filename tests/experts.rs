@@ -10,7 +10,7 @@ use sim::{ContactSolve, Env, FetchEnv, FetchPhysics, FetchTask, Named, TaskKind}
 fn physics_to_check() -> [FetchPhysics; 3] {
     let arm = FetchPhysics::arm();
     assert_eq!(arm.contacts, ContactSolve::WithWeld, "the arm's default contacts");
-    [arm.clone(), FetchPhysics { contacts: ContactSolve::Rapier, ..arm }, FetchPhysics::gripper()]
+    [arm.clone(), FetchPhysics { contacts: ContactSolve::Rapier, ..arm }, FetchPhysics::single_body()]
 }
 
 #[test]

@@ -12,7 +12,7 @@ fn comparisons_with(physics: FetchPhysics) -> Vec<FetchComparison> {
 }
 
 fn comparisons() -> Vec<FetchComparison> {
-    comparisons_with(FetchPhysics::gripper())
+    comparisons_with(FetchPhysics::single_body())
 }
 
 #[test]

@@ -198,8 +198,8 @@ pub struct TrainConfig {
     #[arg(long, required = false, value_name = "X", allow_negative_numbers = true)]
     pub rarity_priority: f32,
     /// Goal tasks: what moves the gripper, `arm` (the simulated 7-joint arm, `sim::fetch_robot`, the
-    /// default) or `gripper` (the single-body approximation, faster). Training, evaluation and replay
-    /// use the run's; a `config.json` without it is a run from before the arm, on `gripper`.
+    /// default) or `single-body` (the gripper alone, an approximation with the arm's effects fitted; faster). Training, evaluation and replay
+    /// use the run's; a `config.json` without it is a run from before the arm, on `single-body` (a run's `gripper` is read as `single-body`, its earlier name).
     #[serde(default = "physics_before_the_arm", deserialize_with = "by_name::deserialize")]
     #[arg(long, required = false, value_name = "PHYSICS", value_parser = parse_physics)]
     pub physics: sim::PhysicsModel,
@@ -233,7 +233,7 @@ pub(crate) fn default_substeps(task: Task, model: sim::PhysicsModel) -> usize {
 
 /// The physics of runs saved before `physics` existed, which all trained on the single-body model.
 fn physics_before_the_arm() -> sim::PhysicsModel {
-    sim::PhysicsModel::Gripper
+    sim::PhysicsModel::SingleBody
 }
 
 /// The contact solve of runs saved before `contacts` existed, which all trained on rapier's.
@@ -241,7 +241,7 @@ fn contacts_before_the_weld() -> sim::ContactSolve {
     sim::ContactSolve::Rapier
 }
 
-/// Parses `--physics` (`arm` or `gripper`), for every command that takes it.
+/// Parses `--physics` (`arm` or `single-body`), for every command that takes it.
 pub(crate) fn parse_physics(s: &str) -> Result<sim::PhysicsModel, String> {
     s.parse()
 }
@@ -745,7 +745,7 @@ mod tests {
         fields.remove("physics");
         fields.remove("contacts");
         let old: TrainConfig = serde_json::from_value(json).unwrap();
-        assert_eq!((old.physics, old.contacts), (sim::PhysicsModel::Gripper, sim::ContactSolve::Rapier));
+        assert_eq!((old.physics, old.contacts), (sim::PhysicsModel::SingleBody, sim::ContactSolve::Rapier));
     }
 
     #[test]
@@ -763,7 +763,7 @@ mod tests {
         json["physics"] = "gripper".into();
         json["contacts"] = "rapier".into();
         let old: TrainConfig = serde_json::from_value(json).unwrap();
-        assert_eq!(old.fetch_physics().substeps, sim::FetchPhysics::gripper().substeps);
+        assert_eq!(old.fetch_physics().substeps, sim::FetchPhysics::single_body().substeps);
         for n in [0, sim::MAX_SUBSTEPS + 1] {
             config.substeps = Some(n);
             assert!(config.validate().unwrap_err().starts_with("--substeps must be between 1 and"));
@@ -873,7 +873,7 @@ mod tests {
         config.contacts = sim::ContactSolve::WithWeld;
         assert_eq!(config.validate(), Ok(()));
         assert_eq!(config.fetch_physics().contacts, sim::ContactSolve::WithWeld);
-        config.physics = sim::PhysicsModel::Gripper;
+        config.physics = sim::PhysicsModel::SingleBody;
         assert_eq!(config.validate(), Err("--contacts with-weld applies to --physics arm".to_string()));
     }
 }

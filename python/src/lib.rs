@@ -84,7 +84,7 @@ enum Task {
 
 impl Task {
     /// Parses `reach`, `push`, `pick-place`, `slide` or `half-cheetah`, and the Fetch tasks' `physics`
-    /// (`arm`, the default, or `gripper`) and `contacts` (`with-weld`, the arm's default, or `rapier`),
+    /// (`arm`, the default, or `single-body`) and `contacts` (`with-weld`, the arm's default, or `rapier`),
     /// and `substeps` (rapier steps per action; the task's default, as the binary trains it), which the
     /// half-cheetah does not take.
     fn parse(name: &str, physics: Option<&str>, contacts: Option<&str>, substeps: Option<usize>) -> PyResult<Task> {
@@ -411,7 +411,7 @@ impl SingleEnv {
 #[pymethods]
 impl SingleEnv {
     /// A new environment of `task`, reset with seed 0; `physics` is what moves the Fetch gripper
-    /// (`arm`, the simulated 7-joint arm and the default, or `gripper`: the single-body approximation),
+    /// (`arm`, the simulated 7-joint arm and the default, or `single-body`: the gripper alone, an approximation),
     /// `contacts` how its contacts are solved (`with-weld`, the arm's default, or `rapier`, the
     /// single-body model's), `substeps` the rapier steps per action (None: the task's, as the binary
     /// trains it: 10 on the arm, 20 for slide on the arm, 4 on the single-body model; MuJoCo's 2 ms steps
@@ -436,6 +436,15 @@ impl SingleEnv {
     fn contacts(&self) -> Option<&'static str> {
         match &self.task {
             Task::Fetch(_, physics) => Some(physics.contacts.name()),
+            Task::Cheetah => None,
+        }
+    }
+
+    /// What moves the Fetch task's gripper (`arm` or `single-body`); None for the half-cheetah.
+    #[getter]
+    fn physics(&self) -> Option<&'static str> {
+        match &self.task {
+            Task::Fetch(_, physics) => Some(physics.model().name()),
             Task::Cheetah => None,
         }
     }

@@ -164,16 +164,16 @@ def test_an_unknown_keyword_is_named_beside_the_accepted_ones():
 
 
 def test_unknown_physics():
-    with pytest.raises(ValueError, match="physics: unknown physics model 'wheels' \\(expected one of: arm, gripper\\)"):
+    with pytest.raises(ValueError, match="physics: unknown physics model 'wheels' \\(expected one of: arm, single-body\\)"):
         gym.make("fetch_rapier/FetchPush-v4", physics="wheels")
     with pytest.raises(ValueError, match="physics: unknown physics model"):
         gym.make_vec("fetch_rapier/FetchReach-v4", num_envs=2, physics="Arm")
     with pytest.raises(ValueError, match="the half-cheetah has one physics model"):
         _core.SingleEnv("half-cheetah", "arm")
-    with pytest.raises(ValueError, match="physics='gripper': the half-cheetah has one physics model"):
-        fetch_rapier.vector.FetchRapierVectorEnv(2, "half-cheetah", physics="gripper")
-    with pytest.raises(ValueError, match="physics='gripper': the half-cheetah has one physics model"):
-        gym.make_vec("fetch_rapier/HalfCheetah-v5", num_envs=2, physics="gripper")
+    with pytest.raises(ValueError, match="physics='single-body': the half-cheetah has one physics model"):
+        fetch_rapier.vector.FetchRapierVectorEnv(2, "half-cheetah", physics="single-body")
+    with pytest.raises(ValueError, match="physics='single-body': the half-cheetah has one physics model"):
+        gym.make_vec("fetch_rapier/HalfCheetah-v5", num_envs=2, physics="single-body")
 
 
 def test_substeps_out_of_range_or_misplaced():
@@ -192,8 +192,8 @@ def test_unknown_or_misplaced_contacts():
     with pytest.raises(ValueError, match="contacts: unknown contact solve 'glue' \\(expected one of: rapier, with-weld\\)"):
         gym.make("fetch_rapier/FetchPush-v4", contacts="glue")
     with pytest.raises(ValueError, match="contacts with-weld apply to the arm physics only, not gripper"):
-        gym.make("fetch_rapier/FetchPush-v4", physics="gripper", contacts="with-weld")
+        gym.make("fetch_rapier/FetchPush-v4", physics="single-body", contacts="with-weld")
     with pytest.raises(ValueError, match="contacts with-weld apply to the arm physics only"):
-        gym.make_vec("fetch_rapier/FetchPush-v4", num_envs=2, physics="gripper", contacts="with-weld")
+        gym.make_vec("fetch_rapier/FetchPush-v4", num_envs=2, physics="single-body", contacts="with-weld")
     with pytest.raises(ValueError, match="contacts='with-weld': the half-cheetah has one physics model"):
         fetch_rapier.vector.FetchRapierVectorEnv(2, "half-cheetah", contacts="with-weld")

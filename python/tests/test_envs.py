@@ -205,15 +205,15 @@ def gym_observations(env, seed, actions):
 def test_arm_physics_steps_as_agent_rollout_does(tmp_path):
     # physics="arm" (the default) is the simulated 7-joint arm, the agent binary's `--physics arm`: the
     # same actions from the same reset give the same trace, to the float32 digits `agent rollout` writes;
-    # physics="gripper" is the single-body model.
+    # physics="single-body" is the single-body model.
     rng = np.random.default_rng(5)
     actions = rng.uniform(-1, 1, (15, 4)).astype(np.float32)
     trace = agent_rollout_observations(tmp_path, actions, "--env", "push", "--physics", "arm", "--seed", "3")
     rows = gym_observations(gym.make("fetch_rapier/FetchPush-v4"), 3, actions)
     np.testing.assert_allclose(rows.astype(np.float32), trace, rtol=1e-6, atol=1e-7)
-    gripper, _ = gym.make("fetch_rapier/FetchPush-v4", physics="gripper").reset(seed=3)
+    gripper, _ = gym.make("fetch_rapier/FetchPush-v4", physics="single-body").reset(seed=3)
     assert np.allclose(gripper["observation"][:3], rows[0][:3], atol=1e-4), "both start at MuJoCo's gripper position"
-    single = gym.make("fetch_rapier/FetchPush-v4", physics="gripper")
+    single = gym.make("fetch_rapier/FetchPush-v4", physics="single-body")
     single.reset(seed=3)
     for a in actions:
         moved, *_ = single.step(a)
@@ -228,7 +228,7 @@ def test_contacts_solved_with_the_weld_step_as_agent_rollout_does(tmp_path):
     # contacts="with-weld" (the arm's default) is the binary's `--contacts with-weld`: the same trace from the
     # same actions, and a different one from rapier's contacts once the closed fingers press into the table.
     assert gym.make("fetch_rapier/FetchPush-v4").unwrapped.contacts == "with-weld"
-    assert gym.make("fetch_rapier/FetchPush-v4", physics="gripper").unwrapped.contacts == "rapier"
+    assert gym.make("fetch_rapier/FetchPush-v4", physics="single-body").unwrapped.contacts == "rapier"
     actions = np.tile(np.array([[0.0, 0.0, -1.0, -1.0]], dtype=np.float32), (12, 1))
     trace = agent_rollout_observations(tmp_path, actions, "--env", "pick-place", "--contacts", "with-weld", "--seed", "2")
     rows = {c: gym_observations(gym.make("fetch_rapier/FetchPickAndPlace-v4", contacts=c), 2, actions) for c in ("with-weld", "rapier")}
@@ -243,7 +243,9 @@ def test_substeps_step_as_agent_rollout_does(tmp_path):
     # actions, and a different one at another step length.
     assert gym.make("fetch_rapier/FetchSlide-v4").unwrapped.substeps == 20
     assert gym.make("fetch_rapier/FetchPush-v4").unwrapped.substeps == 10
-    assert gym.make("fetch_rapier/FetchSlide-v4", physics="gripper").unwrapped.substeps == 4
+    assert gym.make("fetch_rapier/FetchSlide-v4", physics="single-body").unwrapped.substeps == 4
+    # `gripper`, its earlier name, still reads.
+    assert gym.make("fetch_rapier/FetchSlide-v4", physics="gripper").unwrapped.physics == "single-body"
     actions = np.tile(np.array([[0.6, 0.2, -0.3, 0.0]], dtype=np.float32), (10, 1))
     rows = {n: gym_observations(gym.make("fetch_rapier/FetchSlide-v4", substeps=n), 4, actions) for n in (None, 10)}
     for n, flags in ((None, ()), (10, ("--substeps", "10"))):

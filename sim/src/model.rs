@@ -1,7 +1,7 @@
 //! Typed views of the URDF models in `robots`, parsed with `urdf-rs`.
 //!
 //! `rapier3d-urdf` inserts a whole robot with every joint; the single-body model
-//! ([`crate::PhysicsModel::Gripper`]) simulates only the gripper subtree, so its links, joints and
+//! ([`crate::PhysicsModel::SingleBody`]) simulates only the gripper subtree, so its links, joints and
 //! inertials are read here and its rapier bodies are built by the task. The simulated arm reads the
 //! whole robot ([`crate::fetch_robot::RobotModel`]).
 

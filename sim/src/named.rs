@@ -7,12 +7,18 @@ pub trait Named: Copy + Eq + 'static {
     /// Every value, in the order the help lists them.
     const VALUES: &'static [Self];
 
+    /// Other names a value is also read by (an earlier name, which older run folders hold); never
+    /// written.
+    const ALIASES: &'static [(&'static str, Self)] = &[];
+
     /// The value's name.
     fn name(self) -> &'static str;
 
-    /// The value called `name`, or a line that names the setting and lists its names.
+    /// The value called `name` (or one of [`Named::ALIASES`]), or a line that names the setting and lists
+    /// its names.
     fn from_name(name: &str) -> Result<Self, String> {
-        Self::VALUES.iter().copied().find(|v| v.name() == name).ok_or_else(|| {
+        let alias = Self::ALIASES.iter().find(|(a, _)| *a == name).map(|&(_, v)| v);
+        Self::VALUES.iter().copied().find(|v| v.name() == name).or(alias).ok_or_else(|| {
             let names: Vec<_> = Self::VALUES.iter().map(|v| v.name()).collect();
             format!("unknown {} '{name}' (expected one of: {})", Self::WHAT, names.join(", "))
         })
@@ -37,7 +43,8 @@ mod tests {
         round_trips::<ContactSolve>();
         assert_eq!(
             PhysicsModel::from_name("wheels"),
-            Err("unknown physics model 'wheels' (expected one of: arm, gripper)".to_string())
+            Err("unknown physics model 'wheels' (expected one of: arm, single-body)".to_string())
         );
+        assert_eq!(PhysicsModel::from_name("gripper"), Ok(PhysicsModel::SingleBody), "the earlier name still reads");
     }
 }

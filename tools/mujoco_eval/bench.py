@@ -52,7 +52,7 @@ def main() -> None:
     parser.add_argument("--vector-steps", type=int, default=4000, help="steps of the vector env (x 16 env steps)")
     parser.add_argument("--num-envs", type=int, default=16)
     parser.add_argument("--threads", type=int, default=None, help="threads of the vector env [all cores]")
-    parser.add_argument("--physics", default="arm", choices=["arm", "gripper"], help="fetch_rapier's physics model [arm]")
+    parser.add_argument("--physics", default="arm", choices=["arm", "single-body"], help="fetch_rapier's physics model [arm]")
     args = parser.parse_args()
 
     print(f"cores: {os.cpu_count()}, fetch_rapier physics: {args.physics}")

@@ -59,7 +59,7 @@ enum Command {
 #[derive(Args, Debug)]
 struct PhysicsArg {
     /// What moves the Fetch gripper: `arm` (the simulated 7-joint arm behind MuJoCo's weld, the
-    /// default) or `gripper` (the single-body approximation, faster).
+    /// default) or `single-body` (the gripper alone, an approximation with the arm's effects fitted; faster).
     #[arg(long = "physics", value_name = "PHYSICS", default_value = "arm", value_parser = crate::config::parse_physics)]
     model: sim::PhysicsModel,
     /// How the contacts are solved: `with-weld` (in one problem with the arm's weld, MuJoCo's way; see

@@ -59,7 +59,7 @@ class FetchRapierEnv(gym.Env):
     the gripper with its fingers and the goal, as flat shapes (the arm is not drawn).
 
     ``physics`` is what moves the gripper: ``"arm"`` (the default, the simulated 7-joint arm behind
-    MuJoCo's weld) or ``"gripper"`` (the single-body model with the arm's effects fitted, about ten times
+    MuJoCo's weld) or ``"single-body"`` (the single-body model with the arm's effects fitted, about ten times
     faster), as the ``agent`` binary's ``--physics``; ``contacts`` how the contacts are solved:
     ``"with-weld"`` (in one problem with the arm's weld, MuJoCo's way; the arm's default) or ``"rapier"``
     (rapier's solver; the single-body model's default and only one), as its ``--contacts``; ``substeps``
@@ -92,7 +92,7 @@ class FetchRapierEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r} is not supported; the Fetch tasks render 'rgb_array' (or None)")
         if not isinstance(physics, str):
-            raise ValueError(f"physics must be 'gripper' or 'arm', got {physics!r}")
+            raise ValueError(f"physics must be 'arm' or 'single-body', got {physics!r}")
         if contacts is not None and not isinstance(contacts, str):
             raise ValueError(f"contacts must be 'rapier' or 'with-weld', got {contacts!r}")
         if substeps is not None and (
@@ -100,9 +100,10 @@ class FetchRapierEnv(gym.Env):
         ):
             raise ValueError(f"substeps must be None or a positive integer, got {substeps!r}")
         self.task = task
-        self.physics = physics
         self.render_mode = render_mode
         self._core = _core.SingleEnv(task, physics, contacts, None if substeps is None else int(substeps))
+        #: What moves the gripper: ``physics`` by its name (``gripper``, its earlier name, reads as ``single-body``).
+        self.physics = self._core.physics
         #: How the contacts are solved: ``contacts``, or the physics model's default when it is None.
         self.contacts = self._core.contacts
         #: rapier steps per action: ``substeps``, or the task's default when it is None.

@@ -48,9 +48,13 @@ class Policy:
 
     @property
     def physics(self) -> str | None:
-        """What moved the Fetch gripper in training (``arm`` or ``gripper``; ``None`` for the half-cheetah):
+        """What moved the Fetch gripper in training (``arm`` or ``single-body``; ``None`` for the half-cheetah):
         pass it to ``gym.make(..., physics=...)`` to run the policy in the physics it learned in."""
-        return None if self.task == "half-cheetah" else self.config.get("physics", "gripper")
+        if self.task == "half-cheetah":
+            return None
+        physics = self.config.get("physics", "single-body")
+        # `gripper`: the single-body model's earlier name, in older run folders.
+        return "single-body" if physics == "gripper" else physics
 
     @property
     def contacts(self) -> str | None:

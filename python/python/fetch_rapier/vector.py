@@ -46,7 +46,7 @@ class FetchRapierVectorEnv(VectorEnv):
     ):
         """``num_envs`` environments of ``task`` (a simulator name or Gymnasium id), truncated after
         ``max_episode_steps`` steps (default: the task's own), the Fetch gripper moved by ``physics``
-        (``"arm"``, the default, or ``"gripper"``) with its contacts solved by ``contacts`` (``"with-weld"``,
+        (``"arm"``, the default, or ``"single-body"``) with its contacts solved by ``contacts`` (``"with-weld"``,
         the arm's default, or ``"rapier"``) in ``substeps`` rapier steps per action, as
         :class:`FetchRapierEnv`'s; the half-cheetah has one physics model and takes none of them."""
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:

@@ -8,7 +8,7 @@
 //! each 40 ms control period and let a soft weld pull the gripper link (and the 7-joint arm behind it)
 //! toward it. Two models of that are here ([`PhysicsModel`]). The default, the simulated arm
 //! ([`PhysicsModel::Arm`], [`crate::fetch_robot`]): the 7-joint chain as a multibody behind MuJoCo's
-//! weld, nothing fitted (`docs/physics.md`). And a faster approximation, [`PhysicsModel::Gripper`],
+//! weld, nothing fitted (`docs/physics.md`). And a faster approximation, [`PhysicsModel::SingleBody`],
 //! described next, where the arm is not simulated: the gripper link is one rotation-locked rigid body and the
 //! weld is the spring-damper `accel = k (target - x) - c (v - v_drift)`, integrated implicitly in each
 //! physics substep, where `v_drift` stands for what the arm does to the gripper: its gravity drift at a
@@ -60,7 +60,7 @@ mod task;
 #[cfg(test)]
 mod tests;
 
-pub use physics::{ArmParameters, FetchPhysics, GripperFit, MAX_SUBSTEPS, ModelParameters, PhysicsModel};
+pub use physics::{ArmParameters, FetchPhysics, MAX_SUBSTEPS, ModelParameters, PhysicsModel, SingleBodyFit};
 use scene::*;
 pub use task::{BASE_POSITION, FetchTask, TaskKind};
 
@@ -131,7 +131,7 @@ enum Drive {
     /// The simulated robot (boxed: it is much larger than the other variant).
     Arm(Box<Robot>),
     /// The single gripper body and its fitted weld.
-    Gripper {
+    SingleBody {
         finger_joints: [ImpulseJointHandle; 2],
         finger_axes: [Vector; 2],
         finger_origins: [Vector; 2],
@@ -345,7 +345,7 @@ impl FetchEnv {
     fn grip_site(&self) -> (Vector, Vector) {
         match &self.scene.drive {
             Drive::Arm(robot) => robot.grip_site(&self.scene.world),
-            Drive::Gripper { .. } => {
+            Drive::SingleBody { .. } => {
                 let body = self.body(self.scene.gripper);
                 (body.translation() + gripper_to_world(models().gripper.grip_site), body.linvel())
             }
@@ -364,7 +364,7 @@ impl FetchEnv {
                 let s = robot.joint_state(&self.scene.world);
                 ([s.q[7], s.q[8]], [s.qd[7], s.qd[8]])
             }
-            Drive::Gripper { finger_axes, finger_origins, .. } => {
+            Drive::SingleBody { finger_axes, finger_origins, .. } => {
                 let gripper = self.body(self.scene.gripper);
                 let q = [0, 1].map(|i| {
                     let finger = self.body(self.scene.fingers[i]).translation();
@@ -385,7 +385,7 @@ impl FetchEnv {
                 let q = robot.joint_state(&self.scene.world).q;
                 Some(std::array::from_fn(|i| q[i]))
             }
-            Drive::Gripper { .. } => None,
+            Drive::SingleBody { .. } => None,
         }
     }
 
@@ -491,10 +491,10 @@ impl FetchEnv {
     }
 
     /// One control step of the single-body approximation.
-    fn step_gripper(&mut self, displacement: Vector, finger_targets: Option<[f32; 2]>) {
+    fn step_single_body(&mut self, displacement: Vector, finger_targets: Option<[f32; 2]>) {
         let scene = &mut self.scene;
-        let Drive::Gripper { finger_joints, finger_axes, arm_recoil, .. } = &mut scene.drive else {
-            unreachable!("step_gripper runs the gripper drive")
+        let Drive::SingleBody { finger_joints, finger_axes, arm_recoil, .. } = &mut scene.drive else {
+            unreachable!("step_single_body runs the gripper drive")
         };
         let body = &scene.world.bodies[scene.gripper];
         // Rotation-locked: only the translation ages.
@@ -509,8 +509,8 @@ impl FetchEnv {
             }
         }
         let h = scene.world.integration_parameters.dt;
-        let ModelParameters::Gripper(fit) = &self.physics.parameters else {
-            unreachable!("step_gripper runs the single-body model")
+        let ModelParameters::SingleBody(fit) = &self.physics.parameters else {
+            unreachable!("step_single_body runs the single-body model")
         };
         let (k, c) = (fit.weld_stiffness, fit.weld_damping);
         let p = self.task.initial_gripper_pos;
@@ -597,7 +597,7 @@ impl Env for FetchEnv {
         if !self.scene.blown_up {
             match self.scene.drive {
                 Drive::Arm(_) => self.step_arm(displacement, finger_targets),
-                Drive::Gripper { .. } => self.step_gripper(displacement, finger_targets),
+                Drive::SingleBody { .. } => self.step_single_body(displacement, finger_targets),
             }
         }
         self.kinematics_age = self.task.observation_lag();

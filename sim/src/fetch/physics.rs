@@ -15,19 +15,22 @@ pub enum PhysicsModel {
     /// An approximation: the gripper alone, a rotation-locked body on a spring-damper weld with the
     /// arm's drift, recoil and reach as terms fitted to MuJoCo's free-space traces. Faster, and only as
     /// good as the fit inside the region those traces cover.
-    Gripper,
+    SingleBody,
 }
 
 impl Named for PhysicsModel {
     const WHAT: &'static str = "physics model";
-    const VALUES: &'static [Self] = &[PhysicsModel::Arm, PhysicsModel::Gripper];
+    const VALUES: &'static [Self] = &[PhysicsModel::Arm, PhysicsModel::SingleBody];
 
     fn name(self) -> &'static str {
         match self {
             PhysicsModel::Arm => "arm",
-            PhysicsModel::Gripper => "gripper",
+            PhysicsModel::SingleBody => "single-body",
         }
     }
+
+    /// `gripper`, the single-body model's name in run folders written before 2026-12-24.
+    const ALIASES: &'static [(&'static str, Self)] = &[("gripper", PhysicsModel::SingleBody)];
 }
 
 impl FromStr for PhysicsModel {
@@ -47,7 +50,7 @@ pub enum ModelParameters {
     /// The simulated arm: MuJoCo's softness of its weld and joint limits, nothing fitted.
     Arm(ArmParameters),
     /// The single-body approximation: the arm's effects as terms fitted to MuJoCo's traces.
-    Gripper(GripperFit),
+    SingleBody(SingleBodyFit),
 }
 
 /// The simulated arm's parameters ([`PhysicsModel::Arm`]), MuJoCo's.
@@ -59,10 +62,10 @@ pub struct ArmParameters {
     pub joint_limits: SoftConstraint,
 }
 
-/// The single-body approximation's fitted terms ([`PhysicsModel::Gripper`]), fitted to MuJoCo's
+/// The single-body approximation's fitted terms ([`PhysicsModel::SingleBody`]), fitted to MuJoCo's
 /// free-space traces by `tools/mujoco_traces/fit_weld.py`.
 #[derive(Debug, Clone, PartialEq)]
-pub struct GripperFit {
+pub struct SingleBodyFit {
     /// Weld stiffness `k` (1/s²): acceleration per metre of gripper-to-mocap error.
     pub weld_stiffness: f32,
     /// Weld damping `c` (1/s): acceleration per m/s of gripper velocity.
@@ -91,11 +94,11 @@ pub struct GripperFit {
     /// `reach_pull` times the excess, and at `reach_hard` it stops. The point and the distances are
     /// fitted rather than the wrist and the arm's length, because the weld's tilt moves them.
     pub reach: f32,
-    /// See [`GripperFit::reach`]: the limited point's offset from the grip site, [outward, up] (m).
+    /// See [`SingleBodyFit::reach`]: the limited point's offset from the grip site, [outward, up] (m).
     pub reach_offset: [f32; 2],
-    /// See [`GripperFit::reach`]: pull-back rate (1/s) per metre beyond `reach`.
+    /// See [`SingleBodyFit::reach`]: pull-back rate (1/s) per metre beyond `reach`.
     pub reach_pull: f32,
-    /// See [`GripperFit::reach`]: where the gripper stops (m).
+    /// See [`SingleBodyFit::reach`]: where the gripper stops (m).
     pub reach_hard: f32,
 }
 
@@ -159,7 +162,7 @@ impl FetchPhysics {
     pub fn model(&self) -> PhysicsModel {
         match self.parameters {
             ModelParameters::Arm(_) => PhysicsModel::Arm,
-            ModelParameters::Gripper(_) => PhysicsModel::Gripper,
+            ModelParameters::SingleBody(_) => PhysicsModel::SingleBody,
         }
     }
 
@@ -167,7 +170,7 @@ impl FetchPhysics {
     pub fn of_model(model: PhysicsModel) -> Self {
         match model {
             PhysicsModel::Arm => FetchPhysics::arm(),
-            PhysicsModel::Gripper => FetchPhysics::gripper(),
+            PhysicsModel::SingleBody => FetchPhysics::single_body(),
         }
     }
 
@@ -239,10 +242,10 @@ impl FetchPhysics {
         }
     }
 
-    /// The single-body approximation ([`PhysicsModel::Gripper`]), as fitted.
-    pub fn gripper() -> Self {
+    /// The single-body approximation ([`PhysicsModel::SingleBody`]), as fitted.
+    pub fn single_body() -> Self {
         FetchPhysics {
-            parameters: ModelParameters::Gripper(GripperFit {
+            parameters: ModelParameters::SingleBody(SingleBodyFit {
                 weld_stiffness: 2811.1,
                 weld_damping: 97.13,
                 gripper_mass: 200.0,
@@ -277,7 +280,7 @@ impl FetchPhysics {
     }
 }
 
-impl GripperFit {
+impl SingleBodyFit {
     /// The arm's gravity drift (m/s) with the grip site at offset `d` from its reset position.
     pub(super) fn pose_drift(&self, d: Vector) -> Vector {
         let features = [d.x, d.y, d.z, d.x * d.x, d.z * d.z];
@@ -285,7 +288,7 @@ impl GripperFit {
         Vector::new(row(&self.drift_weights[0]), row(&self.drift_weights[1]), row(&self.drift_weights[2]))
     }
 
-    /// The distance that [`GripperFit::reach`] limits, with the grip site at `grip`, and the
+    /// The distance that [`SingleBodyFit::reach`] limits, with the grip site at `grip`, and the
     /// direction in which it grows (zero on the shoulder's axis or circle, where it has none).
     pub(super) fn reach_distance(&self, grip: Vector) -> (f32, Vector) {
         let radial = Vector::new(grip.x - SHOULDER_PAN_XY[0], grip.y - SHOULDER_PAN_XY[1], 0.0);
@@ -301,7 +304,7 @@ impl GripperFit {
     }
 
     /// The recoil after a substep of `h` seconds at gripper velocity `v`, `dx` the grip site's x offset
-    /// from its reset position ([`GripperFit::recoil_gain`]).
+    /// from its reset position ([`SingleBodyFit::recoil_gain`]).
     pub(super) fn next_recoil(&self, recoil: Vector, v: Vector, dx: f32, h: f32) -> Vector {
         let g = &self.recoil_gain;
         let pull = [0, 1, 2].map(|i| g[i][0] * v.x + g[i][1] * v.y + g[i][2] * v.z);

@@ -91,7 +91,7 @@ pub(super) fn build_scene(
             );
             (robot.gripper, robot.fingers, Drive::Arm(Box::new(robot)))
         }
-        PhysicsModel::Gripper => insert_gripper(&mut world, task, physics),
+        PhysicsModel::SingleBody => insert_single_body(&mut world, task, physics),
     };
 
     let table_half = cuboid_half_extents(&table_model.collider);
@@ -108,7 +108,7 @@ pub(super) fn build_scene(
     let table_groups = match physics.model() {
         // The object alone touches the fixed table; the robot touches its kinematic copy below.
         PhysicsModel::Arm => InteractionGroups::new(SCENE_GROUP, OBJECT_GROUP, InteractionTestMode::And),
-        PhysicsModel::Gripper => scene_groups,
+        PhysicsModel::SingleBody => scene_groups,
     };
     world.colliders.insert_with_parent(table_collider().collision_groups(table_groups), table, &mut world.bodies);
     if physics.model() == PhysicsModel::Arm {
@@ -172,14 +172,14 @@ pub(super) fn build_scene(
     Scene { world, gripper, fingers, object, drive, blown_up: false }
 }
 
-/// The single-body approximation's gripper and fingers ([`PhysicsModel::Gripper`]).
-pub(super) fn insert_gripper(
+/// The single-body approximation's gripper and fingers ([`PhysicsModel::SingleBody`]).
+pub(super) fn insert_single_body(
     world: &mut PhysicsWorld,
     task: &FetchTask,
     physics: &FetchPhysics,
 ) -> (RigidBodyHandle, [RigidBodyHandle; 2], Drive) {
     let gripper_model = &models().gripper;
-    let ModelParameters::Gripper(fit) = &physics.parameters else {
+    let ModelParameters::SingleBody(fit) = &physics.parameters else {
         unreachable!("the single-body gripper is the single-body model's")
     };
     let gripper_mass = fit.gripper_mass;
@@ -249,7 +249,7 @@ pub(super) fn insert_gripper(
         finger_origins[i] = origin;
     }
 
-    let drive = Drive::Gripper {
+    let drive = Drive::SingleBody {
         finger_joints: [finger_joints[0], finger_joints[1]],
         finger_axes,
         finger_origins,

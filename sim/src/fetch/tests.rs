@@ -186,7 +186,7 @@ fn the_simulated_arm_starts_where_mujocos_does_and_reports_its_joints() {
     }
     assert!(env.finger_positions().iter().all(|q| (q - 0.05).abs() < 0.003), "{:?}", env.finger_positions());
     assert!(FetchEnv::new(TaskKind::Reach).arm_joint_angles().is_some(), "the default physics is the arm");
-    let single = FetchEnv::with_model(TaskKind::Reach, PhysicsModel::Gripper);
+    let single = FetchEnv::with_model(TaskKind::Reach, PhysicsModel::SingleBody);
     assert!(single.arm_joint_angles().is_none(), "the single-body model has no arm");
 }
 
@@ -281,7 +281,7 @@ fn a_launched_block_slides_as_mujocos_when_contacts_are_solved_with_the_weld() {
 #[test]
 fn a_launched_puck_stops_where_coulomb_friction_says() {
     let rapier = |model| FetchPhysics::of_model_with(model, ContactSolve::Rapier).unwrap();
-    for physics in [rapier(PhysicsModel::Arm), rapier(PhysicsModel::Gripper)] {
+    for physics in [rapier(PhysicsModel::Arm), rapier(PhysicsModel::SingleBody)] {
         let model = physics.model();
         for (vx, vy) in [(0.5f32, 0.0f32), (0.0, 1.0), (0.7, 0.7)] {
             let env = FetchEnv::with_physics(FetchTask::new(TaskKind::Slide), physics.clone());
