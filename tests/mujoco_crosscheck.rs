@@ -1,5 +1,5 @@
 //! The physics held against MuJoCo: every trace recorded by `tools/mujoco_traces/record.py` is replayed
-//! from the same start with the same actions. The bounds are the measured levels (README table), so a
+//! from the same start with the same actions. The bounds are the measured levels (docs/physics.md), so a
 //! physics change that makes the match worse fails here.
 
 use agent::check::crosscheck::{FetchComparison, compare_all_fetch};

@@ -533,7 +533,7 @@ impl TrainConfig {
     /// A task's settings under `preset`.
     ///
     /// Why the fast preset differs from the report on the goal tasks, measured side by side on
-    /// pick-and-place with one thread each (README, "Pick and place"): baselines' HER settings
+    /// pick-and-place with one thread each (docs/design.md, "The learner"): baselines' HER settings
     /// (learning rates 1e-3, discount 0.98, action penalty 1, targets clipped to the return range,
     /// 30 % uniformly random exploration actions with noise 0.2) at batch 256 learned faster with 10
     /// updates per episode than with 20, at the same wall time; the report's 40 updates of 128 cost the
@@ -587,7 +587,7 @@ impl TrainConfig {
                 // The block and gripper heights have small standard deviations (the block mostly rests
                 // on the table), so the report's clip of 5 hides heights above about 0.38 m (`agent
                 // eval` prints where). With grasped starts and clip 5, goals above 0.30 m scored 0.56
-                // after 14 epochs; with clip 10, 0.93 to 0.96 after 5 or 6 (README, Pick and place).
+                // after 14 epochs; with clip 10, 0.93 to 0.96 after 5 or 6 (docs/design.md, "The normaliser clip").
                 config.norm_clip = 10.0;
                 // A 100-episode evaluation read 0.95 for a policy that placed 0.94 of 500 fresh goals,
                 // and `--stop-at-success` stops on one reading. 500 episodes cost 2.3 % of an epoch.

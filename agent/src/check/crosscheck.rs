@@ -1,6 +1,6 @@
 //! The MuJoCo cross-check: traces recorded in MuJoCo by `tools/mujoco_traces/record.py` are replayed here
 //! from the same start state with the same actions, and the trajectories compared. `agent crosscheck`
-//! prints the table the README shows; `tests/mujoco_crosscheck.rs` holds the thresholds.
+//! prints the table docs/physics.md shows; `tests/mujoco_crosscheck.rs` holds the thresholds.
 
 use crate::check::rollout::{rollout_cheetah, rollout_fetch};
 use crate::error::{Error, Result};
@@ -133,7 +133,7 @@ fn mean(values: impl Iterator<Item = f64>) -> f64 {
     if n == 0 { f64::NAN } else { sum / n as f64 }
 }
 
-/// The README's cross-check table, as markdown rows.
+/// The cross-check table of docs/physics.md, as markdown rows.
 pub fn fetch_report(comparisons: &[FetchComparison]) -> String {
     let mut out = String::from(
         "| traces | kind | n | gripper error mean / max (mm) | finger error mean (mm) | arm joint RMS (rad) | final object error median / max (mm) | object within 3 cm | success here / MuJoCo |\n\

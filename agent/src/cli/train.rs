@@ -21,8 +21,8 @@ pub(super) struct RunFlags {
     /// except its length: `--epochs` (`--steps` for half-cheetah) may extend a run, even a finished one.
     #[arg(long)]
     pub(super) resume: Option<PathBuf>,
-    /// Defaults to start from: `fast` (the HER authors' settings on the report's schedule, see the
-    /// README) or `report` (Table 1 and section 2.2 of the report exactly) [fast]
+    /// Defaults to start from: `fast` (the HER authors' settings on the report's schedule, see
+    /// docs/design.md) or `report` (Table 1 and section 2.2 of the report exactly) [fast]
     #[arg(long, value_enum, conflicts_with = "resume")]
     pub(super) preset: Option<PresetName>,
     /// Several seeds, comma-separated: one run each, one after another (each in `--out DIR/seed-S`, or
