@@ -191,7 +191,7 @@ def test_substeps_out_of_range_or_misplaced():
 def test_unknown_or_misplaced_contacts():
     with pytest.raises(ValueError, match="contacts: unknown contact solve 'glue' \\(expected one of: rapier, with-weld\\)"):
         gym.make("fetch_rapier/FetchPush-v4", contacts="glue")
-    with pytest.raises(ValueError, match="contacts with-weld apply to the arm physics only, not gripper"):
+    with pytest.raises(ValueError, match="contacts with-weld apply to the arm physics only, not single-body"):
         gym.make("fetch_rapier/FetchPush-v4", physics="single-body", contacts="with-weld")
     with pytest.raises(ValueError, match="contacts with-weld apply to the arm physics only"):
         gym.make_vec("fetch_rapier/FetchPush-v4", num_envs=2, physics="single-body", contacts="with-weld")
