@@ -255,6 +255,25 @@ fn replay_names_its_two_sources_as_alternatives() {
 }
 
 #[test]
+fn replay_draws_a_policys_episodes_as_a_gif() {
+    let dir = scratch("replay-gif");
+    let run_dir = dir.join("reach");
+    let args = ["reach", "--epochs", "1", "--cycles", "1", "--episodes-per-cycle", "2", "--eval-episodes", "2"];
+    let rest = ["--random-steps", "100", "--envs", "2", "--threads", "1", "--out", run_dir.to_str().unwrap()];
+    run(std::iter::once("agent").chain(args.iter().chain(rest.iter()).copied())).unwrap();
+    let gif = dir.join("reach.gif");
+    let replay = ["replay", "--run", run_dir.to_str().unwrap(), "--gif", gif.to_str().unwrap(), "--size", "40"];
+    run(std::iter::once("agent").chain(replay.iter().copied())).unwrap();
+    let bytes = fs::read(&gif).unwrap();
+    assert_eq!(&bytes[..6], b"GIF89a");
+    // The screen descriptor's width and height, little-endian.
+    assert_eq!((bytes[6], bytes[8]), (40, 40));
+    assert!(usage_error(&["replay", "--run", run_dir.to_str().unwrap()]).contains("<--html <HTML>|--gif <GIF>>"));
+    let from_trace = failure(&["replay", "--trace", "t.csv", "--env", "reach", "--gif", gif.to_str().unwrap()]);
+    assert!(from_trace.starts_with("--gif draws a policy's episodes: give the run with --run"), "{from_trace}");
+}
+
+#[test]
 fn several_seeds_run_one_after_another_each_in_its_own_folder() {
     let dir = scratch("seeds");
     let out = dir.join("runs");

@@ -11,8 +11,9 @@
 //! checks them again, so that no input reaches a Rust `assert!`, and turns any panic that still happens
 //! into a Python `RuntimeError` (the environment that panicked must then be reset).
 
-use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use agent::view::render::{Camera, Renderer, view_of};
+use numpy::ndarray::{Array2, Array3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use rayon::prelude::*;
@@ -179,11 +180,37 @@ struct Slot {
     /// Never reset yet (the vector env's first `reset` must come before `step`).
     fresh: bool,
     out: Outcome,
+    /// Draws the scene, made at the first `render` (and again for another frame size).
+    renderer: Option<Renderer>,
 }
 
 impl Slot {
     fn new(task: &Task) -> Slot {
-        Slot { sim: task.build(), elapsed: 0, needs_reset: false, broken: false, fresh: true, out: Outcome::default() }
+        Slot {
+            sim: task.build(),
+            elapsed: 0,
+            needs_reset: false,
+            broken: false,
+            fresh: true,
+            out: Outcome::default(),
+            renderer: None,
+        }
+    }
+
+    /// The scene from `camera` (the task's default camera when None) as a `height` x `width` x 3
+    /// `uint8` picture.
+    fn render(&mut self, width: usize, height: usize, camera: Option<&Camera>) -> Result<Vec<u8>, String> {
+        let (solids, task) = match &self.sim {
+            Sim::Fetch(env) => (env.solids(), Some(env.task().kind)),
+            Sim::Cheetah(env) => (env.solids(), None),
+        };
+        let (default_camera, palette) = view_of(task, &solids);
+        let camera = camera.copied().unwrap_or(default_camera);
+        if self.renderer.as_ref().is_none_or(|r| r.size() != (width, height)) {
+            self.renderer = Some(Renderer::new(width, height)?);
+        }
+        let renderer = self.renderer.as_mut().expect("made above");
+        Ok(renderer.render(&solids, &camera, &palette).rgb.clone())
     }
 
     fn observe_fetch(out: &mut Outcome, obs: GoalObservation) {
@@ -476,6 +503,22 @@ impl SingleEnv {
         self.dims.max_episode_steps
     }
 
+    /// The current state as a `height` x `width` x 3 `uint8` picture from `camera` (`(lookat,
+    /// distance, azimuth, elevation, fovy)`, MuJoCo's free camera) or, when None, the task's default
+    /// camera (gymnasium-robotics' for the Fetch tasks).
+    #[pyo3(signature = (width=480, height=480, camera=None))]
+    fn render<'py>(
+        &self,
+        py: Python<'py>,
+        width: usize,
+        height: usize,
+        camera: Option<CameraTuple>,
+    ) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        let camera = camera.map(camera_of).transpose()?;
+        let rgb = self.lock().render(width, height, camera.as_ref()).map_err(PyValueError::new_err)?;
+        picture(py, rgb, width, height)
+    }
+
     /// Fetch tasks: `(has_object, block_gripper, distance_threshold, height_offset, table_center,
     /// table_urdf, object_urdf)`; `None` for the half-cheetah.
     fn fetch_task(&self) -> Option<FetchFacts> {
@@ -678,6 +721,27 @@ impl VectorEnv {
             pool,
             slots: Mutex::new(slots),
         })
+    }
+
+    /// Every environment's current state as a `height` x `width` x 3 `uint8` picture (see
+    /// `SingleEnv.render`), drawn on the pool with the GIL released.
+    #[pyo3(signature = (width=480, height=480, camera=None))]
+    fn render<'py>(
+        &self,
+        py: Python<'py>,
+        width: usize,
+        height: usize,
+        camera: Option<CameraTuple>,
+    ) -> PyResult<Vec<Bound<'py, PyArray3<u8>>>> {
+        let camera = camera.map(camera_of).transpose()?;
+        let mut slots = self.lock();
+        let slots_ref: &mut [Slot] = &mut slots;
+        let draw = |s: &mut Slot| s.render(width, height, camera.as_ref());
+        let frames: Vec<Result<Vec<u8>, String>> = py.detach(|| match &self.pool {
+            Some(pool) => pool.install(|| slots_ref.par_iter_mut().map(draw).collect()),
+            None => slots_ref.iter_mut().map(draw).collect(),
+        });
+        frames.into_iter().map(|f| picture(py, f.map_err(PyValueError::new_err)?, width, height)).collect()
     }
 
     /// Number of environments.
@@ -921,6 +985,22 @@ impl Policy {
 }
 
 /// The module: the three classes and the task names.
+/// A camera from Python: `(lookat, distance, azimuth, elevation, fovy)`.
+type CameraTuple = ([f32; 3], f32, f32, f32, f32);
+
+/// The camera of a [`CameraTuple`], or a `ValueError` naming what is wrong with it.
+fn camera_of((lookat, distance, azimuth, elevation, fovy): CameraTuple) -> PyResult<Camera> {
+    let camera = Camera { lookat, distance, azimuth, elevation, fovy };
+    camera.validate().map_err(PyValueError::new_err)?;
+    Ok(camera)
+}
+
+/// `rgb` bytes as a `height` x `width` x 3 array.
+fn picture<'py>(py: Python<'py>, rgb: Vec<u8>, width: usize, height: usize) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    let array = Array3::from_shape_vec((height, width, 3), rgb).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    Ok(array.into_pyarray(py))
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<SingleEnv>()?;

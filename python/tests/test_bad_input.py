@@ -141,7 +141,7 @@ def test_an_unknown_keyword_is_named_beside_the_accepted_ones():
     # One line of its own: gym.make re-raises a TypeError with the registration's keywords (the task) appended.
     expected = (
         "unknown keyword argument(s) ['physic'] for FetchPickAndPlace-v4; it takes 'render_mode', 'physics', "
-        "'contacts' and 'substeps' ('physic': did you mean 'physics'?)"
+        "'contacts', 'substeps', 'width', 'height' and 'default_camera_config' ('physic': did you mean 'physics'?)"
     )
     for make in (
         lambda: gym.make("fetch_rapier/FetchPickAndPlace-v4", physic="arm"),
@@ -155,11 +155,12 @@ def test_an_unknown_keyword_is_named_beside_the_accepted_ones():
         gym.make_vec("fetch_rapier/FetchPickAndPlace-v4", num_envs=2, physic="arm", speed=2)
     assert str(raised.value) == (
         "unknown keyword argument(s) ['physic', 'speed'] for FetchPickAndPlace-v4; it takes 'max_episode_steps', "
-        "'threads', 'render_mode', 'physics', 'contacts' and 'substeps' ('physic': did you mean 'physics'?)"
+        "'threads', 'render_mode', 'physics', 'contacts', 'substeps', 'width', 'height' and 'default_camera_config' "
+        "('physic': did you mean 'physics'?)"
     )
-    with pytest.raises(ValueError, match=r"\['renders'\] for HalfCheetah-v5; it takes 'render_mode' \('renders': did you"):
+    with pytest.raises(ValueError, match=r"\['renders'\] for HalfCheetah-v5; it takes 'render_mode', 'width', 'height' and 'default_camera_config' \('renders': did you"):
         gym.make("fetch_rapier/HalfCheetah-v5", renders=True)
-    with pytest.raises(ValueError, match=r"\['seed'\] for HalfCheetah-v5; it takes 'max_episode_steps', 'threads' and"):
+    with pytest.raises(ValueError, match=r"\['seed'\] for HalfCheetah-v5; it takes 'max_episode_steps', 'threads', 'render_mode',"):
         gym.make_vec("fetch_rapier/HalfCheetah-v5", num_envs=2, seed=3)
 
 

@@ -161,22 +161,49 @@ def test_rgb_array_render_draws_the_state():
     env = gym.make("fetch_rapier/FetchPickAndPlace-v4", render_mode="rgb_array")
     env.reset(seed=0)
     first = env.render()
-    assert first.shape == (240, 480, 3) and first.dtype == np.uint8
+    assert first.shape == (480, 480, 3) and first.dtype == np.uint8
+    assert np.array_equal(env.render(), first), "the same state draws the same picture"
     for _ in range(10):
         env.step(np.array([0.0, 1.0, 0.0, 0.0], np.float32))
     moved = env.render()
-    # The gripper moved 10 steps along +y: the top view changed, the table is still there.
-    assert (moved != first).any()
-    assert (moved == 200).all(axis=-1).sum() > 1000
+    # The arm moved 10 steps along +y: the picture changed, and most of it did not.
+    changed = (moved != first).any(axis=-1).mean()
+    assert 0.001 < changed < 0.2, changed
+    small = gym.make("fetch_rapier/FetchReach-v4", render_mode="rgb_array", width=64, height=32)
+    small.reset(seed=0)
+    assert small.render().shape == (32, 64, 3)
 
 
-def test_render_without_mode_raises_and_cheetah_has_no_renderer():
+def test_a_camera_of_ones_own_and_the_half_cheetah_render():
+    camera = {"lookat": [1.3, 0.75, 0.55], "distance": 1.0, "azimuth": 180.0, "elevation": -90.0}
+    env = gym.make("fetch_rapier/FetchPush-v4", render_mode="rgb_array", default_camera_config=camera)
+    env.reset(seed=0)
+    top = env.render()
+    default = gym.make("fetch_rapier/FetchPush-v4", render_mode="rgb_array")
+    default.reset(seed=0)
+    assert top.shape == (480, 480, 3) and not np.array_equal(top, default.render())
+    without_elevation = {k: v for k, v in camera.items() if k != "elevation"}
+    with pytest.raises(ValueError, match=r"missing: \['elevation'\]"):
+        gym.make("fetch_rapier/FetchPush-v4", render_mode="rgb_array", default_camera_config=without_elevation)
+    bad = fetch_rapier.FetchRapierEnv("push", render_mode="rgb_array", default_camera_config={**camera, "distance": -1})
+    bad.reset(seed=0)
+    with pytest.raises(ValueError, match="camera distance must be positive"):
+        bad.render()
+    with pytest.raises(ValueError, match="width must be an integer from 1 to 8192"):
+        gym.make("fetch_rapier/FetchPush-v4", render_mode="rgb_array", width=0)
+    cheetah = gym.make("fetch_rapier/HalfCheetah-v5", render_mode="rgb_array")
+    cheetah.reset(seed=0)
+    frame = cheetah.render()
+    assert frame.shape == (480, 480, 3) and len(np.unique(frame.reshape(-1, 3), axis=0)) > 10
+
+
+def test_render_without_mode_raises():
     env = gym.make("fetch_rapier/FetchReach-v4")
     env.reset(seed=0)
     with pytest.raises(gym.error.Error, match="render_mode='rgb_array'"):
         env.unwrapped.render()
-    with pytest.raises(ValueError, match="no renderer"):
-        gym.make("fetch_rapier/HalfCheetah-v5", render_mode="rgb_array")
+    with pytest.raises(gym.error.Error, match="render_mode='rgb_array'"):
+        gym.make("fetch_rapier/HalfCheetah-v5").unwrapped.render()
     # (gym.make(..., render_mode="human") wraps the rgb_array renderer in Gymnasium's HumanRendering.)
     with pytest.raises(ValueError, match="'human' is not supported"):
         fetch_rapier.FetchRapierEnv("reach", render_mode="human")

@@ -74,4 +74,6 @@ def test_vector_compute_reward_and_render():
     rewards = envs.unwrapped.compute_reward(obs["achieved_goal"], obs["desired_goal"], None)
     assert rewards.shape == (2,)
     frames = envs.render()
-    assert len(frames) == 2 and frames[0].shape == (240, 480, 3)
+    assert len(frames) == 2 and frames[0].shape == (480, 480, 3)
+    # Two episodes from different seeds: different pictures.
+    assert not np.array_equal(frames[0], frames[1])

@@ -38,6 +38,7 @@
 use crate::SimError;
 use crate::env::{Env, Info, Step};
 use crate::model;
+use crate::solids::{Solid, SolidKind};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
@@ -523,6 +524,24 @@ impl HalfCheetahEnv {
         let mut env = HalfCheetahEnv { config, scene, rng: Xoshiro256PlusPlus::seed_from_u64(0), elapsed_steps: 0 };
         env.reset(Some(0));
         env
+    }
+
+    /// The scene's solids at the current state: the capsules of the torso and the legs, and the floor
+    /// (a half-space).
+    pub fn solids(&self) -> Vec<Solid> {
+        let world = &self.scene.world;
+        world
+            .colliders
+            .iter()
+            .map(|(handle, co)| {
+                let pose = match co.parent() {
+                    Some(body) => world.bodies[body].position() * co.position_wrt_parent().copied().unwrap_or_default(),
+                    None => *co.position(),
+                };
+                let kind = if handle == self.scene.hooks.floor { SolidKind::Floor } else { SolidKind::Robot };
+                Solid { id: handle.into_raw_parts().0, shape: co.shared_shape().clone(), pose, kind }
+            })
+            .collect()
     }
 
     /// The settings.

@@ -20,6 +20,7 @@ pub mod hull;
 pub mod model;
 pub mod named;
 pub mod rotations;
+pub mod solids;
 
 pub use cheetah::{CheetahConfig, HalfCheetahEnv};
 pub use env::{Env, GoalEnv, GoalObservation, Info, Step};
@@ -27,3 +28,4 @@ pub use error::SimError;
 pub use fetch::{FetchEnv, FetchPhysics, FetchTask, MAX_SUBSTEPS, PhysicsModel, TaskKind};
 pub use fetch_robot::ContactSolve;
 pub use named::Named;
+pub use solids::{Solid, SolidKind};

@@ -37,19 +37,23 @@ fn fetch_row(env: &FetchEnv, t: usize, obs: &GoalObservation) -> Vec<f64> {
 }
 
 /// Runs `policy` closed-loop for one episode per seed, all rows in one trace (`t` restarts at 0 with
-/// each episode): what `agent replay --run` shows.
+/// each episode): what `agent replay --run` shows. `each_state` sees the environment after each reset
+/// and each step (`agent replay --gif` draws it there).
 pub fn rollout_policy(
     env: &mut FetchEnv,
     seeds: &[u64],
     mut policy: impl FnMut(&GoalObservation) -> Vec<f32>,
+    mut each_state: impl FnMut(&FetchEnv),
 ) -> Table {
     let mut table = Table::new(fetch_trace_columns(env));
     for &seed in seeds {
         let mut obs = env.reset(Some(seed));
         table.rows.push(fetch_row(env, 0, &obs));
+        each_state(env);
         for t in 0..env.max_episode_steps() {
             let step = env.step(&policy(&obs));
             table.rows.push(fetch_row(env, t + 1, &step.observation));
+            each_state(env);
             obs = step.observation;
         }
     }

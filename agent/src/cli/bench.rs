@@ -1,9 +1,9 @@
-//! `agent bench env | updates`: environment and TD3-update throughput.
+//! `agent bench env | updates | render`: environment, TD3-update and rendering throughput.
 
 use super::{PhysicsArg, default_threads};
 use crate::config::{Task, at_least, between};
 use crate::error::{Error, Result};
-use clap::{Args, Subcommand};
+use clap::{Args, Subcommand, ValueEnum};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use sim::{Env, HalfCheetahEnv};
@@ -15,6 +15,27 @@ pub(super) enum BenchCommand {
     Env(BenchEnvArgs),
     /// TD3 updates on random data; last line `updates_per_sec: X`.
     Updates(BenchUpdatesArgs),
+    /// Frames of the task's scene from its default camera, along a random-action episode, on one core;
+    /// last line `frames_per_sec: X`.
+    Render(BenchRenderArgs),
+}
+
+#[derive(Args, Debug)]
+pub(super) struct BenchRenderArgs {
+    /// Environment.
+    #[arg(long, value_enum)]
+    pub(super) env: Task,
+    /// Frames to time.
+    #[arg(long, default_value_t = 500, allow_negative_numbers = true, value_parser = at_least::<u64>(1))]
+    pub(super) frames: u64,
+    /// Frame width (pixels).
+    #[arg(long, default_value_t = 480, allow_negative_numbers = true, value_parser = between::<u64>(1, 8192))]
+    pub(super) width: u64,
+    /// Frame height (pixels).
+    #[arg(long, default_value_t = 480, allow_negative_numbers = true, value_parser = between::<u64>(1, 8192))]
+    pub(super) height: u64,
+    #[command(flatten)]
+    pub(super) physics: PhysicsArg,
 }
 
 #[derive(Args, Debug)]
@@ -137,5 +158,50 @@ pub(super) fn bench_updates(args: BenchUpdatesArgs) -> Result<()> {
     println!("batch: {}", args.batch);
     println!("threads: {}", args.threads);
     println!("updates_per_sec: {rate:.1}");
+    Ok(())
+}
+
+pub(super) fn bench_render(args: BenchRenderArgs) -> Result<()> {
+    use crate::view::render::{Renderer, view_of};
+    let mut renderer = Renderer::new(args.width as usize, args.height as usize).map_err(Error)?;
+    // The states: one random-action episode, its frames rendered over and over; stepping is not timed.
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
+    let (task, states) = match args.env.fetch() {
+        Some(kind) => {
+            let mut env = args.physics.env(kind)?;
+            env.reset(Some(0));
+            let mut states = Vec::new();
+            for _ in 0..env.max_episode_steps() {
+                let action: Vec<f32> = (0..env.action_dim()).map(|_| rng.random_range(-1.0..=1.0)).collect();
+                env.step(&action);
+                states.push(env.solids());
+            }
+            (Some(kind), states)
+        }
+        None => {
+            let mut env = HalfCheetahEnv::new();
+            env.reset(Some(0));
+            let mut states = Vec::new();
+            for _ in 0..100 {
+                let action: Vec<f32> = (0..env.action_dim()).map(|_| rng.random_range(-1.0..=1.0)).collect();
+                env.step(&action);
+                states.push(env.solids());
+            }
+            (None, states)
+        }
+    };
+    let start = Instant::now();
+    let mut covered = 0usize;
+    for i in 0..args.frames as usize {
+        let solids = &states[i % states.len()];
+        let (camera, palette) = view_of(task, solids);
+        covered += renderer.render(solids, &camera, &palette).mask.iter().filter(|&&m| m != 0).count();
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    println!("env: {}", args.env.to_possible_value().map_or("?".into(), |v| v.get_name().to_string()));
+    println!("frame: {} x {}", args.width, args.height);
+    println!("frames: {}", args.frames);
+    println!("mean_covered_pixels: {:.0}", covered as f64 / args.frames as f64);
+    println!("frames_per_sec: {:.1}", args.frames as f64 / seconds);
     Ok(())
 }

@@ -12,7 +12,7 @@ mod eval;
 mod train;
 mod view;
 
-use bench::{BenchCommand, bench_env, bench_updates};
+use bench::{BenchCommand, bench_env, bench_render, bench_updates};
 use check::{CrosscheckArgs, ExpertArgs, RolloutArgs, crosscheck, expert, rollout};
 use eval::{EvalArgs, eval};
 use train::{TrainArgs, train};
@@ -50,7 +50,7 @@ enum Command {
     Replay(ReplayArgs),
     /// Replay every MuJoCo reference trace here and print the comparison table.
     Crosscheck(CrosscheckArgs),
-    /// Benchmarks: `env` (random-action physics) and `updates` (TD3 updates).
+    /// Benchmarks: `env` (random-action physics), `updates` (TD3 updates) and `render` (frames).
     #[command(subcommand)]
     Bench(BenchCommand),
 }
@@ -184,6 +184,7 @@ fn dispatch(cli: Cli) -> Result<()> {
         Command::Crosscheck(args) => crosscheck(args),
         Command::Bench(BenchCommand::Env(args)) => bench_env(args),
         Command::Bench(BenchCommand::Updates(args)) => bench_updates(args),
+        Command::Bench(BenchCommand::Render(args)) => bench_render(args),
     }
 }
 

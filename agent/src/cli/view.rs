@@ -1,4 +1,4 @@
-//! `agent plot` and `agent replay`: learning curves and the 3D replay page.
+//! `agent plot` and `agent replay`: learning curves, the 3D replay page and the episodes' animation.
 
 use super::fetch_task_of;
 use crate::config::{Task, at_least, between};
@@ -27,6 +27,7 @@ pub(super) struct PlotArgs {
 
 #[derive(Args, Debug)]
 #[command(group(clap::ArgGroup::new("source").required(true).args(["run", "trace"])))]
+#[command(group(clap::ArgGroup::new("output").required(true).multiple(true).args(["html", "gif"])))]
 pub(super) struct ReplayArgs {
     /// Run folder whose policy to roll out.
     #[arg(long, conflicts_with = "trace")]
@@ -49,13 +50,25 @@ pub(super) struct ReplayArgs {
     /// Task of --trace.
     #[arg(long, value_enum)]
     pub(super) env: Option<Task>,
-    /// The HTML file to write.
+    /// The HTML file to write: a 3D replay page.
     #[arg(long)]
-    pub(super) html: PathBuf,
+    pub(super) html: Option<PathBuf>,
+    /// With --run: an animated GIF to write, the episodes drawn from the task's default camera (25
+    /// frames a second, as the tasks' 40 ms steps).
+    #[arg(long)]
+    pub(super) gif: Option<PathBuf>,
+    /// Width and height of the GIF's frames (pixels).
+    #[arg(long, default_value_t = 480, allow_negative_numbers = true, value_parser = between::<u64>(1, 4096))]
+    pub(super) size: u64,
 }
 
 pub(super) fn replay(args: ReplayArgs) -> Result<()> {
+    if args.gif.is_some() && args.run.is_none() {
+        return Err(Error("--gif draws a policy's episodes: give the run with --run (a trace holds no poses)".into()));
+    }
+    use crate::view::gif::write_gif;
     use crate::view::html::{replay_from_fetch_trace, write_replay_html};
+    use crate::view::render::{Renderer, view_of};
     let data = match (&args.run, &args.trace) {
         (Some(run), _) => {
             let config = read_config(run)?;
@@ -67,8 +80,28 @@ pub(super) fn replay(args: ReplayArgs) -> Result<()> {
             }
             let mut env = FetchEnv::with_physics(sim::FetchTask::new(kind), config.fetch_physics());
             let seeds: Vec<u64> = (0..args.episodes).map(|i| args.seed + i).collect();
-            let table =
-                crate::check::rollout::rollout_policy(&mut env, &seeds, |obs| agent.act(std::slice::from_ref(obs)));
+            let size = args.size as usize;
+            let mut renderer = match &args.gif {
+                Some(_) => Some(Renderer::new(size, size).map_err(Error)?),
+                None => None,
+            };
+            let mut frames = Vec::new();
+            let table = crate::check::rollout::rollout_policy(
+                &mut env,
+                &seeds,
+                |obs| agent.act(std::slice::from_ref(obs)),
+                |env| {
+                    if let Some(renderer) = renderer.as_mut() {
+                        let solids = env.solids();
+                        let (camera, palette) = view_of(Some(kind), &solids);
+                        frames.push(renderer.render(&solids, &camera, &palette).rgb.clone());
+                    }
+                },
+            );
+            if let Some(gif) = &args.gif {
+                write_gif(gif, size, size, &frames, 4)?;
+                println!("wrote {} ({} frames)", gif.display(), frames.len());
+            }
             replay_from_fetch_trace(&table, run, kind)?
         }
         (None, Some(trace)) => {
@@ -86,7 +119,9 @@ pub(super) fn replay(args: ReplayArgs) -> Result<()> {
         }
         (None, None) => unreachable!("clap requires --run or --trace"),
     };
-    write_replay_html(&data, &args.html)?;
-    println!("wrote {}", args.html.display());
+    if let Some(html) = &args.html {
+        write_replay_html(&data, html)?;
+        println!("wrote {}", html.display());
+    }
     Ok(())
 }

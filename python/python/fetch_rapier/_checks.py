@@ -128,6 +128,46 @@ def no_unknown_keywords(unknown: dict[str, Any], accepted: tuple[str, ...], env_
     raise ValueError(f"unknown keyword argument(s) {names} for {env_id}; it takes {takes}{hint}")
 
 
+#: The keywords of a renderer's picture, as gymnasium's MuJoCo environments name them.
+RENDER_KEYWORDS = ("width", "height", "default_camera_config")
+
+
+def picture_settings(width: Any, height: Any, default_camera_config: Any) -> tuple:
+    """Checks a picture's size and camera; returns ``(width, height, camera)``, ``camera`` the
+    ``(lookat, distance, azimuth, elevation, fovy)`` the renderer takes, or None for the task's default
+    (gymnasium-robotics' camera for the Fetch tasks; for the half-cheetah one that follows its torso).
+    ``default_camera_config`` is a fixed MuJoCo free camera: a dict of ``lookat`` (3 numbers, m),
+    ``distance`` (m), ``azimuth`` and ``elevation`` (degrees), and optionally ``fovy`` (degrees, 45).
+
+    Raises:
+        ValueError: a size that is not an integer from 1 to 8192, or a camera key or value that is not one.
+    """
+    for name, value in (("width", width), ("height", height)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= value <= 8192:
+            raise ValueError(f"{name} must be an integer from 1 to 8192, got {value!r}")
+    if default_camera_config is None:
+        return int(width), int(height), None
+    if not isinstance(default_camera_config, dict):
+        raise ValueError(f"default_camera_config must be a dict, got {type(default_camera_config).__name__}")
+    required, keys = ("lookat", "distance", "azimuth", "elevation"), ("lookat", "distance", "azimuth", "elevation", "fovy")
+    unknown = sorted(set(default_camera_config) - set(keys))
+    missing = [k for k in required if k not in default_camera_config]
+    if unknown or missing:
+        raise ValueError(
+            f"default_camera_config takes {', '.join(required)} and optionally fovy; "
+            f"unknown: {unknown}, missing: {missing}"
+        )
+    config = {**{"fovy": 45.0}, **default_camera_config}
+    try:
+        lookat = [float(v) for v in np.asarray(config["lookat"], dtype=float).reshape(-1)]
+        numbers = [float(config[k]) for k in keys[1:]]
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"default_camera_config must hold numbers: {e}") from None
+    if len(lookat) != 3:
+        raise ValueError(f"default_camera_config['lookat'] must hold 3 numbers, got {len(lookat)}")
+    return int(width), int(height), (lookat, *numbers)
+
+
 def no_options(options: Any, env_id: str) -> None:
     """Checks that a task without reset options got none.
 

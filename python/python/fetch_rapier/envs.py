@@ -14,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from . import _checks, _core, render
+from . import _checks, _core
 
 #: The Fetch tasks by Gymnasium id, as the simulator names them.
 FETCH_TASKS = {
@@ -55,8 +55,10 @@ class FetchRapierEnv(gym.Env):
     the physics left its sane range (the episode then terminates). Truncation after 50 steps comes from
     the ``TimeLimit`` that ``gym.make`` adds.
 
-    ``render_mode="rgb_array"`` draws a schematic: a top view and a side view of the table, the block,
-    the gripper with its fingers and the goal, as flat shapes (the arm is not drawn).
+    ``render_mode="rgb_array"``: ``render()`` returns the scene as the simulator holds it (the arm's links,
+    the fingers, the robot's body, the table, the object, the goal marker), ``width`` x ``height`` (480 x 480,
+    gymnasium-robotics' size), from gymnasium-robotics' default camera or ``default_camera_config`` (see
+    ``picture_settings`` in ``_checks``), drawn in software by the extension.
 
     ``physics`` is what moves the gripper: ``"arm"`` (the default, the simulated 7-joint arm behind
     MuJoCo's weld) or ``"single-body"`` (the single-body model with the arm's effects fitted, about ten times
@@ -77,6 +79,9 @@ class FetchRapierEnv(gym.Env):
         physics: str = "arm",
         contacts: str | None = None,
         substeps: int | None = None,
+        width: int = 480,
+        height: int = 480,
+        default_camera_config: dict | None = None,
         **unknown: Any,
     ):
         """Makes the task ``task`` (``reach``, ``push``, ``pick-place``, ``slide`` or the Gymnasium id).
@@ -88,7 +93,9 @@ class FetchRapierEnv(gym.Env):
         if task not in GYM_IDS:
             raise ValueError(f"unknown Fetch task {task!r}; expected one of {sorted(GYM_IDS)} or {sorted(FETCH_TASKS)}")
         # The task is named by the id, so only the other keywords are listed.
-        _checks.no_unknown_keywords(unknown, ("render_mode", "physics", "contacts", "substeps"), GYM_IDS[task])
+        accepted = ("render_mode", "physics", "contacts", "substeps", *_checks.RENDER_KEYWORDS)
+        _checks.no_unknown_keywords(unknown, accepted, GYM_IDS[task])
+        self.width, self.height, self._camera = _checks.picture_settings(width, height, default_camera_config)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r} is not supported; the Fetch tasks render 'rgb_array' (or None)")
         if not isinstance(physics, str):
@@ -113,7 +120,6 @@ class FetchRapierEnv(gym.Env):
         self.has_object = has_object
         self.block_gripper = block_gripper
         self.distance_threshold = float(threshold)
-        self._scene = render.FetchScene(task, has_object, table_center, table_urdf, object_urdf)
         #: Height of the object's centre resting on the table, measured as gymnasium-robotics measures its
         #: ``height_offset`` (after the object settles): the height of on-table goals.
         self.height_offset = float(height_offset)
@@ -177,36 +183,45 @@ class FetchRapierEnv(gym.Env):
         return False if shape == () else np.zeros(shape, dtype=bool)
 
     def render(self):
-        """With ``render_mode="rgb_array"``, the schematic views of the current state as a ``uint8``
-        array ``[240, 480, 3]``."""
+        """With ``render_mode="rgb_array"``, the current state as a ``uint8`` array ``[height, width, 3]``."""
         if self.render_mode is None:
             raise gym.error.Error(
                 f"{GYM_IDS[self.task]} was made without a render_mode; make it with render_mode='rgb_array' to render"
             )
         if self._last is None:
             raise gym.error.ResetNeeded("call reset() before render()")
-        return self._scene.draw(self._last)
+        return self._core.render(self.width, self.height, self._camera)
 
 
 class HalfCheetahRapierEnv(gym.Env):
     """Gymnasium's ``HalfCheetah-v5`` on rapier: 17 observations (``qpos[1:]``, ``qvel``), 6 torques in
     ``[-1, 1]``, reward ``x_velocity - 0.1 |a|²``, Gymnasium's info keys (``x_position``, ``x_velocity``,
     ``reward_forward``, ``reward_ctrl``) and its reset noise. ``terminated`` is true only when the physics
-    failed (``info["unstable"]``). It has no renderer: ``render_mode`` must be None.
+    failed (``info["unstable"]``). ``render_mode="rgb_array"`` draws the capsules on a checkered floor, by
+    default from 4 m looking at the torso (``width``, ``height`` and ``default_camera_config`` as
+    :class:`FetchRapierEnv`'s).
     """
 
-    metadata = {"render_modes": [], "render_fps": 20}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
 
-    def __init__(self, render_mode: str | None = None, **unknown: Any):
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+        default_camera_config: dict | None = None,
+        **unknown: Any,
+    ):
         """Makes the task.
 
         Raises:
             ValueError: a render mode, or a keyword argument it does not take.
         """
-        _checks.no_unknown_keywords(unknown, ("render_mode",), "HalfCheetah-v5")
-        if render_mode is not None:
-            raise ValueError(f"render_mode {render_mode!r} is not supported: HalfCheetah-v5 here has no renderer")
-        self.render_mode = None
+        _checks.no_unknown_keywords(unknown, ("render_mode", *_checks.RENDER_KEYWORDS), "HalfCheetah-v5")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode {render_mode!r} is not supported; HalfCheetah-v5 renders 'rgb_array' (or None)")
+        self.width, self.height, self._camera = _checks.picture_settings(width, height, default_camera_config)
+        self.render_mode = render_mode
         self._core = _core.SingleEnv("half-cheetah")
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(self._core.obs_dim,), dtype=np.float64)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self._core.action_dim,), dtype=np.float32)
@@ -243,5 +258,11 @@ class HalfCheetahRapierEnv(gym.Env):
         return obs, reward, terminated, False, info
 
     def render(self):
-        """Always raises: this environment has no renderer."""
-        raise NotImplementedError("HalfCheetah-v5 here has no renderer")
+        """With ``render_mode="rgb_array"``, the current state as a ``uint8`` array ``[height, width, 3]``."""
+        if self.render_mode is None:
+            raise gym.error.Error(
+                "HalfCheetah-v5 was made without a render_mode; make it with render_mode='rgb_array' to render"
+            )
+        if not self._started:
+            raise gym.error.ResetNeeded("call reset() before render()")
+        return self._core.render(self.width, self.height, self._camera)

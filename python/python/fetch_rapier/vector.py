@@ -27,7 +27,7 @@ class FetchRapierVectorEnv(VectorEnv):
     ``options["reset_mask"]`` resets only the marked environments, and the Fetch tasks take ``object_xy``
     and ``goal`` as their single env does. An environment whose episode ended is reset at the next
     ``step`` (its action is ignored, its reward is 0). ``threads`` sets the pool size (default: all
-    cores). The Fetch tasks render with ``render_mode="rgb_array"``: a tuple of each environment's picture.
+    cores). With ``render_mode="rgb_array"``, ``render()`` gives a tuple of each environment's picture.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 25}
@@ -42,6 +42,9 @@ class FetchRapierVectorEnv(VectorEnv):
         physics: str | None = None,
         contacts: str | None = None,
         substeps: int | None = None,
+        width: int = 480,
+        height: int = 480,
+        default_camera_config: dict | None = None,
         **unknown: Any,
     ):
         """``num_envs`` environments of ``task`` (a simulator name or Gymnasium id), truncated after
@@ -53,10 +56,11 @@ class FetchRapierVectorEnv(VectorEnv):
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         task = FETCH_TASKS.get(task, "half-cheetah" if task == "HalfCheetah-v5" else task)
         if task == "half-cheetah":
-            accepted = ("max_episode_steps", "threads", "render_mode")
+            accepted = ("max_episode_steps", "threads", "render_mode", *_checks.RENDER_KEYWORDS)
             _checks.no_unknown_keywords(unknown, accepted, "HalfCheetah-v5")
         elif task in GYM_IDS:
             accepted = ("max_episode_steps", "threads", "render_mode", "physics", "contacts", "substeps")
+            accepted = (*accepted, *_checks.RENDER_KEYWORDS)
             _checks.no_unknown_keywords(unknown, accepted, GYM_IDS[task])
         for name, value in (("max_episode_steps", max_episode_steps), ("threads", threads)):
             if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1):
@@ -65,12 +69,15 @@ class FetchRapierVectorEnv(VectorEnv):
             for name, value in (("physics", physics), ("contacts", contacts), ("substeps", substeps)):
                 if value is not None:
                     raise ValueError(f"{name}={value!r}: the half-cheetah has one physics model")
-            single = HalfCheetahRapierEnv(render_mode=render_mode)
+            picture = {"width": width, "height": height, "default_camera_config": default_camera_config}
+            single = HalfCheetahRapierEnv(render_mode=render_mode, **picture)
             self.env_id = "HalfCheetah-v5"
-            self.metadata = {**self.metadata, "render_modes": []}
         elif task in GYM_IDS:
             physics = "arm" if physics is None else physics
-            single = FetchRapierEnv(task, render_mode=render_mode, physics=physics, contacts=contacts, substeps=substeps)
+            picture = {"width": width, "height": height, "default_camera_config": default_camera_config}
+            single = FetchRapierEnv(
+                task, render_mode=render_mode, physics=physics, contacts=contacts, substeps=substeps, **picture
+            )
             substeps = single.substeps
             self.env_id = GYM_IDS[task]
         else:
@@ -171,13 +178,14 @@ class FetchRapierVectorEnv(VectorEnv):
         return self._last, rewards, terminated, truncated, infos
 
     def render(self):
-        """With ``render_mode="rgb_array"``, each environment's picture (see ``fetch_rapier.render``)."""
+        """With ``render_mode="rgb_array"``, each environment's picture (see :meth:`FetchRapierEnv.render`),
+        drawn on the environments' threads."""
         if self.render_mode is None:
             raise gym.error.Error(f"{self.env_id} was made without a render_mode; make it with render_mode='rgb_array' to render")
         if self._last is None:
             raise gym.error.ResetNeeded("call reset() before render()")
-        rows = [{k: v[i] for k, v in self._last.items()} for i in range(self.num_envs)]
-        return tuple(self._single._scene.draw(row) for row in rows)
+        single = self._single
+        return tuple(self._core.render(single.width, single.height, single._camera))
 
     def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any = None):
         """The Fetch tasks' sparse reward of goals or batches of goals (see ``FetchRapierEnv``)."""

@@ -50,6 +50,7 @@ use crate::fetch_robot::lagged;
 use crate::model::{self, RigidModel};
 use crate::named::Named;
 use crate::rotations::{mat2euler, quat_to_mat};
+use crate::solids::{GOAL_ID, GOAL_RADIUS, Solid, SolidKind};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rapier3d::prelude::*;
@@ -230,6 +231,46 @@ impl FetchEnv {
     /// The physics settings.
     pub fn physics(&self) -> &FetchPhysics {
         &self.physics
+    }
+
+    /// The scene's solids at the current state: the robot's colliders, the object, the table (once:
+    /// the arm's kinematic copy of it for its own contacts is left out), the floor and the goal marker.
+    pub fn solids(&self) -> Vec<Solid> {
+        use crate::fetch_robot::groups::{ARM, BODY, FINGERS, OBJECT, SCENE};
+        let world = &self.scene.world;
+        let mut solids: Vec<Solid> = world
+            .colliders
+            .iter()
+            .filter_map(|(handle, co)| {
+                let groups = co.collision_groups();
+                let kind = if groups.memberships.intersects(OBJECT) {
+                    SolidKind::Object
+                } else if groups.memberships.intersects(ARM | FINGERS | BODY) {
+                    SolidKind::Robot
+                } else if !groups.memberships.intersects(SCENE) || !groups.filter.intersects(OBJECT) {
+                    return None;
+                } else if co.position().translation.z < 0.0 {
+                    SolidKind::Floor
+                } else {
+                    SolidKind::Table
+                };
+                // From the parent body: a collider's own pose follows its body at the next step.
+                let pose = match co.parent() {
+                    Some(body) => world.bodies[body].position() * co.position_wrt_parent().copied().unwrap_or_default(),
+                    None => *co.position(),
+                };
+                let id = handle.into_raw_parts().0;
+                Some(Solid { id, shape: co.shared_shape().clone(), pose, kind })
+            })
+            .collect();
+        let g = self.goal;
+        solids.push(Solid {
+            id: GOAL_ID,
+            shape: SharedShape::ball(GOAL_RADIUS),
+            pose: Pose::from_translation(Vector::new(g[0], g[1], g[2])),
+            kind: SolidKind::Goal,
+        });
+        solids
     }
 
     /// The goal of the current episode.

@@ -166,7 +166,7 @@ impl FetchPhysics {
         }
     }
 
-    /// The physics of `model`: [`FetchPhysics::arm`] or [`FetchPhysics::gripper`].
+    /// The physics of `model`: [`FetchPhysics::arm`] or [`FetchPhysics::single_body`].
     pub fn of_model(model: PhysicsModel) -> Self {
         match model {
             PhysicsModel::Arm => FetchPhysics::arm(),
@@ -214,7 +214,7 @@ impl FetchPhysics {
     }
 
     /// The simulated arm ([`PhysicsModel::Arm`]): steps of 4 ms; before each, MuJoCo's weld, joint
-    /// limits and contacts are solved in one joint-space problem ([`Robot::apply_constraints`],
+    /// limits and contacts are solved in one joint-space problem ([`Robot::apply_constraints`](crate::fetch_robot::Robot::apply_constraints),
     /// [`ContactSolve::WithWeld`]). With [`ContactSolve::Rapier`] rapier's solver takes the contacts
     /// instead (one solver iteration, 4 Gauss-Seidel passes, the contact softness below). 2 ms steps
     /// (MuJoCo's) are closer still and half as fast (`docs/physics.md`).
