@@ -11,7 +11,7 @@
 //! checks them again, so that no input reaches a Rust `assert!`, and turns any panic that still happens
 //! into a Python `RuntimeError` (the environment that panicked must then be reset).
 
-use agent::view::render::{Camera, Renderer, view_of};
+use agent::view::render::{Camera, Frame, Renderer, view_of};
 use numpy::ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
@@ -182,6 +182,8 @@ struct Slot {
     out: Outcome,
     /// Draws the scene, made at the first `render` (and again for another frame size).
     renderer: Option<Renderer>,
+    /// The task's default camera, fixed at the first `render` as Gymnasium's viewer fixes its own.
+    default_camera: Option<Camera>,
 }
 
 impl Slot {
@@ -194,23 +196,23 @@ impl Slot {
             fresh: true,
             out: Outcome::default(),
             renderer: None,
+            default_camera: None,
         }
     }
 
-    /// The scene from `camera` (the task's default camera when None) as a `height` x `width` x 3
-    /// `uint8` picture.
-    fn render(&mut self, width: usize, height: usize, camera: Option<&Camera>) -> Result<Vec<u8>, String> {
+    /// The scene from `camera` (the task's default camera when None), `width` x `height`.
+    fn draw(&mut self, width: usize, height: usize, camera: Option<&Camera>) -> Result<&Frame, String> {
         let (solids, task) = match &self.sim {
             Sim::Fetch(env) => (env.solids(), Some(env.task().kind)),
             Sim::Cheetah(env) => (env.solids(), None),
         };
-        let (default_camera, palette) = view_of(task, &solids);
-        let camera = camera.copied().unwrap_or(default_camera);
+        let (first_camera, palette) = view_of(task, &solids);
+        let camera = camera.copied().unwrap_or(*self.default_camera.get_or_insert(first_camera));
         if self.renderer.as_ref().is_none_or(|r| r.size() != (width, height)) {
             self.renderer = Some(Renderer::new(width, height)?);
         }
         let renderer = self.renderer.as_mut().expect("made above");
-        Ok(renderer.render(&solids, &camera, &palette).rgb.clone())
+        Ok(renderer.render(&solids, &camera, &palette))
     }
 
     fn observe_fetch(out: &mut Outcome, obs: GoalObservation) {
@@ -515,8 +517,68 @@ impl SingleEnv {
         camera: Option<CameraTuple>,
     ) -> PyResult<Bound<'py, PyArray3<u8>>> {
         let camera = camera.map(camera_of).transpose()?;
-        let rgb = self.lock().render(width, height, camera.as_ref()).map_err(PyValueError::new_err)?;
+        let rgb = self.lock().draw(width, height, camera.as_ref()).map_err(PyValueError::new_err)?.rgb.clone();
         picture(py, rgb, width, height)
+    }
+
+    /// What each pixel of `render(width, height, camera)`'s picture shows, as a `height` x `width`
+    /// `uint8` array: 0 nothing, 1 the robot, 2 the object, 3 the table, 4 the floor, 5 the goal marker
+    /// (MuJoCo's segmentation rendering, by kind of solid).
+    #[pyo3(signature = (width=480, height=480, camera=None))]
+    fn render_mask<'py>(
+        &self,
+        py: Python<'py>,
+        width: usize,
+        height: usize,
+        camera: Option<CameraTuple>,
+    ) -> PyResult<Bound<'py, PyArray2<u8>>> {
+        let camera = camera.map(camera_of).transpose()?;
+        let mask = self.lock().draw(width, height, camera.as_ref()).map_err(PyValueError::new_err)?.mask.clone();
+        let array =
+            Array2::from_shape_vec((height, width), mask).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        Ok(array.into_pyarray(py))
+    }
+
+    /// Places the state where MuJoCo has it, for comparing the two simulators' pictures: the
+    /// half-cheetah at `qpos` (9) and `qvel` (9), as Gymnasium's `set_state`; a Fetch task's object at
+    /// `qpos[:3]` with orientation `qpos[3:7]` (`w, x, y, z`: its free joint's `qpos`), at rest.
+    #[pyo3(signature = (qpos, qvel=None))]
+    fn set_state(&self, qpos: Vec<f32>, qvel: Option<Vec<f32>>) -> PyResult<()> {
+        let mut slot = self.lock();
+        match &mut slot.sim {
+            Sim::Cheetah(env) => {
+                let qvel = qvel.unwrap_or_else(|| vec![0.0; 9]);
+                let (Ok(q), Ok(v)) = (<[f32; 9]>::try_from(qpos.as_slice()), <[f32; 9]>::try_from(qvel.as_slice()))
+                else {
+                    return Err(PyValueError::new_err("the half-cheetah's qpos and qvel hold 9 numbers each"));
+                };
+                env.set_state(&q, &v);
+            }
+            Sim::Fetch(env) => {
+                let Ok(q) = <[f32; 7]>::try_from(qpos.as_slice()) else {
+                    return Err(PyValueError::new_err("the object's qpos holds 7 numbers (position, then w, x, y, z)"));
+                };
+                if !env.set_object_pose([q[0], q[1], q[2]], [q[3], q[4], q[5], q[6]]) {
+                    return Err(PyValueError::new_err("this task has no object"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The half-cheetah from exactly MuJoCo's `init_qpos` / `init_qvel` (no reset noise, as
+    /// `agent rollout --no-reset-noise` and Gymnasium's `reset_noise_scale=0`), the generator reseeded
+    /// from `seed`; returns the observation. For replaying MuJoCo's recorded traces.
+    fn reset_exact<'py>(&self, py: Python<'py>, seed: u64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut slot = self.lock();
+        let Sim::Cheetah(env) = &mut slot.sim else {
+            return Err(PyValueError::new_err("reset_exact is the half-cheetah's; the Fetch tasks take reset options"));
+        };
+        let obs = env.reset_to(seed, false);
+        let x = env.torso_x();
+        slot.out = Outcome { observation: obs, x_position: x, ..Outcome::default() };
+        (slot.elapsed, slot.needs_reset, slot.broken, slot.fresh) = (0, false, false, false);
+        Ok(slot.out.observation.iter().map(|&v| v as f64).collect::<Vec<f64>>().into_pyarray(py))
     }
 
     /// Fetch tasks: `(has_object, block_gripper, distance_threshold, height_offset, table_center,
@@ -736,7 +798,7 @@ impl VectorEnv {
         let camera = camera.map(camera_of).transpose()?;
         let mut slots = self.lock();
         let slots_ref: &mut [Slot] = &mut slots;
-        let draw = |s: &mut Slot| s.render(width, height, camera.as_ref());
+        let draw = |s: &mut Slot| s.draw(width, height, camera.as_ref()).map(|f| f.rgb.clone());
         let frames: Vec<Result<Vec<u8>, String>> = py.detach(|| match &self.pool {
             Some(pool) => pool.install(|| slots_ref.par_iter_mut().map(draw).collect()),
             None => slots_ref.iter_mut().map(draw).collect(),

@@ -197,6 +197,19 @@ def test_a_camera_of_ones_own_and_the_half_cheetah_render():
     assert frame.shape == (480, 480, 3) and len(np.unique(frame.reshape(-1, 3), axis=0)) > 10
 
 
+def test_the_mask_says_what_each_pixel_shows_and_the_object_can_be_placed():
+    env = fetch_rapier.FetchRapierEnv("pick-place", render_mode="rgb_array", width=120, height=120)
+    env.reset(seed=0)
+    mask = env.render_mask()
+    assert mask.shape == (120, 120) and mask.dtype == np.uint8
+    assert set(np.unique(mask)) <= {0, 1, 2, 3, 4, 5} and {1, 2, 3} <= set(np.unique(mask))
+    # The block moved off the picture (far behind the robot) leaves no object pixel.
+    env._core.set_state([5.0, 5.0, 0.5, 1.0, 0.0, 0.0, 0.0])
+    assert 2 not in set(np.unique(env.render_mask()))
+    with pytest.raises(ValueError, match="7 numbers"):
+        env._core.set_state([0.0, 0.0])
+
+
 def test_render_without_mode_raises():
     env = gym.make("fetch_rapier/FetchReach-v4")
     env.reset(seed=0)

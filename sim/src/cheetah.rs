@@ -574,6 +574,12 @@ impl HalfCheetahEnv {
         self.observe()
     }
 
+    /// Puts the half-cheetah at MuJoCo's `qpos` and `qvel` ([`HalfCheetahEnv::state`]'s order), as
+    /// Gymnasium's `MujocoEnv.set_state`; the episode's step count is kept.
+    pub fn set_state(&mut self, qpos: &[f32; NQ], qvel: &[f32; NV]) {
+        self.scene = build_scene(&self.config, cheetah_model(), qpos, qvel);
+    }
+
     /// MuJoCo's `qpos` and `qvel`: rootx, rootz, rooty, bthigh, bshin, bfoot, fthigh, fshin, ffoot.
     pub fn state(&self) -> ([f32; NQ], [f32; NV]) {
         let mb = self.scene.world.multibody_joints.get(self.scene.root_joint).expect("root joint exists").0;
@@ -838,5 +844,28 @@ mod tests {
         }
         let q = env.qpos();
         assert!(q.iter().all(|v| v.is_finite()));
+    }
+}
+#[cfg(test)]
+mod set_state_tests {
+    use super::*;
+
+    #[test]
+    fn set_state_puts_the_cheetah_at_the_state_it_then_reports() {
+        let mut env = HalfCheetahEnv::new();
+        let qpos = [0.2, -0.15, 0.3, -0.2, 0.5, 0.1, 0.3, -0.4, 0.2];
+        let qvel = [1.0, -0.5, 0.2, 0.3, -0.1, 0.4, -0.3, 0.2, 0.1];
+        env.set_state(&qpos, &qvel);
+        let (q, v) = env.state();
+        for i in 0..NQ {
+            assert!((q[i] - qpos[i]).abs() < 1e-5, "qpos[{i}]: {} for {}", q[i], qpos[i]);
+            assert!((v[i] - qvel[i]).abs() < 1e-5, "qvel[{i}]: {} for {}", v[i], qvel[i]);
+        }
+        // The torso at x 0.2, 0.7 - 0.15 m up, pitched 0.3 rad; the back thigh's joint 0.5 m behind.
+        let poses = env.body_poses();
+        assert!((poses[0].0[0] - 0.2).abs() < 1e-5 && (poses[0].0[2] - 0.55).abs() < 1e-5, "{:?}", poses[0]);
+        let (s, c) = 0.3f32.sin_cos();
+        let thigh = [0.2 - 0.5 * c, 0.0, 0.55 + 0.5 * s];
+        assert!((0..3).all(|k| (poses[1].0[k] - thigh[k]).abs() < 1e-5), "{:?} for {thigh:?}", poses[1]);
     }
 }

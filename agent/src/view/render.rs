@@ -32,11 +32,11 @@ impl Camera {
     pub const FETCH: Camera =
         Camera { lookat: [1.3, 0.75, 0.55], distance: 2.5, azimuth: 132.0, elevation: -14.0, fovy: 45.0 };
 
-    /// The half-cheetah's camera: Gymnasium's `HalfCheetah-v5` distance (4 m) with MuJoCo's default
-    /// azimuth (90) and elevation (-45), looking at the torso at `torso` so that the runner stays in the
-    /// picture.
-    pub fn cheetah(torso: [f32; 3]) -> Camera {
-        Camera { lookat: torso, distance: 4.0, azimuth: 90.0, elevation: -45.0, fovy: 45.0 }
+    /// The half-cheetah's camera as Gymnasium's `HalfCheetah-v5` sets it up (its `default_camera_config`
+    /// distance, 4 m, and MuJoCo's default azimuth, 90, and elevation, -45), looking at `lookat`: Gymnasium
+    /// takes the median of the geoms' positions when it first renders ([`median_of`]).
+    pub fn cheetah(lookat: [f32; 3]) -> Camera {
+        Camera { lookat, distance: 4.0, azimuth: 90.0, elevation: -45.0, fovy: 45.0 }
     }
 
     /// The camera's position, its viewing direction, and its up and right directions (unit vectors).
@@ -78,6 +78,8 @@ pub struct Palette {
     pub table: [f32; 3],
     /// The floor's two checker squares.
     pub floor: [[f32; 3]; 2],
+    /// The side of a checker square (m).
+    pub checker: f32,
     /// The goal marker.
     pub goal: [f32; 3],
     /// What no solid covers.
@@ -85,19 +87,27 @@ pub struct Palette {
 }
 
 impl Palette {
-    /// The Fetch scenes: a light grey robot, the replay page's dark blue block, a red goal as MuJoCo's
-    /// `target0` site.
+    /// The Fetch scenes as gymnasium-robotics shows them: a white robot and table, a black block, a red
+    /// goal (MuJoCo's `target0` site), a dark floor under a green sky.
     pub const FETCH: Palette = Palette {
-        robot: [0.70, 0.71, 0.74],
-        object: [0.10, 0.16, 0.38],
-        table: [0.62, 0.55, 0.45],
-        floor: [[0.40, 0.46, 0.52], [0.33, 0.39, 0.45]],
-        goal: [0.90, 0.10, 0.10],
-        sky: [0.12, 0.14, 0.17],
+        robot: [0.80, 0.81, 0.84],
+        object: [0.012, 0.012, 0.012],
+        table: [0.83, 0.83, 0.83],
+        floor: [[0.032, 0.032, 0.032], [0.032, 0.032, 0.032]],
+        checker: 1.0,
+        goal: [0.90, 0.01, 0.01],
+        sky: [0.155, 0.672, 0.262],
     };
 
-    /// The half-cheetah: MuJoCo's geom colour of `half_cheetah.xml` (`rgba="0.8 0.6 .4 1"`).
-    pub const CHEETAH: Palette = Palette { robot: [0.8, 0.6, 0.4], ..Palette::FETCH };
+    /// The half-cheetah: MuJoCo's geom colour of `half_cheetah.xml` (`rgba="0.8 0.6 .4 1"`) on its
+    /// black and pale green checkered floor, squares of 2/3 m (a 2 x 2 checker repeated 60 times over
+    /// the 80 m plane).
+    pub const CHEETAH: Palette = Palette {
+        robot: [0.60, 0.32, 0.13],
+        floor: [[0.716, 0.913, 0.753], [0.004, 0.004, 0.004]],
+        checker: 2.0 / 3.0,
+        ..Palette::FETCH
+    };
 
     fn color(&self, kind: SolidKind) -> [f32; 3] {
         match kind {
@@ -110,16 +120,29 @@ impl Palette {
     }
 }
 
-/// The camera and palette of a task: the Fetch tasks', or the half-cheetah's looking at its torso.
+/// The camera and palette of a task in the state `solids`: the Fetch tasks', or the half-cheetah's
+/// looking at the median of its solids' positions (which a caller keeps from its first picture, as
+/// Gymnasium's viewer does).
 pub fn view_of(task: Option<TaskKind>, solids: &[Solid]) -> (Camera, Palette) {
     match task {
         Some(_) => (Camera::FETCH, Palette::FETCH),
-        None => {
-            // The torso's capsule is the first robot solid: the bodies are inserted torso first.
-            let torso = solids.iter().find(|s| s.kind == SolidKind::Robot).map_or([0.0; 3], |s| s.transform().1);
-            (Camera::cheetah(torso), Palette::CHEETAH)
-        }
+        None => (Camera::cheetah(median_of(solids)), Palette::CHEETAH),
     }
+}
+
+/// Per axis, the median of the solids' positions (the floor's at the origin included), as Gymnasium's
+/// `OffScreenViewer` takes `np.median(data.geom_xpos[:, i])` for the free camera's `lookat`.
+pub fn median_of(solids: &[Solid]) -> [f32; 3] {
+    let positions: Vec<[f32; 3]> = solids.iter().map(|s| s.transform().1).collect();
+    std::array::from_fn(|axis| {
+        let mut values: Vec<f32> = positions.iter().map(|p| p[axis]).collect();
+        values.sort_by(f32::total_cmp);
+        match values.len() {
+            0 => 0.0,
+            n if n % 2 == 1 => values[n / 2],
+            n => (values[n / 2 - 1] + values[n / 2]) / 2.0,
+        }
+    })
 }
 
 /// One picture: RGB bytes row by row from the top left, what each pixel shows, and its depth.
@@ -296,8 +319,8 @@ impl Renderer {
         }
     }
 
-    /// A checkerboard of half-metre squares on the floor's visible pixels, from where each pixel's ray
-    /// meets the floor's top.
+    /// A checkerboard of [`Palette::checker`] squares on the floor's visible pixels, from where each
+    /// pixel's ray meets the floor's top.
     fn shade_floor(&mut self, view: &View, solids: &[Solid], palette: &Palette) {
         let floor = SolidKind::Floor.mask_value();
         let Some(top) = solids.iter().find(|s| s.kind == SolidKind::Floor).map(|s| match s.half_space_normal() {
@@ -319,7 +342,8 @@ impl Renderer {
                 }
                 let t = (top - view.position[2]) / ray[2];
                 let (px, py) = (view.position[0] + t * ray[0], view.position[1] + t * ray[1]);
-                let square = ((px * 2.0).floor() as i64 + (py * 2.0).floor() as i64).rem_euclid(2) as usize;
+                let (sx, sy) = ((px / palette.checker).floor() as i64, (py / palette.checker).floor() as i64);
+                let square = (sx + sy).rem_euclid(2) as usize;
                 let lit = self.shade[i][0] / palette.floor[0][0].max(1e-6);
                 self.shade[i] = palette.floor[square].map(|c| c * lit);
             }

@@ -192,6 +192,14 @@ class FetchRapierEnv(gym.Env):
             raise gym.error.ResetNeeded("call reset() before render()")
         return self._core.render(self.width, self.height, self._camera)
 
+    def render_mask(self):
+        """What each pixel of :meth:`render`'s picture shows, as a ``uint8`` array ``[height, width]``: 0
+        nothing, 1 the robot, 2 the object, 3 the table, 4 the floor, 5 the goal marker, as MuJoCo's
+        segmentation rendering gives it by geom."""
+        if self._last is None:
+            raise gym.error.ResetNeeded("call reset() before render_mask()")
+        return self._core.render_mask(self.width, self.height, self._camera)
+
 
 class HalfCheetahRapierEnv(gym.Env):
     """Gymnasium's ``HalfCheetah-v5`` on rapier: 17 observations (``qpos[1:]``, ``qvel``), 6 torques in

@@ -233,6 +233,19 @@ impl FetchEnv {
         &self.physics
     }
 
+    /// Moves the object to `position` with orientation `quaternion` (MuJoCo's `(w, x, y, z)`), at rest:
+    /// for placing it where another simulator has it (`tools/mujoco_render`). False without an object.
+    pub fn set_object_pose(&mut self, position: [f32; 3], quaternion: [f32; 4]) -> bool {
+        let Some(object) = self.scene.object else { return false };
+        let [w, x, y, z] = quaternion;
+        let rotation = Rotation::from_xyzw(x, y, z, w).normalize();
+        let body = &mut self.scene.world.bodies[object];
+        body.set_position(Pose::from_parts(Vector::from(position), rotation), true);
+        body.set_linvel(Vector::ZERO, true);
+        body.set_angvel(Vector::ZERO, true);
+        true
+    }
+
     /// The scene's solids at the current state: the robot's colliders, the object, the table (once:
     /// the arm's kinematic copy of it for its own contacts is left out), the floor and the goal marker.
     pub fn solids(&self) -> Vec<Solid> {
