@@ -435,6 +435,18 @@ impl SingleEnv {
         // Panics are caught inside the lock, so the mutex is never poisoned; recover anyway.
         self.slot.lock().unwrap_or_else(|p| p.into_inner())
     }
+
+    /// `part` of the picture `render(width, height, camera)` draws.
+    fn drawn(
+        &self,
+        width: usize,
+        height: usize,
+        camera: Option<CameraTuple>,
+        part: impl Fn(&Frame) -> Vec<u8>,
+    ) -> PyResult<Vec<u8>> {
+        let camera = camera.map(camera_of).transpose()?;
+        Ok(part(self.lock().draw(width, height, camera.as_ref()).map_err(PyValueError::new_err)?))
+    }
 }
 
 #[pymethods]
@@ -516,8 +528,7 @@ impl SingleEnv {
         height: usize,
         camera: Option<CameraTuple>,
     ) -> PyResult<Bound<'py, PyArray3<u8>>> {
-        let camera = camera.map(camera_of).transpose()?;
-        let rgb = self.lock().draw(width, height, camera.as_ref()).map_err(PyValueError::new_err)?.rgb.clone();
+        let rgb = self.drawn(width, height, camera, |frame| frame.rgb.clone())?;
         picture(py, rgb, width, height)
     }
 
@@ -532,8 +543,7 @@ impl SingleEnv {
         height: usize,
         camera: Option<CameraTuple>,
     ) -> PyResult<Bound<'py, PyArray2<u8>>> {
-        let camera = camera.map(camera_of).transpose()?;
-        let mask = self.lock().draw(width, height, camera.as_ref()).map_err(PyValueError::new_err)?.mask.clone();
+        let mask = self.drawn(width, height, camera, |frame| frame.mask.clone())?;
         let array =
             Array2::from_shape_vec((height, width), mask).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
         Ok(array.into_pyarray(py))
