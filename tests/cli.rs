@@ -271,6 +271,21 @@ fn replay_draws_a_policys_episodes_as_a_gif() {
     assert!(usage_error(&["replay", "--run", run_dir.to_str().unwrap()]).contains("<--html <HTML>|--gif <GIF>>"));
     let from_trace = failure(&["replay", "--trace", "t.csv", "--env", "reach", "--gif", gif.to_str().unwrap()]);
     assert!(from_trace.starts_with("--gif draws a policy's episodes: give the run with --run"), "{from_trace}");
+    let steps =
+        failure(&["replay", "--run", run_dir.to_str().unwrap(), "--gif", gif.to_str().unwrap(), "--steps", "5"]);
+    assert_eq!(steps, "--steps applies to half-cheetah runs (a Fetch episode is drawn whole)");
+    // A half-cheetah run is drawn too, with --steps frames an episode (and the reset's).
+    let cheetah = dir.join("cheetah");
+    let train =
+        ["half-cheetah", "--steps", "1000", "--eval-every", "1000", "--random-steps", "500", "--eval-episodes", "1"];
+    let rest = ["--threads", "1", "--hidden", "8", "--out", cheetah.to_str().unwrap()];
+    run(std::iter::once("agent").chain(train.iter().chain(rest.iter()).copied())).unwrap();
+    let cheetah_gif = dir.join("cheetah.gif");
+    let replay = ["replay", "--run", cheetah.to_str().unwrap(), "--gif", cheetah_gif.to_str().unwrap(), "--size", "32"];
+    run(std::iter::once("agent").chain(replay.iter().copied()).chain(["--steps", "4"])).unwrap();
+    assert_eq!(&fs::read(&cheetah_gif).unwrap()[..6], b"GIF89a");
+    let html = failure(&["replay", "--run", cheetah.to_str().unwrap(), "--html", dir.join("c.html").to_str().unwrap()]);
+    assert!(html.ends_with("is a half-cheetah run: --html replays the Fetch tasks; give --gif"), "{html}");
 }
 
 #[test]

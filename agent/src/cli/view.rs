@@ -53,13 +53,58 @@ pub(super) struct ReplayArgs {
     /// The HTML file to write: a 3D replay page.
     #[arg(long)]
     pub(super) html: Option<PathBuf>,
-    /// With --run: an animated GIF to write, the episodes drawn from the task's default camera (25
-    /// frames a second, as the tasks' 40 ms steps).
+    /// With --run: an animated GIF to write, the episodes drawn from the task's default camera, one
+    /// frame per step (25 frames a second for the Fetch tasks' 40 ms steps, 20 for the half-cheetah's
+    /// 50 ms); the only output a half-cheetah run has.
     #[arg(long)]
     pub(super) gif: Option<PathBuf>,
     /// Width and height of the GIF's frames (pixels).
     #[arg(long, default_value_t = 480, allow_negative_numbers = true, value_parser = between::<u64>(1, 4096))]
     pub(super) size: u64,
+    /// Half-cheetah runs: steps of each episode drawn into the GIF at most (its episodes run 1,000
+    /// steps; a Fetch task's 50 are drawn whole).
+    #[arg(long, allow_negative_numbers = true, value_parser = at_least::<u64>(1))]
+    pub(super) steps: Option<u64>,
+}
+
+/// `agent replay --run RUN --gif FILE` of a half-cheetah run: its episodes from Gymnasium's camera.
+fn replay_cheetah(args: &ReplayArgs, run: &std::path::Path, config: &crate::config::TrainConfig) -> Result<()> {
+    use crate::view::gif::write_gif;
+    use crate::view::render::{Renderer, view_of};
+    use sim::Env;
+    let Some(gif) = &args.gif else {
+        return Err(Error::file(run, None, "is a half-cheetah run: --html replays the Fetch tasks; give --gif"));
+    };
+    if args.html.is_some() {
+        return Err(Error::file(run, None, "is a half-cheetah run: --html replays the Fetch tasks only"));
+    }
+    let td3 = crate::train::flat::policy_from_run(run, config, args.checkpoint)?;
+    let size = args.size as usize;
+    let mut renderer = Renderer::new(size, size).map_err(Error)?;
+    let mut frames = Vec::new();
+    let mut camera = None;
+    let mut env = sim::HalfCheetahEnv::new();
+    for i in 0..args.episodes {
+        let mut obs = env.reset(Some(args.seed + i));
+        let steps = args.steps.map_or(env.max_episode_steps(), |s| (s as usize).min(env.max_episode_steps()));
+        for t in 0..=steps {
+            let solids = env.solids();
+            let (first, palette) = view_of(None, &solids);
+            // Gymnasium's viewer fixes its camera at its first picture.
+            let camera = *camera.get_or_insert(first);
+            frames.push(renderer.render(&solids, &camera, &palette).rgb.clone());
+            if t < steps {
+                let step = env.step(&td3.act(&obs));
+                obs = step.observation;
+                if step.terminated {
+                    break;
+                }
+            }
+        }
+    }
+    write_gif(gif, size, size, &frames, 5)?;
+    println!("wrote {} ({} frames)", gif.display(), frames.len());
+    Ok(())
 }
 
 pub(super) fn replay(args: ReplayArgs) -> Result<()> {
@@ -72,6 +117,12 @@ pub(super) fn replay(args: ReplayArgs) -> Result<()> {
     let data = match (&args.run, &args.trace) {
         (Some(run), _) => {
             let config = read_config(run)?;
+            if !config.task.has_goals() {
+                return replay_cheetah(&args, run, &config);
+            }
+            if args.steps.is_some() {
+                return Err(Error("--steps applies to half-cheetah runs (a Fetch episode is drawn whole)".into()));
+            }
             let (agent, kind) = crate::train::goal::GoalAgent::from_run(run, &config, args.checkpoint)?;
             if let Some(env) = args.env
                 && env.fetch() != Some(kind)
