@@ -11,7 +11,7 @@
 //! checks them again, so that no input reaches a Rust `assert!`, and turns any panic that still happens
 //! into a Python `RuntimeError` (the environment that panicked must then be reset).
 
-use agent::view::render::{Camera, Frame, Renderer, view_of};
+use agent::view::render::{Camera, Frame, Renderer};
 use numpy::ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
@@ -133,11 +133,14 @@ enum Sim {
     Cheetah(Box<HalfCheetahEnv>),
 }
 
-/// Prescribed parts of a Fetch reset (`reset(options=...)`).
+/// Prescribed parts of a reset: a Fetch task's block start and goal (`reset(options=...)`), or the
+/// half-cheetah's start without reset noise.
 #[derive(Debug, Clone, Copy, Default)]
 struct ResetOptions {
     object_xy: Option<[f32; 2]>,
     goal: Option<[f32; 3]>,
+    /// The half-cheetah at exactly MuJoCo's `init_qpos` / `init_qvel`.
+    without_noise: bool,
 }
 
 /// The outcome of the last reset or step of one environment, in the layout the Python side returns.
@@ -182,8 +185,6 @@ struct Slot {
     out: Outcome,
     /// Draws the scene, made at the first `render` (and again for another frame size).
     renderer: Option<Renderer>,
-    /// The task's default camera, fixed at the first `render` as Gymnasium's viewer fixes its own.
-    default_camera: Option<Camera>,
 }
 
 impl Slot {
@@ -196,7 +197,6 @@ impl Slot {
             fresh: true,
             out: Outcome::default(),
             renderer: None,
-            default_camera: None,
         }
     }
 
@@ -206,13 +206,11 @@ impl Slot {
             Sim::Fetch(env) => (env.solids(), Some(env.task().kind)),
             Sim::Cheetah(env) => (env.solids(), None),
         };
-        let (first_camera, palette) = view_of(task, &solids);
-        let camera = camera.copied().unwrap_or(*self.default_camera.get_or_insert(first_camera));
         if self.renderer.as_ref().is_none_or(|r| r.size() != (width, height)) {
             self.renderer = Some(Renderer::new(width, height)?);
         }
         let renderer = self.renderer.as_mut().expect("made above");
-        Ok(renderer.render(&solids, &camera, &palette))
+        Ok(renderer.render_task(task, &solids, camera))
     }
 
     fn observe_fetch(out: &mut Outcome, obs: GoalObservation) {
@@ -230,7 +228,10 @@ impl Slot {
                     Self::observe_fetch(&mut out, obs);
                 }
                 Sim::Cheetah(env) => {
-                    out.observation = env.reset(seed);
+                    out.observation = match (options.without_noise, seed) {
+                        (true, Some(seed)) => env.reset_to(seed, false),
+                        _ => env.reset(seed),
+                    };
                     out.x_position = env.torso_x();
                 }
             }
@@ -344,7 +345,7 @@ fn parse_options(object_xy: Option<Vec<f32>>, goal: Option<Vec<f32>>, task: &Tas
             PyValueError::new_err(format!("options['goal'] must hold 3 numbers (x, y, z), got {}", v.len()))
         })?),
     };
-    Ok(ResetOptions { object_xy, goal })
+    Ok(ResetOptions { object_xy, goal, without_noise: false })
 }
 
 /// Checks a `[rows, width]` float32 array and returns it as one contiguous slice.
@@ -580,15 +581,12 @@ impl SingleEnv {
     /// `agent rollout --no-reset-noise` and Gymnasium's `reset_noise_scale=0`), the generator reseeded
     /// from `seed`; returns the observation. For replaying MuJoCo's recorded traces.
     fn reset_exact<'py>(&self, py: Python<'py>, seed: u64) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let mut slot = self.lock();
-        let Sim::Cheetah(env) = &mut slot.sim else {
+        if !matches!(self.task, Task::Cheetah) {
             return Err(PyValueError::new_err("reset_exact is the half-cheetah's; the Fetch tasks take reset options"));
-        };
-        let obs = env.reset_to(seed, false);
-        let x = env.torso_x();
-        slot.out = Outcome { observation: obs, x_position: x, ..Outcome::default() };
-        (slot.elapsed, slot.needs_reset, slot.broken, slot.fresh) = (0, false, false, false);
-        Ok(slot.out.observation.iter().map(|&v| v as f64).collect::<Vec<f64>>().into_pyarray(py))
+        }
+        let mut slot = self.lock();
+        slot.reset(Some(seed), ResetOptions { without_noise: true, ..ResetOptions::default() })?;
+        Ok(to_f64(&slot.out.observation).into_pyarray(py))
     }
 
     /// Fetch tasks: `(has_object, block_gripper, distance_threshold, height_offset, table_center,

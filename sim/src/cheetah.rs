@@ -533,13 +533,9 @@ impl HalfCheetahEnv {
         world
             .colliders
             .iter()
-            .map(|(handle, co)| {
-                let pose = match co.parent() {
-                    Some(body) => world.bodies[body].position() * co.position_wrt_parent().copied().unwrap_or_default(),
-                    None => *co.position(),
-                };
+            .map(|(handle, _)| {
                 let kind = if handle == self.scene.hooks.floor { SolidKind::Floor } else { SolidKind::Robot };
-                Solid { id: handle.into_raw_parts().0, shape: co.shared_shape().clone(), pose, kind }
+                Solid::of_collider(world, handle, kind)
             })
             .collect()
     }

@@ -1,7 +1,7 @@
 //! A scene's solids as the simulator holds them, for whoever draws it: each collider's shape at its
 //! world pose, tagged with what it is. No drawing here: `agent::view::render` rasterises them.
 
-use rapier3d::prelude::{Pose, SharedShape};
+use rapier3d::prelude::{ColliderHandle, PhysicsWorld, Pose, SharedShape};
 
 /// What a solid is, which its colour and its mask follow.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -74,6 +74,17 @@ pub struct SolidMesh {
 const ROUND_SUBDIVISIONS: u32 = 24;
 
 impl Solid {
+    /// The solid of `world`'s collider `handle`, at its parent body's pose: a collider's own pose
+    /// follows its body only at the next step.
+    pub(crate) fn of_collider(world: &PhysicsWorld, handle: ColliderHandle, kind: SolidKind) -> Solid {
+        let co = &world.colliders[handle];
+        let pose = match co.parent() {
+            Some(body) => world.bodies[body].position() * co.position_wrt_parent().copied().unwrap_or_default(),
+            None => *co.position(),
+        };
+        Solid { id: handle.into_raw_parts().0, shape: co.shared_shape().clone(), pose, kind }
+    }
+
     /// The surface as triangles, in the solid's frame; `None` for a half-space (its boundary is
     /// unbounded: see [`Solid::half_space_normal`]) or a shape the scenes do not hold.
     pub fn mesh(&self) -> Option<SolidMesh> {

@@ -161,41 +161,40 @@ pub(super) fn bench_updates(args: BenchUpdatesArgs) -> Result<()> {
     Ok(())
 }
 
+/// The solids of `steps` random-action steps of `env` from its seeded reset.
+fn random_action_states<E: Env>(
+    mut env: E,
+    steps: usize,
+    solids: impl Fn(&E) -> Vec<sim::Solid>,
+) -> Vec<Vec<sim::Solid>> {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
+    env.reset(Some(0));
+    (0..steps)
+        .map(|_| {
+            let action: Vec<f32> = (0..env.action_dim()).map(|_| rng.random_range(-1.0..=1.0)).collect();
+            env.step(&action);
+            solids(&env)
+        })
+        .collect()
+}
+
 pub(super) fn bench_render(args: BenchRenderArgs) -> Result<()> {
-    use crate::view::render::{Renderer, view_of};
+    use crate::view::render::Renderer;
     let mut renderer = Renderer::new(args.width as usize, args.height as usize).map_err(Error)?;
     // The states: one random-action episode, its frames rendered over and over; stepping is not timed.
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
     let (task, states) = match args.env.fetch() {
         Some(kind) => {
-            let mut env = args.physics.env(kind)?;
-            env.reset(Some(0));
-            let mut states = Vec::new();
-            for _ in 0..env.max_episode_steps() {
-                let action: Vec<f32> = (0..env.action_dim()).map(|_| rng.random_range(-1.0..=1.0)).collect();
-                env.step(&action);
-                states.push(env.solids());
-            }
-            (Some(kind), states)
+            let env = args.physics.env(kind)?;
+            let steps = env.max_episode_steps();
+            (Some(kind), random_action_states(env, steps, sim::FetchEnv::solids))
         }
-        None => {
-            let mut env = HalfCheetahEnv::new();
-            env.reset(Some(0));
-            let mut states = Vec::new();
-            for _ in 0..100 {
-                let action: Vec<f32> = (0..env.action_dim()).map(|_| rng.random_range(-1.0..=1.0)).collect();
-                env.step(&action);
-                states.push(env.solids());
-            }
-            (None, states)
-        }
+        None => (None, random_action_states(HalfCheetahEnv::new(), 100, HalfCheetahEnv::solids)),
     };
     let start = Instant::now();
     let mut covered = 0usize;
     for i in 0..args.frames as usize {
-        let solids = &states[i % states.len()];
-        let (camera, palette) = view_of(task, solids);
-        covered += renderer.render(solids, &camera, &palette).mask.iter().filter(|&&m| m != 0).count();
+        let frame = renderer.render_task(task, &states[i % states.len()], None);
+        covered += frame.mask.iter().filter(|&&m| m != 0).count();
     }
     let seconds = start.elapsed().as_secs_f64();
     println!("env: {}", args.env.to_possible_value().map_or("?".into(), |v| v.get_name().to_string()));

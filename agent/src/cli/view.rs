@@ -70,7 +70,7 @@ pub(super) struct ReplayArgs {
 /// `agent replay --run RUN --gif FILE` of a half-cheetah run: its episodes from Gymnasium's camera.
 fn replay_cheetah(args: &ReplayArgs, run: &std::path::Path, config: &crate::config::TrainConfig) -> Result<()> {
     use crate::view::gif::write_gif;
-    use crate::view::render::{Renderer, view_of};
+    use crate::view::render::Renderer;
     use sim::Env;
     let Some(gif) = &args.gif else {
         return Err(Error::file(run, None, "is a half-cheetah run: --html replays the Fetch tasks; give --gif"));
@@ -82,17 +82,12 @@ fn replay_cheetah(args: &ReplayArgs, run: &std::path::Path, config: &crate::conf
     let size = args.size as usize;
     let mut renderer = Renderer::new(size, size).map_err(Error)?;
     let mut frames = Vec::new();
-    let mut camera = None;
     let mut env = sim::HalfCheetahEnv::new();
     for i in 0..args.episodes {
         let mut obs = env.reset(Some(args.seed + i));
         let steps = args.steps.map_or(env.max_episode_steps(), |s| (s as usize).min(env.max_episode_steps()));
         for t in 0..=steps {
-            let solids = env.solids();
-            let (first, palette) = view_of(None, &solids);
-            // Gymnasium's viewer fixes its camera at its first picture.
-            let camera = *camera.get_or_insert(first);
-            frames.push(renderer.render(&solids, &camera, &palette).rgb.clone());
+            frames.push(renderer.render_task(None, &env.solids(), None).rgb.clone());
             if t < steps {
                 let step = env.step(&td3.act(&obs));
                 obs = step.observation;
@@ -113,7 +108,7 @@ pub(super) fn replay(args: ReplayArgs) -> Result<()> {
     }
     use crate::view::gif::write_gif;
     use crate::view::html::{replay_from_fetch_trace, write_replay_html};
-    use crate::view::render::{Renderer, view_of};
+    use crate::view::render::Renderer;
     let data = match (&args.run, &args.trace) {
         (Some(run), _) => {
             let config = read_config(run)?;
@@ -143,9 +138,7 @@ pub(super) fn replay(args: ReplayArgs) -> Result<()> {
                 |obs| agent.act(std::slice::from_ref(obs)),
                 |env| {
                     if let Some(renderer) = renderer.as_mut() {
-                        let solids = env.solids();
-                        let (camera, palette) = view_of(Some(kind), &solids);
-                        frames.push(renderer.render(&solids, &camera, &palette).rgb.clone());
+                        frames.push(renderer.render_task(Some(kind), &env.solids(), None).rgb.clone());
                     }
                 },
             );

@@ -121,8 +121,8 @@ impl Palette {
 }
 
 /// The camera and palette of a task in the state `solids`: the Fetch tasks', or the half-cheetah's
-/// looking at the median of its solids' positions (which a caller keeps from its first picture, as
-/// Gymnasium's viewer does).
+/// looking at the median of its solids' positions (which [`Renderer::render_task`] keeps from its first
+/// picture, as Gymnasium's viewer does).
 pub fn view_of(task: Option<TaskKind>, solids: &[Solid]) -> (Camera, Palette) {
     match task {
         Some(_) => (Camera::FETCH, Palette::FETCH),
@@ -156,8 +156,17 @@ pub struct Frame {
     pub rgb: Vec<u8>,
     /// Per pixel, [`SolidKind::mask_value`] of the solid it shows, 0 where none.
     pub mask: Vec<u8>,
-    /// Per pixel, the distance along the viewing direction (m); infinite where no solid is.
-    pub depth: Vec<f32>,
+    /// Per pixel, 1 over the distance along the viewing direction, 0 where no solid is: the depth test's
+    /// own value ([`Frame::depth`]).
+    inverse_depth: Vec<f32>,
+}
+
+impl Frame {
+    /// The distance along the viewing direction (m) of pixel `(x, y)`; infinite where no solid is.
+    pub fn depth(&self, x: usize, y: usize) -> f32 {
+        let d = self.inverse_depth[y * self.width + x];
+        if d > 0.0 { 1.0 / d } else { f32::INFINITY }
+    }
 }
 
 /// The largest frame side, in pixels.
@@ -172,10 +181,11 @@ pub struct Renderer {
     width: usize,
     height: usize,
     meshes: HashMap<u32, sim::solids::SolidMesh>,
-    inv_depth: Vec<f32>,
-    kind: Vec<u8>,
+    /// Per pixel, the linear colour of the solid it shows.
     shade: Vec<[f32; 3]>,
     frame: Frame,
+    /// The task's default camera, fixed at the first picture ([`Renderer::render_task`]).
+    default_camera: Option<Camera>,
 }
 
 impl Renderer {
@@ -199,10 +209,12 @@ impl Renderer {
     /// next call.
     pub fn render(&mut self, solids: &[Solid], camera: &Camera, palette: &Palette) -> &Frame {
         let (w, h) = (self.width, self.height);
-        self.inv_depth.clear();
-        self.inv_depth.resize(w * h, 0.0);
-        self.kind.clear();
-        self.kind.resize(w * h, 0);
+        let frame = &mut self.frame;
+        (frame.width, frame.height) = (w, h);
+        frame.inverse_depth.clear();
+        frame.inverse_depth.resize(w * h, 0.0);
+        frame.mask.clear();
+        frame.mask.resize(w * h, 0);
         self.shade.clear();
         self.shade.resize(w * h, palette.sky);
         let view = View::new(camera, w, h);
@@ -213,15 +225,18 @@ impl Renderer {
             }
         }
         self.shade_floor(&view, solids, palette);
-        let frame = &mut self.frame;
-        (frame.width, frame.height) = (w, h);
-        frame.rgb.clear();
-        frame.rgb.extend(self.shade.iter().flat_map(|c| c.map(to_srgb_byte)));
-        frame.mask.clear();
-        frame.mask.extend_from_slice(&self.kind);
-        frame.depth.clear();
-        frame.depth.extend(self.inv_depth.iter().map(|&d| if d > 0.0 { 1.0 / d } else { f32::INFINITY }));
+        self.frame.rgb.clear();
+        self.frame.rgb.extend(self.shade.iter().flat_map(|c| c.map(to_srgb_byte)));
         &self.frame
+    }
+
+    /// The scene's `solids` of `task` (None: the half-cheetah) from `camera`, or from the task's default
+    /// camera ([`view_of`]) when None, in the task's palette. The default camera is fixed at the first
+    /// picture, as Gymnasium's viewer fixes its own.
+    pub fn render_task(&mut self, task: Option<TaskKind>, solids: &[Solid], camera: Option<&Camera>) -> &Frame {
+        let (first, palette) = view_of(task, solids);
+        let camera = camera.copied().unwrap_or(*self.default_camera.get_or_insert(first));
+        self.render(solids, &camera, &palette)
     }
 
     /// A solid's triangles, triangulated once per solid id.
@@ -307,9 +322,9 @@ impl Renderer {
                     // 1 / z is linear in screen space.
                     let d = b0 * inv_z[0] + b1 * inv_z[1] + b2 * inv_z[2];
                     let i = row + x;
-                    if d > self.inv_depth[i] {
-                        self.inv_depth[i] = d;
-                        self.kind[i] = value;
+                    if d > self.frame.inverse_depth[i] {
+                        self.frame.inverse_depth[i] = d;
+                        self.frame.mask[i] = value;
                         self.shade[i] = shade;
                     }
                 }
@@ -330,10 +345,14 @@ impl Renderer {
         }) else {
             return;
         };
+        // One colour draws no checkerboard (the Fetch scenes' floor).
+        if palette.floor[0] == palette.floor[1] {
+            return;
+        }
         for y in 0..self.height {
             for x in 0..self.width {
                 let i = y * self.width + x;
-                if self.kind[i] != floor {
+                if self.frame.mask[i] != floor {
                     continue;
                 }
                 let ray = view.ray(x as f32 + 0.5, y as f32 + 0.5);
@@ -497,7 +516,7 @@ mod tests {
         // Depth is the distance along the viewing direction: the block's centre is about as far as the
         // point looked at, which is 2.5 m away.
         let (x, y) = pixel_of(&camera, 480, 480, [bx, by, bz]);
-        assert!((frame.depth[y * 480 + x] - 2.5).abs() < 0.5, "{}", frame.depth[y * 480 + x]);
+        assert!((frame.depth(x, y) - 2.5).abs() < 0.5, "{}", frame.depth(x, y));
     }
 
     #[test]
@@ -506,9 +525,7 @@ mod tests {
         env.reset(Some(1));
         let mut renderer = Renderer::new(64, 48).unwrap();
         let draw = |env: &FetchEnv, renderer: &mut Renderer| {
-            let solids = env.solids();
-            let (camera, palette) = view_of(Some(TaskKind::Push), &solids);
-            renderer.render(&solids, &camera, &palette).clone()
+            renderer.render_task(Some(TaskKind::Push), &env.solids(), None).clone()
         };
         let first = draw(&env, &mut renderer);
         assert_eq!(draw(&env, &mut renderer), first);
@@ -534,6 +551,21 @@ mod tests {
             .map(|i| [frame.rgb[3 * i], frame.rgb[3 * i + 1], frame.rgb[3 * i + 2]])
             .collect();
         assert!(floor_colours.len() >= 2, "two checker colours");
+    }
+
+    #[test]
+    fn the_half_cheetahs_default_camera_stays_where_the_first_picture_put_it() {
+        let mut env = HalfCheetahEnv::new();
+        env.reset(Some(0));
+        let mut renderer = Renderer::new(96, 96).unwrap();
+        let start = renderer.render_task(None, &env.solids(), None).mask.clone();
+        for _ in 0..20 {
+            env.step(&[1.0; 6]);
+        }
+        let kept = renderer.render_task(None, &env.solids(), None).mask.clone();
+        let recentred = Renderer::new(96, 96).unwrap().render_task(None, &env.solids(), None).mask.clone();
+        assert_ne!(kept, start, "the cheetah moved");
+        assert_ne!(kept, recentred, "a new renderer looks at where the cheetah is now");
     }
 
     #[test]

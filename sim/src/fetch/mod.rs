@@ -267,13 +267,7 @@ impl FetchEnv {
                 } else {
                     SolidKind::Table
                 };
-                // From the parent body: a collider's own pose follows its body at the next step.
-                let pose = match co.parent() {
-                    Some(body) => world.bodies[body].position() * co.position_wrt_parent().copied().unwrap_or_default(),
-                    None => *co.position(),
-                };
-                let id = handle.into_raw_parts().0;
-                Some(Solid { id, shape: co.shared_shape().clone(), pose, kind })
+                Some(Solid::of_collider(world, handle, kind))
             })
             .collect();
         let g = self.goal;
