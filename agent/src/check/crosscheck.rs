@@ -2,10 +2,11 @@
 //! from the same start state with the same actions, and the trajectories compared. `agent crosscheck`
 //! prints the table docs/physics.md shows; `tests/mujoco_crosscheck.rs` holds the thresholds.
 
-use crate::check::rollout::{rollout_cheetah, rollout_fetch};
+use crate::check::rollout::{cheetah_trace_columns, rollout_cheetah_from, rollout_fetch};
 use crate::error::{Error, Result};
 use crate::io::csv::{Table, read_actions};
 use serde::Deserialize;
+use sim::cheetah::{NQ, NV};
 use sim::{CheetahConfig, Env, FetchEnv, FetchPhysics, FetchTask, HalfCheetahEnv, TaskKind};
 use std::path::Path;
 
@@ -213,6 +214,12 @@ pub struct CheetahComparison {
     pub joint_rms_all: f64,
     /// Torso x (m) at the last step, here and in MuJoCo.
     pub x: [f64; 2],
+    /// One action step from each of MuJoCo's states: the largest difference of a leg joint angle (rad)
+    /// after it, over the trace. Free of the chaos that grows a trajectory's difference, this is the
+    /// model's own error.
+    pub step_joint_max: f64,
+    /// The same for the torso height `rootz` (m).
+    pub step_height_max: f64,
 }
 
 impl CheetahComparison {
@@ -246,9 +253,30 @@ pub fn compare_cheetah_with(dir: &Path, case: &TraceCase, config: CheetahConfig)
     let actions = read_actions(&dir.join(format!("{}.actions.csv", case.name)), env.action_dim())?;
     let reference_path = dir.join(format!("{}.trace.csv", case.name));
     let reference = Table::read(&reference_path, false)?;
-    let ours = rollout_cheetah(&mut env, 0, false, &actions)?;
-    if reference.columns != ours.columns || reference.rows.len() != ours.rows.len() {
+    let state_at = |t: usize| {
+        let (x, obs) = (reference.column_index("x"), reference.column_index("obs_0"));
+        let row = &reference.rows[t];
+        let (x, obs) = (x.expect("trace column x"), obs.expect("trace column obs_0"));
+        let qpos: [f32; NQ] = std::array::from_fn(|i| if i == 0 { row[x] } else { row[obs + i - 1] } as f32);
+        let qvel: [f32; NV] = std::array::from_fn(|i| row[obs + NQ - 1 + i] as f32);
+        (qpos, qvel)
+    };
+    if reference.columns != cheetah_trace_columns(env.observation_dim()) || reference.rows.len() != actions.len() + 1 {
         return Err(Error::file(&reference_path, None, "trace does not have the half-cheetah's columns and rows"));
+    }
+    // Each trace starts where MuJoCo's did: its first row.
+    let (qpos, qvel) = state_at(0);
+    let ours = rollout_cheetah_from(&mut env, &qpos, &qvel, &actions);
+    let (mut step_joint_max, mut step_height_max) = (0.0f64, 0.0f64);
+    for (t, action) in actions.iter().enumerate() {
+        let (qpos, qvel) = state_at(t);
+        env.set_state(&qpos, &qvel);
+        env.step(action);
+        let (after, mujoco) = (env.qpos(), state_at(t + 1).0);
+        for i in 3..NQ {
+            step_joint_max = step_joint_max.max((after[i] as f64 - mujoco[i] as f64).abs());
+        }
+        step_height_max = step_height_max.max((after[1] as f64 - mujoco[1] as f64).abs());
     }
     let last = reference.rows.len() - 1;
     let pair = |name: &str| {
@@ -274,6 +302,8 @@ pub fn compare_cheetah_with(dir: &Path, case: &TraceCase, config: CheetahConfig)
         joint_rms_20: rms(20),
         joint_rms_all: rms(last),
         x: pair("x"),
+        step_joint_max,
+        step_height_max,
     })
 }
 
@@ -288,8 +318,8 @@ pub fn compare_all_cheetah(dir: &Path) -> Result<Vec<CheetahComparison>> {
 /// and within 50 % of its distance).
 pub fn cheetah_report(comparisons: &[CheetahComparison]) -> String {
     let mut out = String::from(
-        "| trace | kind | steps | rootz here / MuJoCo (m) | rooty here / MuJoCo (rad) | joint RMS 20 steps / all (rad) | x here / MuJoCo (m) | done-when |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        "| trace | kind | steps | rootz here / MuJoCo (m) | rooty here / MuJoCo (rad) | joint RMS 20 steps / all (rad) | x here / MuJoCo (m) | one step: joint / height max | done-when |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     for c in comparisons {
         let verdict = if c.case.kind == "stand" {
@@ -313,7 +343,7 @@ pub fn cheetah_report(comparisons: &[CheetahComparison]) -> String {
             format!("RMS {rms}, distance {distance} (ratio {ratio:.2})")
         };
         out.push_str(&format!(
-            "| {} | {} | {} | {:.4} / {:.4} | {:.3} / {:.3} | {:.3} / {:.3} | {:.2} / {:.2} | {verdict} |\n",
+            "| {} | {} | {} | {:.4} / {:.4} | {:.3} / {:.3} | {:.3} / {:.3} | {:.2} / {:.2} | {:.1e} rad / {:.1e} m | {verdict} |\n",
             c.case.name,
             c.case.kind,
             c.steps,
@@ -324,7 +354,9 @@ pub fn cheetah_report(comparisons: &[CheetahComparison]) -> String {
             c.joint_rms_20,
             c.joint_rms_all,
             c.x[0],
-            c.x[1]
+            c.x[1],
+            c.step_joint_max,
+            c.step_height_max
         ));
     }
     out

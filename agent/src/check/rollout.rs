@@ -4,6 +4,7 @@
 
 use crate::error::{Error, Result};
 use crate::io::csv::Table;
+use sim::cheetah::{NQ, NV};
 use sim::{Env, FetchEnv, GoalEnv, GoalObservation, HalfCheetahEnv};
 
 /// The columns of a Fetch trace: `t,obs_0..,ag_0..2,dg_0..2,reward,success`, then, where the arm is
@@ -102,12 +103,26 @@ pub fn rollout_cheetah(env: &mut HalfCheetahEnv, seed: u64, reset_noise: bool, a
     if let Some((i, a)) = actions.iter().enumerate().find(|(_, a)| a.len() != dim) {
         return Err(Error(format!("action row {} has {} values; the half-cheetah takes {dim}", i + 1, a.len())));
     }
-    let obs = env.reset_to(seed, reset_noise);
+    env.reset_to(seed, reset_noise);
+    let (qpos, qvel) = env.state();
+    Ok(rollout_cheetah_from(env, &qpos, &qvel, actions))
+}
+
+/// [`rollout_cheetah`] from MuJoCo's `qpos` and `qvel` (actions of six values each).
+pub fn rollout_cheetah_from(
+    env: &mut HalfCheetahEnv,
+    qpos: &[f32; NQ],
+    qvel: &[f32; NV],
+    actions: &[Vec<f32>],
+) -> Table {
+    env.set_state(qpos, qvel);
+    let mut obs = qpos[1..].to_vec();
+    obs.extend_from_slice(qvel);
     let mut table = Table::new(cheetah_trace_columns(env.observation_dim()));
     table.rows.push(cheetah_row(0, &obs, 0.0, env.torso_x()));
     for (t, action) in actions.iter().enumerate() {
         let step = env.step(action);
         table.rows.push(cheetah_row(t + 1, &step.observation, step.reward, env.torso_x()));
     }
-    Ok(table)
+    table
 }

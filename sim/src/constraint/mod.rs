@@ -42,13 +42,16 @@ impl SoftConstraint {
     pub(crate) fn gains(&self, h: f32) -> (f32, f32) {
         let [timeconst, dampratio] = self.solref;
         let tau = timeconst.max(2.0 * h);
-        let dmax = self.solimp[1];
+        let dmax = self.solimp[1].clamp(MIN_IMPEDANCE, MAX_IMPEDANCE);
         (1.0 / (dmax * dmax * tau * tau * dampratio * dampratio), 2.0 / (dmax * tau))
     }
 
-    /// MuJoCo's impedance `d` at error `r` (`mju_impedance` in `engine_core_constraint.c`).
+    /// MuJoCo's impedance `d` at error `r` (`getimpedance` in `engine_core_constraint.c`), with `dmin`
+    /// and `dmax` first held within MuJoCo's `[mjMINIMP, mjMAXIMP]` = `[0.0001, 0.9999]` as its
+    /// `getsolparam` holds them (the half-cheetah's `solimp` starts at 0).
     pub fn impedance(&self, r: f32) -> f32 {
         let [dmin, dmax, width, mid, power] = self.solimp;
+        let (dmin, dmax) = (dmin.clamp(MIN_IMPEDANCE, MAX_IMPEDANCE), dmax.clamp(MIN_IMPEDANCE, MAX_IMPEDANCE));
         let x = r.abs() / width;
         if x >= 1.0 || width <= 0.0 {
             return dmax;
@@ -61,6 +64,10 @@ impl SoftConstraint {
         dmin + y * (dmax - dmin)
     }
 }
+
+/// MuJoCo's `mjMINIMP` and `mjMAXIMP`: the impedance of any row lies between them.
+pub(crate) const MIN_IMPEDANCE: f32 = 1e-4;
+pub(crate) const MAX_IMPEDANCE: f32 = 0.9999;
 
 /// One row of MuJoCo's constraint problem.
 #[derive(Debug, Clone)]
@@ -88,6 +95,59 @@ impl Row {
 /// MuJoCo's regulariser `(1 - d) / d diagApprox` of a row at impedance `imp`.
 pub(crate) fn regulariser(imp: f32, diag_approx: f32) -> f64 {
     ((1.0 - imp) / imp * diag_approx) as f64
+}
+
+/// One contact point of MuJoCo's pyramidal friction cone (`mjCONE_PYRAMIDAL`, its default): two rows
+/// per friction direction `t` of coefficient `mu_t`, the cone's edges `J_n ± mu_t J_t`, each an
+/// inequality with the normal's error and impedance and MuJoCo's edge regulariser
+/// `2 mu² (1 - d) / d tran (1 + mu²)` (`mj_makeImpedance` at `impratio` 1; `mu` the sliding friction,
+/// `tran` the two bodies' translational `body_invweight0` summed).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PyramidContact {
+    /// Signed distance between the surfaces (negative in penetration).
+    pub(crate) dist: f32,
+    /// The pair's margin: the contact is active below it, and its error is `dist - margin`.
+    pub(crate) margin: f32,
+    /// The pair's `solref` and `solimp`.
+    pub(crate) soft: SoftConstraint,
+    /// The pair's sliding friction coefficient.
+    pub(crate) mu: f32,
+    /// The sum of the two bodies' translational `body_invweight0`.
+    pub(crate) tran: f32,
+    /// `soft`'s [`SoftConstraint::gains`] at the step's length.
+    pub(crate) gains: (f32, f32),
+}
+
+impl PyramidContact {
+    /// Pushes the edges of the normal Jacobian `jn` with each of `tangents` (a direction's Jacobian and
+    /// its friction coefficient), at velocities `v`, their Jacobians taken from `spare`.
+    pub(crate) fn push_rows<'a>(
+        &self,
+        jn: &[f64],
+        tangents: impl Iterator<Item = (&'a [f64], f32)>,
+        v: &[f64],
+        rows: &mut Vec<Row>,
+        spare: &mut Vec<Vec<f64>>,
+    ) {
+        let PyramidContact { dist, margin, soft, mu, tran, gains } = *self;
+        let imp = soft.impedance(dist - margin).clamp(MIN_IMPEDANCE, MAX_IMPEDANCE);
+        let r0 = (1.0 - imp) / imp * tran * (1.0 + mu * mu);
+        let rpy = (2.0 * mu * mu * r0).max(1e-12) as f64;
+        for (jt, m) in tangents {
+            for sign in [1.0f64, -1.0] {
+                let mut j = take_row(spare, 0);
+                j.extend(jn.iter().zip(jt).map(|(a, b)| a + sign * m as f64 * b));
+                rows.push(Row::new(j, dist - margin, imp, rpy, gains, v, true));
+            }
+        }
+    }
+}
+
+/// A zeroed row of length `n`, reusing a spare one's storage.
+pub(crate) fn take_row(spare: &mut Vec<Vec<f64>>, n: usize) -> Vec<f64> {
+    let mut j = spare.pop().unwrap_or_default();
+    zeroed(&mut j, n);
+    j
 }
 
 /// `buffer` as `n` zeros.

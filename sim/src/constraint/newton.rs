@@ -78,6 +78,10 @@ impl PrimalSolver {
             if !self.newton_step(rows, m, a0) {
                 return false;
             }
+            // No row active and `a` at `a0`: the minimum.
+            if self.step.iter().all(|&s| s == 0.0) {
+                break;
+            }
             let alpha = self.line_search(rows, m);
             full_step = (alpha - 1.0).abs() <= 1e-9;
             let mut moved = 0.0f64;

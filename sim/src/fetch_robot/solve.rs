@@ -7,7 +7,9 @@ use super::mujoco_constants::{
     FINGER_LIMITS, MUJOCO_ARM_DOF_INVWEIGHT0, MUJOCO_FINGER_DOF_INVWEIGHT0, MUJOCO_GRIPPER_INVWEIGHT0, WELD_AXES,
 };
 use super::{PhysicsWorld, Robot};
-use crate::constraint::{Cholesky, PrimalSolver, Row, SoftConstraint, dot, regulariser, zeroed};
+use crate::constraint::{
+    Cholesky, PrimalSolver, PyramidContact, Row, SoftConstraint, dot, regulariser, take_row, zeroed,
+};
 use rapier3d::parry::bounding_volume::BoundingSphere;
 use rapier3d::parry::query::ContactManifold;
 use rapier3d::prelude::{ColliderHandle, Multibody, RigidBodyHandle, RigidBodySet, Rotation, Vector};
@@ -57,13 +59,6 @@ pub(super) struct CoupledScratch {
     pub(super) bounding_spheres: Vec<Option<BoundingSphere>>,
     pub(super) directions_j: [Vec<f64>; 4],
     pub(super) acc: Vec<f64>,
-}
-
-/// A zeroed row of length `n`, reusing a spare one's storage.
-pub(super) fn take_row(spare: &mut Vec<Vec<f64>>, n: usize) -> Vec<f64> {
-    let mut j = spare.pop().unwrap_or_default();
-    zeroed(&mut j, n);
-    j
 }
 
 impl Robot {
@@ -549,16 +544,9 @@ impl FrictionPyramid<'_> {
         }
         let (jn, tangents) = directions_j.split_first().expect("four directions");
         let frictions = [mu, mu, torsion.unwrap_or(0.0)];
-        let imp = soft.impedance(dist - margin).clamp(1e-4, 0.9999);
-        let r0 = (1.0 - imp) / imp * tran * (1.0 + mu * mu);
-        let rpy = (2.0 * mu * mu * r0).max(1e-12) as f64;
-        for (jt, m) in tangents.iter().zip(frictions).take(count - 1) {
-            for sign in [1.0f64, -1.0] {
-                let mut j = take_row(spare, 0);
-                j.extend(jn.iter().zip(jt).map(|(a, b)| a + sign * m as f64 * b));
-                rows.push(Row::new(j, dist - margin, imp, rpy, self.gains, v, true));
-            }
-        }
+        let contact = PyramidContact { dist, margin, soft, mu, tran, gains: self.gains };
+        let tangents = tangents.iter().map(Vec::as_slice).zip(frictions).take(count - 1);
+        contact.push_rows(jn, tangents, v, rows, spare);
     }
 }
 
