@@ -508,6 +508,25 @@ def fetch_facts(env_key, seed=0):
         actuators=acts, equalities=eqs)
 
 
+def load_actor(path):
+    """The deterministic policy of a safetensors file's `actor.l*` layers (docs/checkpoint-format.md):
+    ReLU between layers, tanh at the output; max_action 1."""
+    from safetensors.numpy import load_file
+    t = load_file(path)
+    layers = []
+    while f"actor.l{len(layers) + 1}.weight" in t:
+        k = len(layers) + 1
+        layers.append((t[f"actor.l{k}.weight"].astype(np.float64), t[f"actor.l{k}.bias"].astype(np.float64)))
+
+    def act(o):
+        x = np.asarray(o, dtype=np.float32).astype(np.float64)
+        for i, (w, b) in enumerate(layers):
+            x = w @ x + b
+            x = np.maximum(x, 0) if i + 1 < len(layers) else np.tanh(x)
+        return x
+    return act
+
+
 def cheetah_env():
     return gym.make(CHEETAH_ID, reset_noise_scale=0.0)
 
@@ -541,6 +560,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="tests/data/mujoco")
     ap.add_argument("--eval-seeds", type=int, default=200)
+    ap.add_argument("--cheetah-actor", default="tests/data/mujoco/cheetah_actor.safetensors",
+                    help="the TD3 actor (actor.l*.weight/bias, docs/checkpoint-format.md) that drives cheetah_policy_run")
     args = ap.parse_args()
     patch_gymnasium_robotics()
     gym.register_envs(gymnasium_robotics)
@@ -674,13 +695,15 @@ def main():
     u = env.unwrapped
     dt = float(u.dt)
 
-    def cheetah(name, kind, steps, policy, desc):
+    def cheetah(name, kind, steps, policy, desc, start=None):
         env.reset(seed=0)
+        if start is not None:
+            u.set_state(np.asarray(start[0], dtype=np.float64), np.asarray(start[1], dtype=np.float64))
         o = u._get_obs()
         rows = [[0] + fl(o) + [0.0, float(u.data.qpos[0])]]
         acts = []
         for t in range(steps):
-            a = np.clip(np.asarray(policy(t), dtype=np.float64), -1, 1)
+            a = np.clip(np.asarray(policy(t, o), dtype=np.float64), -1, 1)
             acts.append(a)
             o, rew, term, trunc, info = u.step(a)
             rows.append([t + 1] + fl(o) + [float(rew), float(u.data.qpos[0])])
@@ -700,14 +723,26 @@ def main():
     pb = [0, np.pi, 0.25 * np.pi, 1.25 * np.pi, 0.5 * np.pi, 1.5 * np.pi]
     rng = np.random.default_rng(7)
     rnd = rng.uniform(-1, 1, size=(100, 6))
-    cheetah("cheetah_stand", "stand", 100, lambda t: np.zeros(6),
+    cheetah("cheetah_stand", "stand", 100, lambda t, o: np.zeros(6),
             "zero action, reset_noise_scale=0")
-    cheetah("cheetah_gait_a", "gait", 300, gait(2.0, 1.0, pa),
+    cheetah("cheetah_gait_a", "gait", 300, lambda t, o: gait(2.0, 1.0, pa)(t),
             "a[j]=sin(2pi*t*0.05*2.0+phase_j), phases (0,.5pi,pi,pi,1.5pi,0), t=step index")
-    cheetah("cheetah_gait_b", "gait", 300, gait(1.5, 0.7, pb),
+    cheetah("cheetah_gait_b", "gait", 300, lambda t, o: gait(1.5, 0.7, pb)(t),
             "a[j]=0.7*sin(2pi*t*0.05*1.5+phase_j), phases (0,pi,.25pi,1.25pi,.5pi,1.5pi)")
-    cheetah("cheetah_random", "gait", 100, lambda t: rnd[t],
+    cheetah("cheetah_random", "gait", 100, lambda t, o: rnd[t],
             "uniform random actions in [-1,1], numpy default_rng(7).uniform(-1,1,(100,6))")
+    actor = load_actor(args.cheetah_actor)
+    cheetah("cheetah_policy_run", "gait", 300, lambda t, o: actor(o),
+            f"closed loop: the TD3 actor in {os.path.basename(args.cheetah_actor)} (trained by agent half-cheetah "
+            "--seed 0 on the planar MuJoCo-style solve), noise-free, from init_qpos")
+    cheetah("cheetah_flip", "flip", 100, lambda t, o: np.zeros(6),
+            "zero action from rootz +0.3 m, pitched rooty 2.5 rad and turning at 3 rad/s: lands on its back",
+            start=([0, 0.3, 2.5, 0, 0, 0, 0, 0, 0], [0, 0, 3.0, 0, 0, 0, 0, 0, 0]))
+    cheetah("cheetah_fall", "fall", 60, lambda t, o: np.zeros(6),
+            "zero action, dropped from rootz +1.0 m (torso origin 1.7 m up) at rest",
+            start=([0, 1.0, 0, 0, 0, 0, 0, 0, 0], [0] * 9))
+    cheetah("cheetah_load", "stand", 100, lambda t, o: np.array([0.5, -0.5, 0.5, -0.5, 0.5, -0.5]),
+            "constant action (0.5, -0.5, 0.5, -0.5, 0.5, -0.5): a crouched standstill, the legs pressing on the floor")
 
     # facts -----------------------------------------------------------------
     seeds = list(range(args.eval_seeds))

@@ -220,7 +220,13 @@ pub struct CheetahComparison {
     pub step_joint_max: f64,
     /// The same for the torso height `rootz` (m).
     pub step_height_max: f64,
+    /// Steps the replay follows MuJoCo's trace from its start, every leg joint within
+    /// [`TRACKING_TOLERANCE`] of MuJoCo's: where chaos has not yet parted the two.
+    pub tracked_steps: usize,
 }
+
+/// A leg joint this far from MuJoCo's (rad) ends [`CheetahComparison::tracked_steps`].
+pub const TRACKING_TOLERANCE: f64 = 0.05;
 
 impl CheetahComparison {
     /// Settled torso height error (m), here minus MuJoCo.
@@ -294,6 +300,12 @@ pub fn compare_cheetah_with(dir: &Path, case: &TraceCase, config: CheetahConfig)
             .collect();
         mean(sq.into_iter()).sqrt()
     };
+    let tracked_steps = (1..=last)
+        .find(|&t| {
+            let (a, b) = (columns(&ours, t, &joints), columns(&reference, t, &joints));
+            a.into_iter().zip(b).any(|(x, y)| (x - y).abs() > TRACKING_TOLERANCE)
+        })
+        .map_or(last, |t| t - 1);
     Ok(CheetahComparison {
         case: case.clone(),
         steps: last,
@@ -304,6 +316,7 @@ pub fn compare_cheetah_with(dir: &Path, case: &TraceCase, config: CheetahConfig)
         x: pair("x"),
         step_joint_max,
         step_height_max,
+        tracked_steps,
     })
 }
 
@@ -312,41 +325,21 @@ pub fn compare_all_cheetah(dir: &Path) -> Result<Vec<CheetahComparison>> {
     load_manifest(dir)?.iter().filter(|c| c.env == "half-cheetah").map(|c| compare_cheetah(dir, c)).collect()
 }
 
-/// The cheetah cross-check as markdown: one row per trace, with the done-when of the trace's kind
-/// (stand: settled height within 2 cm and pitch within 0.05 rad of MuJoCo's; gait: joint-angle RMS over the
-/// first 20 steps at most 0.15 rad and, for traces of 300 steps, torso x at the end in MuJoCo's direction
-/// and within 50 % of its distance).
+/// The cheetah cross-check as markdown: one row per trace, with the steps the replay follows MuJoCo's
+/// trajectory ([`CheetahComparison::tracked_steps`]), the state at the end here and in MuJoCo, and the
+/// largest errors of one action step from MuJoCo's states.
 pub fn cheetah_report(comparisons: &[CheetahComparison]) -> String {
     let mut out = String::from(
-        "| trace | kind | steps | rootz here / MuJoCo (m) | rooty here / MuJoCo (rad) | joint RMS 20 steps / all (rad) | x here / MuJoCo (m) | one step: joint / height max | done-when |\n\
+        "| trace | kind | steps | tracked | rootz here / MuJoCo (m) | rooty here / MuJoCo (rad) | joint RMS 20 steps / all (rad) | x here / MuJoCo (m) | one step: joint / height max |\n\
          | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     for c in comparisons {
-        let verdict = if c.case.kind == "stand" {
-            let ok = c.height_error().abs() <= 0.02 && c.pitch_error().abs() <= 0.05;
-            format!(
-                "{} (height {:+.1} mm, pitch {:+.3} rad)",
-                if ok { "met" } else { "not met" },
-                c.height_error() * 1000.0,
-                c.pitch_error()
-            )
-        } else {
-            let ratio = c.distance_ratio();
-            let rms = if c.joint_rms_20 <= 0.15 { "met" } else { "not met" };
-            let distance = if c.steps < 300 {
-                "n/a (under 300 steps)"
-            } else if (0.5..=1.5).contains(&ratio) {
-                "met"
-            } else {
-                "not met"
-            };
-            format!("RMS {rms}, distance {distance} (ratio {ratio:.2})")
-        };
         out.push_str(&format!(
-            "| {} | {} | {} | {:.4} / {:.4} | {:.3} / {:.3} | {:.3} / {:.3} | {:.2} / {:.2} | {:.1e} rad / {:.1e} m | {verdict} |\n",
+            "| {} | {} | {} | {} | {:.4} / {:.4} | {:.3} / {:.3} | {:.3} / {:.3} | {:.2} / {:.2} | {:.1e} rad / {:.1e} m |\n",
             c.case.name,
             c.case.kind,
             c.steps,
+            c.tracked_steps,
             c.rootz[0],
             c.rootz[1],
             c.rooty[0],
