@@ -15,7 +15,7 @@ fn main() -> ExitCode {
     match cli::run(std::env::args_os()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(RunError::Usage(e)) => e.exit(),
-        Err(RunError::Failed(e)) => {
+        Err(RunError::Setting(e) | RunError::Failed(e)) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE
         }

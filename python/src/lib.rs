@@ -11,6 +11,8 @@
 //! checks them again, so that no input reaches a Rust `assert!`, and turns any panic that still happens
 //! into a Python `RuntimeError` (the environment that panicked must then be reset).
 
+mod train;
+
 use agent::view::render::{Camera, Frame, Renderer};
 use numpy::ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
@@ -1073,6 +1075,7 @@ fn picture<'py>(py: Python<'py>, rgb: Vec<u8>, width: usize, height: usize) -> P
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(train::train, m)?)?;
     m.add_class::<SingleEnv>()?;
     m.add_class::<VectorEnv>()?;
     m.add_class::<Policy>()?;

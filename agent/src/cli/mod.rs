@@ -15,7 +15,7 @@ mod view;
 use bench::{BenchCommand, bench_env, bench_render, bench_updates};
 use check::{CrosscheckArgs, ExpertArgs, RolloutArgs, crosscheck, expert, rollout};
 use eval::{EvalArgs, eval};
-use train::{TrainArgs, train};
+use train::{TrainArgs, train, train_with};
 use view::{PlotArgs, ReplayArgs, replay};
 
 /// TD3 + Hindsight Experience Replay on rapier's Fetch arm and half-cheetah.
@@ -108,6 +108,10 @@ fn all_cores() -> usize {
 pub enum RunError {
     /// Bad usage (unknown subcommand or flag, a value out of range); clap prints it and exits with 2.
     Usage(clap::Error),
+    /// A setting that parsed but is refused (out of range together with another, not used by the task,
+    /// in conflict with a resumed run's record): `main` prints it as a failure and exits with 1; an
+    /// embedder reports it as bad input.
+    Setting(Error),
     /// The command failed; `main` prints the one-line message and exits with 1.
     Failed(Error),
 }
@@ -136,7 +140,28 @@ where
             return Ok(());
         }
     };
-    dispatch(cli).map_err(RunError::Failed)
+    dispatch(cli)
+}
+
+/// Trains as the command line `agent TASK FLAGS...` does, for an embedder (the Python package):
+/// `args` are the task and its flags, parsed by the same parser, so every setting has its flag's name,
+/// default and checks; `stop` ends the run at the next episode with a checkpoint, as Ctrl-C does; `on_row`
+/// sees each row appended to `progress.csv`. Returns the run folders (one per seed of `--seeds`).
+pub fn train_from_args(
+    args: &[String],
+    stop: &crate::train::StopSignal,
+    on_row: Option<crate::io::run_dir::RowHook>,
+) -> Result<Vec<std::path::PathBuf>, RunError> {
+    let argv = std::iter::once("agent".to_string()).chain(args.iter().cloned());
+    let matches = with_defaults_in_help(<Cli as clap::CommandFactory>::command())
+        .try_get_matches_from(argv)
+        .and_then(|m| <Cli as clap::FromArgMatches>::from_arg_matches(&m))
+        .map_err(RunError::Usage)?;
+    let Ok((task, args)) = matches.command.into_training() else {
+        let tasks = "reach, push, pick-place, slide, half-cheetah";
+        return Err(RunError::Setting(Error(format!("not a training task (expected one of: {tasks})"))));
+    };
+    train_with(task, args, stop, on_row)
 }
 
 /// Adds each training setting's defaults to its help, read from [`TrainConfig::preset`] for the task
@@ -165,13 +190,15 @@ fn with_defaults_in_help(cli: clap::Command) -> clap::Command {
     cli
 }
 
-fn dispatch(cli: Cli) -> Result<()> {
-    match cli.command {
-        Command::Reach(args) => train(Task::Reach, args),
-        Command::Push(args) => train(Task::Push, args),
-        Command::PickPlace(args) => train(Task::PickPlace, args),
-        Command::Slide(args) => train(Task::Slide, args),
-        Command::HalfCheetah(args) => train(Task::HalfCheetah, args),
+fn dispatch(cli: Cli) -> Result<(), RunError> {
+    let command = match cli.command.into_training() {
+        Ok((task, args)) => return train(task, args),
+        Err(command) => command,
+    };
+    match command {
+        Command::Reach(_) | Command::Push(_) | Command::PickPlace(_) | Command::Slide(_) | Command::HalfCheetah(_) => {
+            unreachable!("into_training takes the training commands")
+        }
         Command::Eval(args) => eval(args),
         Command::Rollout(args) => rollout(args),
         Command::Expert(args) => expert(args),
@@ -185,6 +212,21 @@ fn dispatch(cli: Cli) -> Result<()> {
         Command::Bench(BenchCommand::Env(args)) => bench_env(args),
         Command::Bench(BenchCommand::Updates(args)) => bench_updates(args),
         Command::Bench(BenchCommand::Render(args)) => bench_render(args),
+    }
+    .map_err(RunError::Failed)
+}
+
+impl Command {
+    /// The task and flags of a training command; any other command back as it is.
+    fn into_training(self) -> std::result::Result<(Task, TrainArgs), Command> {
+        match self {
+            Command::Reach(args) => Ok((Task::Reach, args)),
+            Command::Push(args) => Ok((Task::Push, args)),
+            Command::PickPlace(args) => Ok((Task::PickPlace, args)),
+            Command::Slide(args) => Ok((Task::Slide, args)),
+            Command::HalfCheetah(args) => Ok((Task::HalfCheetah, args)),
+            other => Err(other),
+        }
     }
 }
 

@@ -1,10 +1,11 @@
 //! `agent reach | push | pick-place | slide | half-cheetah`: the training flags, merged into a
 //! [`TrainConfig`], and the runs they start (one, or one per seed with its summary table).
 
+use super::RunError;
 use crate::config::{CHEETAH_ONLY, GOAL_ONLY, Task, TrainConfig, at_least, flag_of, setting_args, setting_value};
 use crate::error::{Error, Result};
 use crate::io::csv::Table;
-use crate::io::run_dir::{Progress, RunDir};
+use crate::io::run_dir::{Progress, RowHook, RunDir};
 use clap::{Args, ValueEnum};
 use sim::HalfCheetahEnv;
 use std::path::PathBuf;
@@ -151,28 +152,39 @@ pub(super) fn utc_stamp() -> String {
     format!("{year:04}{month:02}{day:02}-{:02}{:02}{:02}", rem / 3600, rem % 3600 / 60, rem % 60)
 }
 
-pub(super) fn train(task: Task, args: TrainArgs) -> Result<()> {
+pub(super) fn train(task: Task, args: TrainArgs) -> Result<(), RunError> {
     let stop = crate::train::StopSignal::new();
     let on_ctrl_c = stop.clone();
     let _ = ctrlc::set_handler(move || on_ctrl_c.stop());
+    train_with(task, args, &stop, None).map(|_| ())
+}
+
+/// The run (or, with `--seeds`, the runs one after another, then their table) of `args`, until `stop`;
+/// `on_row` sees each row of each run's `progress.csv`. Returns the run folders.
+pub(super) fn train_with(
+    task: Task,
+    args: TrainArgs,
+    stop: &crate::train::StopSignal,
+    on_row: Option<RowHook>,
+) -> Result<Vec<PathBuf>, RunError> {
     let Some(seeds) = args.run.seeds.clone() else {
-        return train_one(task, args, &stop, None).map(|_| ());
+        return train_one(task, args, stop, None, on_row).map(|run| vec![run]);
     };
     if seeds.is_empty() {
-        return Err(Error("--seeds needs at least one seed".into()));
+        return Err(RunError::Setting(Error("--seeds needs at least one seed".into())));
     }
     let mut runs = Vec::with_capacity(seeds.len());
     for &seed in &seeds {
         let mut one = args.clone();
         one.run.seeds = None;
         one.run.out = args.run.out.as_ref().map(|dir| dir.join(format!("seed-{seed}")));
-        runs.push((seed, train_one(task, one, &stop, Some(seed))?));
+        runs.push((seed, train_one(task, one, stop, Some(seed), on_row.clone())?));
         if stop.is_stopped() {
             break;
         }
     }
     print!("{}", seeds_summary(&runs, args.settings.get_one::<f64>("stop_at_success").copied())?);
-    Ok(())
+    Ok(runs.into_iter().map(|(_, run)| run).collect())
 }
 
 /// The multi-seed table: each seed's last epoch, its success (or return) there and, with
@@ -223,21 +235,22 @@ pub(super) fn seeds_summary(runs: &[(u64, PathBuf)], target: Option<f64>) -> Res
     Ok(out)
 }
 
-/// One training run; `seed` (from `--seeds`) overrides the config's.
+/// One training run; `seed` (from `--seeds`) overrides the config's; `on_row` sees its progress rows.
 pub(super) fn train_one(
     task: Task,
     args: TrainArgs,
     stop: &crate::train::StopSignal,
     seed: Option<u64>,
-) -> Result<PathBuf> {
-    let (mut run, config, resuming) = match &args.run.resume {
+    on_row: Option<RowHook>,
+) -> Result<PathBuf, RunError> {
+    let (run, config, resuming) = match &args.run.resume {
         Some(dir) => {
             let (run, mut config) = RunDir::open(dir)?;
             if config.task != task {
-                return Err(Error::file(dir, None, format!("is a {} run, not {task}", config.task)));
+                return Err(RunError::Setting(Error::file(dir, None, format!("is a {} run, not {task}", config.task))));
             }
             let recorded = config.clone();
-            apply_flags(&args, &mut config, true)?;
+            apply_flags(&args, &mut config, true).map_err(RunError::Setting)?;
             (run, config, Some(recorded))
         }
         None => {
@@ -246,7 +259,7 @@ pub(super) fn train_one(
                 _ => crate::config::Preset::Fast,
             };
             let mut config = TrainConfig::preset(task, preset);
-            apply_flags(&args, &mut config, false)?;
+            apply_flags(&args, &mut config, false).map_err(RunError::Setting)?;
             if let Some(seed) = seed {
                 config.seed = seed;
             }
@@ -258,6 +271,7 @@ pub(super) fn train_one(
             (RunDir::create(&out, &config)?, config, None)
         }
     };
+    let mut run = run.with_row_hook(on_row);
     let checkpoint = run.path().join(crate::io::checkpoint::CHECKPOINT_FILE);
     if !task.has_goals() {
         let mut trainer = crate::train::flat::FlatTrainer::new(config.clone(), HalfCheetahEnv::new);
@@ -267,7 +281,8 @@ pub(super) fn train_one(
             }
             let done = trainer.evaluations() * config.eval_every;
             if config.steps < done {
-                return Err(Error(format!("--steps {}: the run has already trained {done} steps", config.steps)));
+                let message = format!("--steps {}: the run has already trained {done} steps", config.steps);
+                return Err(RunError::Setting(Error(message)));
             }
             run.truncate_progress(trainer.evaluations())?;
             run.update_config(&config, &recorded)?;
@@ -277,7 +292,7 @@ pub(super) fn train_one(
         let mut progress = Progress::new(evaluations, 1, trainer.evaluations());
         let result = crate::train::parallel::install(config.threads, || trainer.train(&run, &mut progress, stop));
         progress.finish();
-        return result.and_then(|()| write_curve(&run)).map(|()| run.path().to_path_buf());
+        return Ok(result.and_then(|()| write_curve(&run)).map(|()| run.path().to_path_buf())?);
     }
     let mut trainer = crate::train::goal::HerTrainer::new(config.clone())?;
     if let Some(recorded) = resuming {
@@ -286,7 +301,8 @@ pub(super) fn train_one(
         }
         if config.epochs < trainer.epoch() {
             let done = trainer.epoch();
-            return Err(Error(format!("--epochs {}: the run has already trained {done} epochs", config.epochs)));
+            let message = format!("--epochs {}: the run has already trained {done} epochs", config.epochs);
+            return Err(RunError::Setting(Error(message)));
         }
         run.truncate_progress(trainer.epoch())?;
         run.update_config(&config, &recorded)?;
@@ -296,7 +312,7 @@ pub(super) fn train_one(
     let result = crate::train::parallel::install(config.threads, || trainer.train(&run, &mut progress, stop));
     progress.finish();
     println!("{}", trainer.profile().summary());
-    result.and_then(|()| write_curve(&run)).map(|()| run.path().to_path_buf())
+    Ok(result.and_then(|()| write_curve(&run)).map(|()| run.path().to_path_buf())?)
 }
 
 /// Draws the run's learning curve into `curve.svg` beside its `progress.csv`.

@@ -88,10 +88,15 @@ pub fn weights_finite(td3: &Td3) -> bool {
     td3.named_parameters().iter().all(|(_, _, v)| v.iter().all(|x| x.is_finite()))
 }
 
+/// What is called with each row appended to `progress.csv` (in [`PROGRESS_COLUMNS`]' order), after the
+/// row is on disk: how an embedder (the Python package) follows a run epoch by epoch.
+pub type RowHook = std::sync::Arc<dyn Fn(&[f64]) + Send + Sync>;
+
 /// A run folder being written.
 pub struct RunDir {
     path: PathBuf,
     elapsed_before: f64,
+    on_row: Option<RowHook>,
 }
 
 impl RunDir {
@@ -101,7 +106,7 @@ impl RunDir {
             return Err(Error::file(path, None, "already holds a run (use --resume to continue it)"));
         }
         std::fs::create_dir_all(path).map_err(|e| Error::file(path, None, format!("cannot create: {e}")))?;
-        let run = RunDir { path: path.to_path_buf(), elapsed_before: 0.0 };
+        let run = RunDir { path: path.to_path_buf(), elapsed_before: 0.0, on_row: None };
         run.write_config(config)?;
         Ok(run)
     }
@@ -118,7 +123,7 @@ impl RunDir {
                 }
             }
         }
-        Ok((RunDir { path: path.to_path_buf(), elapsed_before: 0.0 }, config))
+        Ok((RunDir { path: path.to_path_buf(), elapsed_before: 0.0, on_row: None }, config))
     }
 
     /// Rewrites `config.json` where `config` differs from the `recorded` one (a resumed run given a new
@@ -169,9 +174,19 @@ impl RunDir {
         self.elapsed_before
     }
 
-    /// Appends one complete row to `progress.csv`.
+    /// Calls `hook` with each row [`RunDir::append_progress`] appends from now on.
+    pub fn with_row_hook(mut self, hook: Option<RowHook>) -> Self {
+        self.on_row = hook;
+        self
+    }
+
+    /// Appends one complete row to `progress.csv`, then hands it to the row hook.
     pub fn append_progress(&self, row: &[f64]) -> Result<()> {
-        append_row(&self.path.join(PROGRESS_FILE), &PROGRESS_COLUMNS, row)
+        append_row(&self.path.join(PROGRESS_FILE), &PROGRESS_COLUMNS, row)?;
+        if let Some(hook) = &self.on_row {
+            hook(row);
+        }
+        Ok(())
     }
 }
 

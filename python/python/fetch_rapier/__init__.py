@@ -10,16 +10,25 @@ a native vector env for ``gym.make_vec``::
     env = gym.make("fetch_rapier/FetchPickAndPlace-v4")
     envs = gym.make_vec("fetch_rapier/FetchPickAndPlace-v4", num_envs=16)
     policy = fetch_rapier.load_policy("runs/pick-place-0-...")
+    run = fetch_rapier.train("pick-place", seed=0)   # as `agent pick-place --seed 0`
 """
 
 from __future__ import annotations
 
-import gymnasium as gym
+import os
 
-from . import _core
-from .envs import FETCH_TASKS, GYM_IDS, FetchRapierEnv, HalfCheetahRapierEnv
-from .policy import Policy, load_policy
-from .vector import FetchRapierVectorEnv, HalfCheetahRapierVectorEnv
+# The trainer runs its two halves of each TD3 update on threads of its own; matrixmultiply's own threads
+# on top of them would only queue (the agent binary sets the same before its first product). Set before
+# the extension loads; a value in the environment wins.
+os.environ.setdefault("MATMUL_NUM_THREADS", "1")
+
+import gymnasium as gym  # noqa: E402
+
+from . import _core  # noqa: E402
+from .envs import FETCH_TASKS, GYM_IDS, FetchRapierEnv, HalfCheetahRapierEnv  # noqa: E402
+from .policy import Policy, load_policy  # noqa: E402
+from .train import train  # noqa: E402
+from .vector import FetchRapierVectorEnv, HalfCheetahRapierVectorEnv  # noqa: E402
 
 __version__ = _core.__version__
 
