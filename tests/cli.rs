@@ -15,7 +15,7 @@ fn scratch(name: &str) -> PathBuf {
 
 fn failure(args: &[&str]) -> String {
     match run(std::iter::once("agent").chain(args.iter().copied())) {
-        Err(RunError::Failed(e)) => e.to_string(),
+        Err(RunError::Failed(e) | RunError::Setting(e)) => e.to_string(),
         Err(RunError::Usage(e)) => panic!("expected a command failure, got usage error: {e}"),
         Ok(()) => panic!("expected {args:?} to fail"),
     }
@@ -371,4 +371,51 @@ fn the_best_scoring_epoch_is_kept_beside_the_last() {
     );
     let message = usage_error(&["eval", "--run", out.to_str().unwrap(), "--checkpoint", "first"]);
     assert!(message.contains("invalid value 'first' for '--checkpoint <CHECKPOINT>'"), "{message}");
+}
+
+#[test]
+fn an_exported_policy_acts_as_its_run_from_a_fraction_of_the_checkpoint() {
+    use agent::io::checkpoint::Checkpoint;
+    let dir = scratch("export");
+    let (reach, cheetah) = (dir.join("reach"), dir.join("cheetah"));
+    let path = |p: &PathBuf| p.to_str().unwrap().to_string();
+    let tiny = ["--epochs", "1", "--cycles", "1", "--episodes-per-cycle", "4", "--envs", "4", "--eval-episodes", "4"];
+    let mut args = vec!["agent", "reach", "--seed", "3", "--random-steps", "200", "--threads", "1"];
+    let reach_out = path(&reach);
+    args.extend(["--out", &reach_out]);
+    args.extend(tiny);
+    run(args).unwrap();
+    let cheetah_out = path(&cheetah);
+    run([
+        "agent", "half-cheetah", "--steps", "1500", "--eval-every", "1500", "--random-steps", "500", "--batch-size",
+        "32", "--hidden", "32,32", "--eval-episodes", "1", "--threads", "1", "--out", &cheetah_out,
+    ])
+    .unwrap();
+    let actor = |td3: &agent::learn::td3::Td3| -> Vec<(String, Vec<f32>)> {
+        let named = td3.named_parameters().into_iter().filter(|(name, _, _)| name.starts_with("actor."));
+        named.map(|(name, _, values)| (name, values.to_vec())).collect()
+    };
+    for (run_dir, exported) in [(&reach, dir.join("reach-policy")), (&cheetah, dir.join("cheetah-policy"))] {
+        run(["agent", "export", "--run", &path(run_dir), "--out", &path(&exported)]).unwrap();
+        assert_eq!(fs::read(run_dir.join("config.json")).unwrap(), fs::read(exported.join("config.json")).unwrap());
+        let size = |file: PathBuf| fs::metadata(file).unwrap().len();
+        let (whole, policy) = (size(run_dir.join("checkpoint.safetensors")), size(exported.join("policy.safetensors")));
+        assert!(policy * 5 < whole, "policy {policy} bytes, checkpoint {whole}");
+        run(["agent", "eval", "--run", &path(&exported), "--episodes", "2"]).unwrap();
+        assert_eq!(
+            failure(&["export", "--run", &path(run_dir), "--out", &path(&exported)]),
+            format!("{}: already holds config.json", exported.display())
+        );
+        assert_eq!(
+            failure(&["eval", "--run", &path(&exported), "--checkpoint", "best"]),
+            format!("{}: holds an exported policy (policy.safetensors) and no best.safetensors", exported.display())
+        );
+    }
+    let (trained, _) = agent::GoalAgent::from_run_dir(&reach, Checkpoint::Last).unwrap();
+    let (exported, _) = agent::GoalAgent::from_run_dir(&dir.join("reach-policy"), Checkpoint::Last).unwrap();
+    assert_eq!(actor(&trained.td3), actor(&exported.td3));
+    assert_eq!((trained.obs_norm.mean(), trained.goal_norm.std()), (exported.obs_norm.mean(), exported.goal_norm.std()));
+    let trained = agent::train::flat::policy_from_run_dir(&cheetah, Checkpoint::Last).unwrap();
+    let exported = agent::train::flat::policy_from_run_dir(&dir.join("cheetah-policy"), Checkpoint::Last).unwrap();
+    assert_eq!(actor(&trained), actor(&exported));
 }

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub(super) struct EvalArgs {
-    /// Run folder holding config.json and checkpoint.safetensors.
+    /// Run folder holding config.json and checkpoint.safetensors (or an exported policy.safetensors).
     #[arg(long)]
     pub(super) run: PathBuf,
     /// The policy where training stands (last: checkpoint.safetensors) or that of the epoch whose
@@ -54,6 +54,8 @@ pub(super) fn eval(args: EvalArgs) -> Result<()> {
         return Ok(());
     }
     let (agent, kind) = crate::train::goal::GoalAgent::from_run(&args.run, &config, args.checkpoint)?;
+    // An exported policy has no critic to value the start states with.
+    let has_critic = !crate::io::checkpoint::is_policy_file(&args.checkpoint.path_in(&args.run)?);
     let physics = config.fetch_physics();
     let probe = FetchEnv::with_physics(sim::FetchTask::new(kind), physics.clone());
     let threads = all_cores();
@@ -69,10 +71,9 @@ pub(super) fn eval(args: EvalArgs) -> Result<()> {
             } else {
                 format!("goal {:.2}-{:.2} m above the table", band.from, band.to)
             };
-            println!(
-                "{label}: success_rate {:.3} over {} episodes, critic's start value {:.1}",
-                band.success_rate, band.episodes, band.mean_start_value
-            );
+            let value =
+                if has_critic { format!(", critic's start value {:.1}", band.mean_start_value) } else { String::new() };
+            println!("{label}: success_rate {:.3} over {} episodes{value}", band.success_rate, band.episodes);
         }
         // The normaliser clips each observation at mean + clip * std: a gripper or block higher than that
         // reaches the networks as if it were there, so they cannot tell the heights above it apart.
@@ -87,5 +88,56 @@ pub(super) fn eval(args: EvalArgs) -> Result<()> {
     }
     println!("mean_return: {:.3}", evaluation.mean_return());
     println!("success_rate: {:.3}", evaluation.success_rate());
+    Ok(())
+}
+
+#[derive(Args, Debug)]
+pub(super) struct ExportArgs {
+    /// Run folder to export the policy of.
+    #[arg(long)]
+    pub(super) run: PathBuf,
+    /// The policy where training stands (last) or that of the epoch whose evaluation scored highest
+    /// (best).
+    #[arg(long, value_enum, default_value_t)]
+    pub(super) checkpoint: Checkpoint,
+    /// Folder to write config.json and policy.safetensors to (created if missing; must not hold either).
+    #[arg(long)]
+    pub(super) out: PathBuf,
+}
+
+/// The metadata an exported policy keeps from its checkpoint: the configuration and where the run stood.
+const EXPORTED_METADATA: [&str; 7] = ["config", "epoch", "env_steps", "episodes", "updates", "best_epoch", "best_score"];
+
+/// `agent export`: a run's policy as a folder that `agent eval`, `agent replay` and `load_policy` read,
+/// holding only what acting needs (the actor and normalisers: about a tenth of a checkpoint).
+pub(super) fn export(args: ExportArgs) -> Result<()> {
+    use crate::io::checkpoint::{self, AgentState, POLICY_FILE};
+    use crate::io::run_dir::CONFIG_FILE;
+    let config = read_config(&args.run)?;
+    let source = args.checkpoint.path_in(&args.run)?;
+    for file in [CONFIG_FILE, POLICY_FILE] {
+        if args.out.join(file).exists() {
+            return Err(crate::error::Error::file(&args.out, None, format!("already holds {file}")));
+        }
+    }
+    let mut metadata = checkpoint::read_metadata(&source)?;
+    metadata.retain(|key, _| EXPORTED_METADATA.contains(&key.as_str()));
+    metadata.insert("exported_from".into(), source.file_name().map_or(String::new(), |n| n.to_string_lossy().into()));
+    let config_file = args.run.join(CONFIG_FILE);
+    let config_text = std::fs::read(&config_file)
+        .map_err(|e| crate::error::Error::file(&config_file, None, format!("cannot read: {e}")))?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| crate::error::Error::file(&args.out, None, format!("cannot create: {e}")))?;
+    let policy = args.out.join(POLICY_FILE);
+    if config.task.has_goals() {
+        let (agent, _) = crate::train::goal::GoalAgent::from_run(&args.run, &config, args.checkpoint)?;
+        checkpoint::save_policy(&policy, &agent.state(), metadata)?;
+    } else {
+        let td3 = crate::train::flat::policy_from_run(&args.run, &config, args.checkpoint)?;
+        checkpoint::save_policy(&policy, &AgentState { td3: &td3, normalizers: Vec::new() }, metadata)?;
+    }
+    crate::io::csv::write_atomic(&args.out.join(CONFIG_FILE), &config_text)?;
+    let size = std::fs::metadata(&policy).map_or(0, |m| m.len());
+    println!("wrote {} ({size} bytes, from {}) and {CONFIG_FILE}", policy.display(), source.display());
     Ok(())
 }

@@ -14,7 +14,7 @@ mod view;
 
 use bench::{BenchCommand, bench_env, bench_render, bench_updates};
 use check::{CrosscheckArgs, ExpertArgs, RolloutArgs, crosscheck, expert, rollout};
-use eval::{EvalArgs, eval};
+use eval::{EvalArgs, ExportArgs, eval, export};
 use train::{TrainArgs, train, train_with};
 use view::{PlotArgs, ReplayArgs, replay};
 
@@ -40,6 +40,9 @@ enum Command {
     HalfCheetah(TrainArgs),
     /// Evaluate a run's saved policy; the last line is `success_rate: X`.
     Eval(EvalArgs),
+    /// Write a run's policy alone (actor and normalisers, with config.json) as a folder that eval,
+    /// replay and Python's load_policy read.
+    Export(ExportArgs),
     /// Replay an action sequence open-loop and write the trace.
     Rollout(RolloutArgs),
     /// Run a scripted pick-and-place or push expert; the last line is `success_rate: X`.
@@ -200,6 +203,7 @@ fn dispatch(cli: Cli) -> Result<(), RunError> {
             unreachable!("into_training takes the training commands")
         }
         Command::Eval(args) => eval(args),
+        Command::Export(args) => export(args),
         Command::Rollout(args) => rollout(args),
         Command::Expert(args) => expert(args),
         Command::Plot(args) => {

@@ -21,6 +21,15 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.safetensors";
 /// the score comes from the training's own evaluation episodes, so it overstates what fresh episodes give.
 pub const BEST_FILE: &str = "best.safetensors";
 
+/// File name of a policy exported from a run (`agent export`): the actor and the normalisers, what
+/// acting needs, without the critics, the targets and the optimiser state that only training needs.
+pub const POLICY_FILE: &str = "policy.safetensors";
+
+/// Whether `path` is an exported policy ([`POLICY_FILE`]) rather than a training checkpoint.
+pub fn is_policy_file(path: &Path) -> bool {
+    path.file_name().is_some_and(|name| name == POLICY_FILE)
+}
+
 /// Which of a run folder's checkpoints to load.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum Checkpoint {
@@ -40,11 +49,19 @@ impl Checkpoint {
         }
     }
 
-    /// This checkpoint of `run`, or the error that says why the run has none.
+    /// This checkpoint of `run`, or the error that says why the run has none. A folder that holds an
+    /// exported policy ([`POLICY_FILE`]) and no checkpoint gives that policy as its last checkpoint.
     pub fn path_in(self, run: &Path) -> Result<std::path::PathBuf> {
         let path = run.join(self.file_name());
         if path.exists() {
             return Ok(path);
+        }
+        let policy = run.join(POLICY_FILE);
+        if policy.exists() {
+            if self == Checkpoint::Last {
+                return Ok(policy);
+            }
+            return Err(Error::file(run, None, format!("holds an exported policy ({POLICY_FILE}) and no {BEST_FILE}")));
         }
         if self == Checkpoint::Best && run.join(CHECKPOINT_FILE).exists() {
             let why = format!("has no {BEST_FILE} (runs trained before it existed have only {CHECKPOINT_FILE})");
@@ -97,9 +114,13 @@ impl BestScore {
 
 /// The best epoch and score a checkpoint file records (a best checkpoint records its own).
 pub fn read_best(path: &Path) -> Result<Option<BestScore>> {
+    BestScore::read(path, &read_metadata(path)?)
+}
+
+/// The string metadata of a checkpoint or exported policy.
+pub fn read_metadata(path: &Path) -> Result<Metadata> {
     let bytes = std::fs::read(path).map_err(|e| Error::file(path, None, format!("cannot read checkpoint: {e}")))?;
-    let (_, metadata) = parse(path, &bytes)?;
-    BestScore::read(path, &metadata)
+    Ok(parse(path, &bytes)?.1)
 }
 
 /// Everything a checkpoint holds besides the tensors: counters and generator states, as JSON strings.
@@ -193,12 +214,36 @@ pub fn save(path: &Path, state: &AgentState, metadata: Metadata) -> Result<()> {
     {
         metadata.insert(format!("adam.{name}.step"), opt.step_count().to_string());
     }
+    push_normalizers(state, &mut tensors, &mut metadata);
+    write_tensors(path, &tensors, metadata)
+}
+
+/// Writes the policy of `state` to `path` atomically ([`POLICY_FILE`]): the actor's tensors and the
+/// normalisers, named as in a checkpoint, so [`load_policy`] reads either file.
+pub fn save_policy(path: &Path, state: &AgentState, metadata: Metadata) -> Result<()> {
+    let mut tensors: Vec<(String, Dtype, Vec<usize>, Vec<u8>)> = Vec::new();
+    for (name, shape, values) in state.td3.named_parameters() {
+        if name.starts_with("actor.") {
+            tensors.push((name, Dtype::F32, shape, f32_bytes(values)));
+        }
+    }
+    let mut metadata = metadata;
+    push_normalizers(state, &mut tensors, &mut metadata);
+    write_tensors(path, &tensors, metadata)
+}
+
+/// Adds the normalisers' sums as tensors and their counts as metadata.
+fn push_normalizers(state: &AgentState, tensors: &mut Vec<(String, Dtype, Vec<usize>, Vec<u8>)>, metadata: &mut Metadata) {
     for (name, norm) in &state.normalizers {
         let (sum, sum_sq, count) = norm.sums();
         tensors.push((format!("norm.{name}.sum"), Dtype::F64, vec![sum.len()], f64_bytes(sum)));
         tensors.push((format!("norm.{name}.sum_sq"), Dtype::F64, vec![sum_sq.len()], f64_bytes(sum_sq)));
         metadata.insert(format!("norm.{name}.count"), format!("{count}"));
     }
+}
+
+/// Serialises named tensors and metadata as safetensors and writes them atomically.
+fn write_tensors(path: &Path, tensors: &[(String, Dtype, Vec<usize>, Vec<u8>)], metadata: Metadata) -> Result<()> {
     let views: Vec<(String, TensorView)> = tensors
         .iter()
         .map(|(name, dtype, shape, bytes)| {
@@ -245,13 +290,35 @@ fn parse<'a>(path: &Path, bytes: &'a [u8]) -> Result<(SafeTensors<'a>, Metadata)
 /// Reads a checkpoint into `td3` and the named normalisers (built with the run's configuration, so
 /// shapes are checked); returns the metadata.
 pub fn load(path: &Path, td3: &mut Td3, normalizers: &mut [(&'static str, &mut Normalizer)]) -> Result<Metadata> {
+    load_tensors(path, td3, normalizers, |_| true, true)
+}
+
+/// Reads what acting needs into `td3` and the named normalisers: the actor and the normalisers, from a
+/// checkpoint or an exported policy ([`POLICY_FILE`]); the critics, targets and optimiser state are left
+/// as they are. Returns the metadata.
+pub fn load_policy(path: &Path, td3: &mut Td3, normalizers: &mut [(&'static str, &mut Normalizer)]) -> Result<Metadata> {
+    load_tensors(path, td3, normalizers, |name| name.starts_with("actor."), false)
+}
+
+/// Reads the networks' tensors that `wanted` names, the optimisers when `optimisers`, and the normalisers.
+fn load_tensors(
+    path: &Path,
+    td3: &mut Td3,
+    normalizers: &mut [(&'static str, &mut Normalizer)],
+    wanted: impl Fn(&str) -> bool,
+    optimisers: bool,
+) -> Result<Metadata> {
     let bytes = std::fs::read(path).map_err(|e| Error::file(path, None, format!("cannot read checkpoint: {e}")))?;
     let (tensors, metadata) = parse(path, &bytes)?;
     let tensor = |name: &str| {
         tensors.tensor(name).map_err(|_| Error::file(path, None, format!("checkpoint lacks tensor '{name}'")))
     };
-    let names: Vec<(String, Vec<usize>)> =
-        td3.named_parameters().into_iter().map(|(name, shape, _)| (name, shape)).collect();
+    let names: Vec<(String, Vec<usize>)> = td3
+        .named_parameters()
+        .into_iter()
+        .filter(|(name, _, _)| wanted(name))
+        .map(|(name, shape, _)| (name, shape))
+        .collect();
     for (name, shape) in names {
         let view = tensor(&name)?;
         if view.shape() != shape.as_slice() {
@@ -264,17 +331,19 @@ pub fn load(path: &Path, td3: &mut Td3, normalizers: &mut [(&'static str, &mut N
         let values = read_f32(path, &view, &name)?;
         td3.load_parameter(&name, &shape, &values).map_err(|e| Error::file(path, None, e.0))?;
     }
-    td3.total_it = meta(path, &metadata, "total_it")?;
-    for name in ["actor", "critic1", "critic2"] {
-        let m = read_f32(path, &tensor(&format!("adam.{name}.m"))?, name)?;
-        let v = read_f32(path, &tensor(&format!("adam.{name}.v"))?, name)?;
-        let step: u64 = meta(path, &metadata, &format!("adam.{name}.step"))?;
-        let opt = match name {
-            "actor" => &mut td3.actor_opt,
-            "critic1" => &mut td3.critic1_opt,
-            _ => &mut td3.critic2_opt,
-        };
-        opt.set_state(&m, &v, step).map_err(|e| Error::file(path, None, format!("adam.{name}: {}", e.0)))?;
+    if optimisers {
+        td3.total_it = meta(path, &metadata, "total_it")?;
+        for name in ["actor", "critic1", "critic2"] {
+            let m = read_f32(path, &tensor(&format!("adam.{name}.m"))?, name)?;
+            let v = read_f32(path, &tensor(&format!("adam.{name}.v"))?, name)?;
+            let step: u64 = meta(path, &metadata, &format!("adam.{name}.step"))?;
+            let opt = match name {
+                "actor" => &mut td3.actor_opt,
+                "critic1" => &mut td3.critic1_opt,
+                _ => &mut td3.critic2_opt,
+            };
+            opt.set_state(&m, &v, step).map_err(|e| Error::file(path, None, format!("adam.{name}: {}", e.0)))?;
+        }
     }
     for (name, norm) in normalizers.iter_mut() {
         let sum = read_f64(path, &tensor(&format!("norm.{name}.sum"))?, name)?;

@@ -18,7 +18,8 @@ use std::time::Instant;
 /// Evaluation episodes use seeds from here on, disjoint from training.
 const EVAL_SEED_BASE: u64 = 1 << 40;
 
-/// The trained TD3 agent of a half-cheetah run folder (`config.json` and the `which` checkpoint).
+/// The trained TD3 agent of a half-cheetah run folder (`config.json` and the `which` checkpoint; from an
+/// exported policy, the actor alone, the critics at their initial weights).
 pub fn policy_from_run_dir(run: &std::path::Path, which: Checkpoint) -> Result<Td3> {
     policy_from_run(run, &crate::io::run_dir::read_config(run)?, which)
 }
@@ -29,7 +30,11 @@ pub fn policy_from_run(run: &std::path::Path, config: &TrainConfig, which: Check
     let env = sim::HalfCheetahEnv::new();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
     let mut td3 = Td3::new(env.observation_dim(), env.action_dim(), config.td3.clone(), &mut rng);
-    checkpoint::load(&checkpoint, &mut td3, &mut [])?;
+    if checkpoint::is_policy_file(&checkpoint) {
+        checkpoint::load_policy(&checkpoint, &mut td3, &mut [])?;
+    } else {
+        checkpoint::load(&checkpoint, &mut td3, &mut [])?;
+    }
     Ok(td3)
 }
 

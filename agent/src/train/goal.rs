@@ -85,7 +85,9 @@ impl GoalAgent {
         AgentState { td3: &self.td3, normalizers: vec![("obs", &self.obs_norm), ("goal", &self.goal_norm)] }
     }
 
-    /// The trained agent of a run folder (`config.json` and the `which` checkpoint), with its task.
+    /// The trained agent of a run folder (`config.json` and the `which` checkpoint), with its task. From
+    /// an exported policy ([`checkpoint::POLICY_FILE`]) only the actor and normalisers are loaded: the
+    /// agent acts as trained, its critics keep their initial weights.
     pub fn from_run_dir(run: &std::path::Path, which: Checkpoint) -> Result<(Self, TaskKind)> {
         Self::from_run(run, &crate::io::run_dir::read_config(run)?, which)
     }
@@ -98,7 +100,12 @@ impl GoalAgent {
         let probe = FetchEnv::new(kind);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
         let mut agent = GoalAgent::new(config, probe.observation_dim(), probe.action_dim(), &mut rng);
-        agent.load(&checkpoint)?;
+        if checkpoint::is_policy_file(&checkpoint) {
+            let normalizers = &mut [("obs", &mut agent.obs_norm), ("goal", &mut agent.goal_norm)];
+            checkpoint::load_policy(&checkpoint, &mut agent.td3, normalizers)?;
+        } else {
+            agent.load(&checkpoint)?;
+        }
         Ok((agent, kind))
     }
 

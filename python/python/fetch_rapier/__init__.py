@@ -26,7 +26,7 @@ import gymnasium as gym  # noqa: E402
 
 from . import _core  # noqa: E402
 from .envs import FETCH_TASKS, GYM_IDS, FetchRapierEnv, HalfCheetahRapierEnv  # noqa: E402
-from .policy import Policy, load_policy  # noqa: E402
+from .policy import Policy, load_policy, pretrained  # noqa: E402
 from .train import train  # noqa: E402
 from .vector import FetchRapierVectorEnv, HalfCheetahRapierVectorEnv  # noqa: E402
 
@@ -78,4 +78,6 @@ __all__ = [
     "HalfCheetahRapierVectorEnv",
     "Policy",
     "load_policy",
+    "pretrained",
+    "train",
 ]

@@ -17,6 +17,17 @@ import numpy as np
 from . import _core
 from .envs import GYM_IDS
 
+#: The folder of the policies shipped with the package (``pretrained/`` of the repository): one run folder
+#: of ``config.json`` and ``policy.safetensors`` per name, written by ``agent export``.
+PRETRAINED_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "pretrained")
+
+
+def pretrained() -> list[str]:
+    """The names of the shipped policies, which :func:`load_policy` takes in place of a run folder."""
+    if not os.path.isdir(PRETRAINED_DIR):
+        return []
+    return sorted(n for n in os.listdir(PRETRAINED_DIR) if os.path.isfile(os.path.join(PRETRAINED_DIR, n, "config.json")))
+
 
 class Policy:
     """A run folder's deterministic policy: call it on an observation (a dict with ``observation`` and
@@ -115,11 +126,16 @@ class Policy:
 
 def load_policy(run_dir: str | os.PathLike, checkpoint: str = "last") -> Policy:
     """Loads the policy of an ``agent`` run folder: ``config.json`` and ``checkpoint.safetensors``, or
-    with ``checkpoint="best"`` ``best.safetensors`` (see :class:`Policy`).
+    with ``checkpoint="best"`` ``best.safetensors``, or an exported ``policy.safetensors`` (see
+    :class:`Policy`). ``run_dir`` may also name a shipped policy (:func:`pretrained`: ``"reach"``,
+    ``"pick-place"``, ...) where no folder of that name exists.
 
     Raises:
         FileNotFoundError: the folder, its config.json or the checkpoint is missing.
         ValueError: ``checkpoint`` is neither ``"last"`` nor ``"best"``, or the config or checkpoint is
             malformed or does not fit the task.
     """
+    name = os.fspath(run_dir)
+    if not os.path.exists(name) and name in pretrained():
+        return Policy(os.path.join(PRETRAINED_DIR, name), checkpoint)
     return Policy(run_dir, checkpoint)
