@@ -387,8 +387,24 @@ fn an_exported_policy_acts_as_its_run_from_a_fraction_of_the_checkpoint() {
     run(args).unwrap();
     let cheetah_out = path(&cheetah);
     run([
-        "agent", "half-cheetah", "--steps", "1500", "--eval-every", "1500", "--random-steps", "500", "--batch-size",
-        "32", "--hidden", "32,32", "--eval-episodes", "1", "--threads", "1", "--out", &cheetah_out,
+        "agent",
+        "half-cheetah",
+        "--steps",
+        "1500",
+        "--eval-every",
+        "1500",
+        "--random-steps",
+        "500",
+        "--batch-size",
+        "32",
+        "--hidden",
+        "32,32",
+        "--eval-episodes",
+        "1",
+        "--threads",
+        "1",
+        "--out",
+        &cheetah_out,
     ])
     .unwrap();
     let actor = |td3: &agent::learn::td3::Td3| -> Vec<(String, Vec<f32>)> {
@@ -414,7 +430,10 @@ fn an_exported_policy_acts_as_its_run_from_a_fraction_of_the_checkpoint() {
     let (trained, _) = agent::GoalAgent::from_run_dir(&reach, Checkpoint::Last).unwrap();
     let (exported, _) = agent::GoalAgent::from_run_dir(&dir.join("reach-policy"), Checkpoint::Last).unwrap();
     assert_eq!(actor(&trained.td3), actor(&exported.td3));
-    assert_eq!((trained.obs_norm.mean(), trained.goal_norm.std()), (exported.obs_norm.mean(), exported.goal_norm.std()));
+    assert_eq!(
+        (trained.obs_norm.mean(), trained.goal_norm.std()),
+        (exported.obs_norm.mean(), exported.goal_norm.std())
+    );
     let trained = agent::train::flat::policy_from_run_dir(&cheetah, Checkpoint::Last).unwrap();
     let exported = agent::train::flat::policy_from_run_dir(&dir.join("cheetah-policy"), Checkpoint::Last).unwrap();
     assert_eq!(actor(&trained), actor(&exported));

@@ -106,7 +106,8 @@ pub(super) struct ExportArgs {
 }
 
 /// The metadata an exported policy keeps from its checkpoint: the configuration and where the run stood.
-const EXPORTED_METADATA: [&str; 7] = ["config", "epoch", "env_steps", "episodes", "updates", "best_epoch", "best_score"];
+const EXPORTED_METADATA: [&str; 7] =
+    ["config", "epoch", "env_steps", "episodes", "updates", "best_epoch", "best_score"];
 
 /// `agent export`: a run's policy as a folder that `agent eval`, `agent replay` and `load_policy` read,
 /// holding only what acting needs (the actor and normalisers: about a tenth of a checkpoint).

@@ -198,7 +198,7 @@ fn dispatch(cli: Cli) -> Result<(), RunError> {
         Ok((task, args)) => return train(task, args),
         Err(command) => command,
     };
-    match command {
+    match *command {
         Command::Reach(_) | Command::Push(_) | Command::PickPlace(_) | Command::Slide(_) | Command::HalfCheetah(_) => {
             unreachable!("into_training takes the training commands")
         }
@@ -222,14 +222,14 @@ fn dispatch(cli: Cli) -> Result<(), RunError> {
 
 impl Command {
     /// The task and flags of a training command; any other command back as it is.
-    fn into_training(self) -> std::result::Result<(Task, TrainArgs), Command> {
+    fn into_training(self) -> std::result::Result<(Task, TrainArgs), Box<Command>> {
         match self {
             Command::Reach(args) => Ok((Task::Reach, args)),
             Command::Push(args) => Ok((Task::Push, args)),
             Command::PickPlace(args) => Ok((Task::PickPlace, args)),
             Command::Slide(args) => Ok((Task::Slide, args)),
             Command::HalfCheetah(args) => Ok((Task::HalfCheetah, args)),
-            other => Err(other),
+            other => Err(Box::new(other)),
         }
     }
 }

@@ -233,7 +233,11 @@ pub fn save_policy(path: &Path, state: &AgentState, metadata: Metadata) -> Resul
 }
 
 /// Adds the normalisers' sums as tensors and their counts as metadata.
-fn push_normalizers(state: &AgentState, tensors: &mut Vec<(String, Dtype, Vec<usize>, Vec<u8>)>, metadata: &mut Metadata) {
+fn push_normalizers(
+    state: &AgentState,
+    tensors: &mut Vec<(String, Dtype, Vec<usize>, Vec<u8>)>,
+    metadata: &mut Metadata,
+) {
     for (name, norm) in &state.normalizers {
         let (sum, sum_sq, count) = norm.sums();
         tensors.push((format!("norm.{name}.sum"), Dtype::F64, vec![sum.len()], f64_bytes(sum)));
@@ -296,7 +300,11 @@ pub fn load(path: &Path, td3: &mut Td3, normalizers: &mut [(&'static str, &mut N
 /// Reads what acting needs into `td3` and the named normalisers: the actor and the normalisers, from a
 /// checkpoint or an exported policy ([`POLICY_FILE`]); the critics, targets and optimiser state are left
 /// as they are. Returns the metadata.
-pub fn load_policy(path: &Path, td3: &mut Td3, normalizers: &mut [(&'static str, &mut Normalizer)]) -> Result<Metadata> {
+pub fn load_policy(
+    path: &Path,
+    td3: &mut Td3,
+    normalizers: &mut [(&'static str, &mut Normalizer)],
+) -> Result<Metadata> {
     load_tensors(path, td3, normalizers, |name| name.starts_with("actor."), false)
 }
 
