@@ -1,20 +1,20 @@
 //! Gymnasium's `HalfCheetah-v5`: a planar runner of seven capsule bodies, simulated as MuJoCo simulates
 //! it and cross-checked against MuJoCo (`tests/cheetah_crosscheck.rs`, traces in `tests/data/mujoco`).
 //!
-//! **The model** is `robots::HALF_CHEETAH_URDF` ([`model`]): bodies, capsules, masses and inertias, joint
+//! **The model** is `robots::HALF_CHEETAH_URDF` (`model.rs`): bodies, capsules, masses and inertias, joint
 //! origins, ranges, damping and gears; the joint fields URDF lacks (stiffness, armature) are in
 //! [`JOINT_PASSIVE`], and `half_cheetah.xml`'s contact and limit softness and friction are
 //! [`CONTACT_SOFTNESS`], [`LIMIT_SOFTNESS`] and [`FRICTION`].
 //!
-//! **The dynamics** ([`planar`]) are the model's in reduced coordinates, MuJoCo's `qpos` and `qvel`
+//! **The dynamics** (`planar.rs`) are the model's in reduced coordinates, MuJoCo's `qpos` and `qvel`
 //! (rootx, rootz, rooty, then the six leg joints), in the plane the model moves in: the joint-space
 //! inertia with MuJoCo's armature, the bias force, the springs to 0, the joint damping and the motors.
 //!
-//! **The step** ([`step`]) is `mj_step`'s with the Euler integrator, `frame_skip` steps of `timestep`
+//! **The step** (`step.rs`) is `mj_step`'s with the Euler integrator, `frame_skip` steps of `timestep`
 //! per action (5 of 0.01 s): the joint limits and the floor contacts are MuJoCo's soft constraints
 //! (`solref`, `solimp`, regularised by the model's own `body_invweight0` and `dof_invweight0`), the
 //! contacts MuJoCo's capsule-plane points with a pyramidal friction cone, all solved together by the
-//! same primal Newton solve as the Fetch arm's contacts ([`crate::constraint`]); the damping is implicit,
+//! same primal Newton solve as the Fetch arm's contacts (`sim::constraint`); the damping is implicit,
 //! as in MuJoCo's Euler step.
 //!
 //! **The task** is Gymnasium's: action in `[-1, 1]^6`, torque = action × gear; observation = `qpos[1..]`
