@@ -219,7 +219,7 @@ pub fn save(path: &Path, state: &AgentState, metadata: Metadata) -> Result<()> {
 }
 
 /// Writes the policy of `state` to `path` atomically ([`POLICY_FILE`]): the actor's tensors and the
-/// normalisers, named as in a checkpoint, so [`load_policy`] reads either file.
+/// normalisers, named as in a checkpoint, so [`load`] reads either file.
 pub fn save_policy(path: &Path, state: &AgentState, metadata: Metadata) -> Result<()> {
     let mut tensors: Vec<(String, Dtype, Vec<usize>, Vec<u8>)> = Vec::new();
     for (name, shape, values) in state.td3.named_parameters() {
@@ -292,30 +292,10 @@ fn parse<'a>(path: &Path, bytes: &'a [u8]) -> Result<(SafeTensors<'a>, Metadata)
 }
 
 /// Reads a checkpoint into `td3` and the named normalisers (built with the run's configuration, so
-/// shapes are checked); returns the metadata.
+/// shapes are checked); returns the metadata. From an exported policy ([`POLICY_FILE`]) it reads what
+/// that holds, the actor and the normalisers: the critics, targets and optimiser state stay as they are.
 pub fn load(path: &Path, td3: &mut Td3, normalizers: &mut [(&'static str, &mut Normalizer)]) -> Result<Metadata> {
-    load_tensors(path, td3, normalizers, |_| true, true)
-}
-
-/// Reads what acting needs into `td3` and the named normalisers: the actor and the normalisers, from a
-/// checkpoint or an exported policy ([`POLICY_FILE`]); the critics, targets and optimiser state are left
-/// as they are. Returns the metadata.
-pub fn load_policy(
-    path: &Path,
-    td3: &mut Td3,
-    normalizers: &mut [(&'static str, &mut Normalizer)],
-) -> Result<Metadata> {
-    load_tensors(path, td3, normalizers, |name| name.starts_with("actor."), false)
-}
-
-/// Reads the networks' tensors that `wanted` names, the optimisers when `optimisers`, and the normalisers.
-fn load_tensors(
-    path: &Path,
-    td3: &mut Td3,
-    normalizers: &mut [(&'static str, &mut Normalizer)],
-    wanted: impl Fn(&str) -> bool,
-    optimisers: bool,
-) -> Result<Metadata> {
+    let actor_only = is_policy_file(path);
     let bytes = std::fs::read(path).map_err(|e| Error::file(path, None, format!("cannot read checkpoint: {e}")))?;
     let (tensors, metadata) = parse(path, &bytes)?;
     let tensor = |name: &str| {
@@ -324,7 +304,7 @@ fn load_tensors(
     let names: Vec<(String, Vec<usize>)> = td3
         .named_parameters()
         .into_iter()
-        .filter(|(name, _, _)| wanted(name))
+        .filter(|(name, _, _)| !actor_only || name.starts_with("actor."))
         .map(|(name, shape, _)| (name, shape))
         .collect();
     for (name, shape) in names {
@@ -339,7 +319,7 @@ fn load_tensors(
         let values = read_f32(path, &view, &name)?;
         td3.load_parameter(&name, &shape, &values).map_err(|e| Error::file(path, None, e.0))?;
     }
-    if optimisers {
+    if !actor_only {
         td3.total_it = meta(path, &metadata, "total_it")?;
         for name in ["actor", "critic1", "critic2"] {
             let m = read_f32(path, &tensor(&format!("adam.{name}.m"))?, name)?;

@@ -30,11 +30,7 @@ pub fn policy_from_run(run: &std::path::Path, config: &TrainConfig, which: Check
     let env = sim::HalfCheetahEnv::new();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
     let mut td3 = Td3::new(env.observation_dim(), env.action_dim(), config.td3.clone(), &mut rng);
-    if checkpoint::is_policy_file(&checkpoint) {
-        checkpoint::load_policy(&checkpoint, &mut td3, &mut [])?;
-    } else {
-        checkpoint::load(&checkpoint, &mut td3, &mut [])?;
-    }
+    checkpoint::load(&checkpoint, &mut td3, &mut [])?;
     Ok(td3)
 }
 

@@ -100,12 +100,7 @@ impl GoalAgent {
         let probe = FetchEnv::new(kind);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(0);
         let mut agent = GoalAgent::new(config, probe.observation_dim(), probe.action_dim(), &mut rng);
-        if checkpoint::is_policy_file(&checkpoint) {
-            let normalizers = &mut [("obs", &mut agent.obs_norm), ("goal", &mut agent.goal_norm)];
-            checkpoint::load_policy(&checkpoint, &mut agent.td3, normalizers)?;
-        } else {
-            agent.load(&checkpoint)?;
-        }
+        agent.load(&checkpoint)?;
         Ok((agent, kind))
     }
 
