@@ -217,6 +217,12 @@ pub struct TrainConfig {
     #[serde(default)]
     #[arg(long, required = false, value_name = "N", allow_negative_numbers = true, value_parser = substeps_parser())]
     pub substeps: Option<usize>,
+    /// The environment the run stepped in place of rapier's task (a Gymnasium id, given to the Python
+    /// package's `train(env=...)`), the task giving the settings only; absent for rapier's own task.
+    /// Not a flag: `agent` trains rapier's tasks.
+    #[serde(default)]
+    #[arg(skip)]
+    pub env: Option<String>,
     /// TD3 (or DDPG) hyper-parameters.
     #[command(flatten)]
     pub td3: Td3Config,
@@ -419,7 +425,8 @@ mod not_written {
 
 /// Serialises the named bindings (of a destructured struct) as the fields of a struct named `$name`,
 /// leaving out those that `$task` does not use ([`Task::uses`]); `field as Wrapper` serialises
-/// `Wrapper(field)`. The order is that of the list.
+/// `Wrapper(field)`. The order is that of the list; the `Option`s after `; if_some` come last, written
+/// only when they hold a value.
 macro_rules! serialize_used_fields {
     (@value $field:ident) => {
         $field
@@ -427,15 +434,22 @@ macro_rules! serialize_used_fields {
     (@value $field:ident $wrap:ident) => {
         $wrap($field)
     };
-    ($serializer:expr, $name:literal, $task:expr; $($field:ident $(as $wrap:ident)?),* $(,)?) => {{
+    ($serializer:expr, $name:literal, $task:expr; $($field:ident $(as $wrap:ident)?),* $(,)?
+     $(; if_some $optional:ident)*) => {{
         let task: Task = $task;
-        let len = 0 $(+ usize::from(task.uses(stringify!($field))))*;
+        let len = 0 $(+ usize::from(task.uses(stringify!($field))))* $(+ usize::from($optional.is_some()))*;
         let mut out = $serializer.serialize_struct($name, len)?;
         $(
             if task.uses(stringify!($field)) {
                 out.serialize_field(stringify!($field), &serialize_used_fields!(@value $field $($wrap)?))?;
             } else {
                 out.skip_field(stringify!($field))?;
+            }
+        )*
+        $(
+            match $optional {
+                Some(value) => out.serialize_field(stringify!($optional), value)?,
+                None => out.skip_field(stringify!($optional))?,
             }
         )*
         out.end()
@@ -471,6 +485,7 @@ impl Serialize for TrainConfig {
             physics,
             contacts,
             substeps,
+            env,
             td3,
         } = self;
         let td3 = Td3Fields { td3, task: *task };
@@ -478,7 +493,7 @@ impl Serialize for TrainConfig {
             task, seed, epochs, cycles_per_epoch, episodes_per_cycle, updates_per_episode, steps, eval_every,
             random_steps, eval_episodes, her_k, buffer_size, batch_size, norm_eps, norm_clip, envs, threads,
             save_buffer, stop_at_success, grasped_starts, rarity_priority, physics as ByName, contacts as ByName,
-            substeps, td3)
+            substeps, td3; if_some env)
     }
 }
 
@@ -566,6 +581,7 @@ impl TrainConfig {
             physics: sim::PhysicsModel::Arm,
             contacts: sim::ContactSolve::WithWeld,
             substeps: Some(default_substeps(task, sim::PhysicsModel::Arm)),
+            env: None,
             td3: Td3Config::default(),
         };
         if preset == Preset::Fast && task == Task::Reach {

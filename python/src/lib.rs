@@ -11,6 +11,7 @@
 //! checks them again, so that no input reaches a Rust `assert!`, and turns any panic that still happens
 //! into a Python `RuntimeError` (the environment that panicked must then be reset).
 
+mod goal_env;
 mod train;
 
 use agent::view::render::{Camera, Frame, Renderer};

@@ -60,7 +60,8 @@ pub(super) fn eval(args: EvalArgs) -> Result<()> {
     let probe = FetchEnv::with_physics(sim::FetchTask::new(kind), physics.clone());
     let threads = all_cores();
     let evaluation = crate::train::parallel::install(threads, || {
-        crate::train::goal::evaluate(&agent, kind, &physics, args.episodes as usize, threads, args.seed)
+        let make_env = || FetchEnv::with_physics(sim::FetchTask::new(kind), physics.clone());
+        crate::train::goal::evaluate(&agent, &make_env, args.episodes as usize, threads, args.seed)
     });
     println!("episodes: {}", args.episodes);
     if probe.task().has_object && probe.task().target_in_the_air {

@@ -155,16 +155,43 @@ pub fn train_from_args(
     stop: &crate::train::StopSignal,
     on_row: Option<crate::io::run_dir::RowHook>,
 ) -> Result<Vec<std::path::PathBuf>, RunError> {
+    let (task, args) = parse_training(args)?;
+    train_with(task, args, stop, on_row, &train::RAPIER_ENVS)
+}
+
+/// The environments a run steps in place of rapier's task: their name, written to the run's
+/// `config.json` as `env` (a resume must name the same), and the function that makes one.
+pub struct GoalEnvSource<E> {
+    /// What the environments are, e.g. a Gymnasium id.
+    pub name: String,
+    /// Makes one environment.
+    pub make: crate::train::goal::MakeEnv<E>,
+}
+
+/// [`train_from_args`] on the environments of `envs`: the task (a goal task) gives the settings and
+/// their defaults, `envs` the episodes.
+pub fn train_from_args_on<E: crate::train::goal::HerEnv>(
+    args: &[String],
+    stop: &crate::train::StopSignal,
+    on_row: Option<crate::io::run_dir::RowHook>,
+    envs: &GoalEnvSource<E>,
+) -> Result<Vec<std::path::PathBuf>, RunError> {
+    let (task, args) = parse_training(args)?;
+    let make_trainer = |config| crate::train::goal::HerTrainer::with_env(config, envs.make.clone());
+    train_with(task, args, stop, on_row, &train::GoalEnvs { name: Some(&envs.name), make_trainer: &make_trainer })
+}
+
+/// Parses a training command line without its program name: the task and its flags.
+fn parse_training(args: &[String]) -> Result<(Task, train::TrainArgs), RunError> {
     let argv = std::iter::once("agent".to_string()).chain(args.iter().cloned());
     let matches = with_defaults_in_help(<Cli as clap::CommandFactory>::command())
         .try_get_matches_from(argv)
         .and_then(|m| <Cli as clap::FromArgMatches>::from_arg_matches(&m))
         .map_err(RunError::Usage)?;
-    let Ok((task, args)) = matches.command.into_training() else {
+    matches.command.into_training().map_err(|_| {
         let tasks = "reach, push, pick-place, slide, half-cheetah";
-        return Err(RunError::Setting(Error(format!("not a training task (expected one of: {tasks})"))));
-    };
-    train_with(task, args, stop, on_row)
+        RunError::Setting(Error(format!("not a training task (expected one of: {tasks})")))
+    })
 }
 
 /// Adds each training setting's defaults to its help, read from [`TrainConfig::preset`] for the task

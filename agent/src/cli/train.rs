@@ -6,8 +6,9 @@ use crate::config::{CHEETAH_ONLY, GOAL_ONLY, Task, TrainConfig, at_least, flag_o
 use crate::error::{Error, Result};
 use crate::io::csv::Table;
 use crate::io::run_dir::{Progress, RowHook, RunDir};
+use crate::train::goal::{HerEnv, HerTrainer};
 use clap::{Args, ValueEnum};
-use sim::HalfCheetahEnv;
+use sim::{FetchEnv, HalfCheetahEnv};
 use std::path::PathBuf;
 
 /// Training flags: the run's own (folder, resume, preset, seeds), then every setting of [`TrainConfig`]
@@ -156,19 +157,30 @@ pub(super) fn train(task: Task, args: TrainArgs) -> Result<(), RunError> {
     let stop = crate::train::StopSignal::new();
     let on_ctrl_c = stop.clone();
     let _ = ctrlc::set_handler(move || on_ctrl_c.stop());
-    train_with(task, args, &stop, None).map(|_| ())
+    train_with(task, args, &stop, None, &RAPIER_ENVS).map(|_| ())
 }
 
 /// The run (or, with `--seeds`, the runs one after another, then their table) of `args`, until `stop`;
 /// `on_row` sees each row of each run's `progress.csv`. Returns the run folders.
-pub(super) fn train_with(
+/// The environments a goal-task run steps: their name for `config.json` (`None`: rapier's task, the
+/// config's own) and the trainer on them for a config.
+pub(super) struct GoalEnvs<'a, E: HerEnv> {
+    pub(super) name: Option<&'a str>,
+    pub(super) make_trainer: &'a dyn Fn(TrainConfig) -> Result<HerTrainer<E>>,
+}
+
+/// Rapier's Fetch tasks, as `agent` trains them.
+pub(super) const RAPIER_ENVS: GoalEnvs<'static, FetchEnv> = GoalEnvs { name: None, make_trainer: &HerTrainer::new };
+
+pub(super) fn train_with<E: HerEnv>(
     task: Task,
     args: TrainArgs,
     stop: &crate::train::StopSignal,
     on_row: Option<RowHook>,
+    envs: &GoalEnvs<'_, E>,
 ) -> Result<Vec<PathBuf>, RunError> {
     let Some(seeds) = args.run.seeds.clone() else {
-        return train_one(task, args, stop, None, on_row).map(|run| vec![run]);
+        return train_one(task, args, stop, None, on_row, envs).map(|run| vec![run]);
     };
     if seeds.is_empty() {
         return Err(RunError::Setting(Error("--seeds needs at least one seed".into())));
@@ -178,7 +190,7 @@ pub(super) fn train_with(
         let mut one = args.clone();
         one.run.seeds = None;
         one.run.out = args.run.out.as_ref().map(|dir| dir.join(format!("seed-{seed}")));
-        runs.push((seed, train_one(task, one, stop, Some(seed), on_row.clone())?));
+        runs.push((seed, train_one(task, one, stop, Some(seed), on_row.clone(), envs)?));
         if stop.is_stopped() {
             break;
         }
@@ -235,19 +247,31 @@ pub(super) fn seeds_summary(runs: &[(u64, PathBuf)], target: Option<f64>) -> Res
     Ok(out)
 }
 
-/// One training run; `seed` (from `--seeds`) overrides the config's; `on_row` sees its progress rows.
-pub(super) fn train_one(
+/// One training run on `envs` (goal tasks); `seed` (from `--seeds`) overrides the config's; `on_row`
+/// sees its progress rows.
+pub(super) fn train_one<E: HerEnv>(
     task: Task,
     args: TrainArgs,
     stop: &crate::train::StopSignal,
     seed: Option<u64>,
     on_row: Option<RowHook>,
+    envs: &GoalEnvs<'_, E>,
 ) -> Result<PathBuf, RunError> {
+    if let (Some(name), false) = (envs.name, task.has_goals()) {
+        return Err(RunError::Setting(Error(format!(
+            "{name} cannot train {task}: only the goal tasks train on another env"
+        ))));
+    }
     let (run, config, resuming) = match &args.run.resume {
         Some(dir) => {
             let (run, mut config) = RunDir::open(dir)?;
             if config.task != task {
                 return Err(RunError::Setting(Error::file(dir, None, format!("is a {} run, not {task}", config.task))));
+            }
+            if config.env.as_deref() != envs.name {
+                let on = |env: Option<&str>| env.map_or("rapier's task".to_string(), |e| format!("env {e}"));
+                let message = format!("is a run on {}, not on {}", on(config.env.as_deref()), on(envs.name));
+                return Err(RunError::Setting(Error::file(dir, None, message)));
             }
             let recorded = config.clone();
             apply_flags(&args, &mut config, true).map_err(RunError::Setting)?;
@@ -263,6 +287,7 @@ pub(super) fn train_one(
             if let Some(seed) = seed {
                 config.seed = seed;
             }
+            config.env = envs.name.map(str::to_string);
             let out = args
                 .run
                 .out
@@ -294,7 +319,8 @@ pub(super) fn train_one(
         progress.finish();
         return Ok(result.and_then(|()| write_curve(&run)).map(|()| run.path().to_path_buf())?);
     }
-    let mut trainer = crate::train::goal::HerTrainer::new(config.clone())?;
+    // What the trainer refuses is a setting or an env that does not fit the task.
+    let mut trainer = (envs.make_trainer)(config.clone()).map_err(RunError::Setting)?;
     if let Some(recorded) = resuming {
         if checkpoint.exists() {
             trainer.restore(&checkpoint)?;

@@ -89,7 +89,8 @@ pub fn weights_finite(td3: &Td3) -> bool {
 }
 
 /// What is called with each row appended to `progress.csv` (in [`PROGRESS_COLUMNS`]' order), after the
-/// row is on disk: how an embedder (the Python package) follows a run epoch by epoch.
+/// row and its epoch's checkpoint are on disk: how an embedder (the Python package) follows a run epoch
+/// by epoch. The trainer goes on when the hook returns, so a hook that waits keeps the folder as it is.
 pub type RowHook = std::sync::Arc<dyn Fn(&[f64]) + Send + Sync>;
 
 /// A run folder being written.

@@ -5,6 +5,9 @@
 //!
 //! Episodes are collected `envs` at a time in lockstep, so one forward pass computes every
 //! environment's action and the physics of the environments runs on all threads.
+//!
+//! The trainer steps any [`HerEnv`]: rapier's Fetch tasks ([`FetchEnv`]), or another implementation of
+//! Gymnasium-Robotics' goal-env interface (the Python package steps Gymnasium's envs through it).
 
 use crate::check::expert::grasp_start;
 use crate::config::TrainConfig;
@@ -20,8 +23,65 @@ use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use sim::fetch::ACTION_DIM;
-use sim::{Env, FetchEnv, FetchPhysics, FetchTask, GoalObservation, Named, TaskKind};
+use sim::{Env, FetchEnv, FetchTask, GoalEnv, GoalObservation, Named, TaskKind};
 use std::time::Instant;
+
+/// What the HER trainer asks of a goal task beyond [`GoalEnv`]: fixed-length episodes of
+/// [`Env::max_episode_steps`] steps (none ends early), 3-D goals, [`ACTION_DIM`]-D actions, and the
+/// task-specific extras below, each with the default of a task that has none.
+pub trait HerEnv: GoalEnv + Send {
+    /// Whether several of these environments may step at once on the trainer's threads (false for one
+    /// that steps through Python, whose interpreter lock lets one thread in at a time).
+    const STEPS_IN_PARALLEL: bool = true;
+
+    /// Whether [`HerEnv::grasped_start`] gives a start (`--grasped-starts` needs one).
+    const HAS_GRASPED_START: bool = false;
+
+    /// Drives the episode just begun at `obs` to the object grasped and lifted, and restarts the
+    /// episode's clock there; `None` where the task has no such start.
+    fn grasped_start(&mut self, obs: &GoalObservation) -> Option<GoalObservation> {
+        let _ = obs;
+        None
+    }
+
+    /// How far the goal of the episode begun at `obs` lies above the object's resting height (m); 0 for
+    /// a task without an object or without goals in the air. Evaluation reports success by it.
+    fn goal_height(&self, obs: &GoalObservation) -> f32 {
+        let _ = obs;
+        0.0
+    }
+
+    /// The command that replays a blown-up training episode from its reset `seed` and its `actions`
+    /// file, in the physics the run trained in; `None` where there is none.
+    fn replay_command(&self, config: &TrainConfig, seed: u64, actions: &std::path::Path) -> Option<String> {
+        let _ = (config, seed, actions);
+        None
+    }
+}
+
+impl HerEnv for FetchEnv {
+    const HAS_GRASPED_START: bool = true;
+
+    fn grasped_start(&mut self, obs: &GoalObservation) -> Option<GoalObservation> {
+        Some(grasp_start(self, obs.clone()))
+    }
+
+    fn goal_height(&self, obs: &GoalObservation) -> f32 {
+        if self.task().has_object { obs.desired_goal[2] - self.height_offset() } else { 0.0 }
+    }
+
+    fn replay_command(&self, config: &TrainConfig, seed: u64, actions: &std::path::Path) -> Option<String> {
+        let physics = self.physics();
+        Some(format!(
+            "agent rollout --env {} --seed {seed} --physics {} --contacts {} --substeps {} --actions {} --out trace.csv",
+            config.task,
+            config.physics.name(),
+            physics.contacts.name(),
+            physics.substeps,
+            actions.display()
+        ))
+    }
+}
 
 /// The trained policy: TD3's actor behind the observation and goal normalisers.
 pub struct GoalAgent {
@@ -114,8 +174,8 @@ impl GoalAgent {
 const EVAL_SEED_BASE: u64 = 1 << 40;
 
 /// One environment of the rollout, with its own generator for exploration.
-struct Worker {
-    env: FetchEnv,
+struct Worker<E> {
+    env: E,
     rng: Xoshiro256PlusPlus,
     obs: GoalObservation,
     episode: Episode,
@@ -221,21 +281,21 @@ impl Evaluation {
     }
 }
 
-/// Evaluates `agent` over `episodes` episodes (seeds `seed_base + i`) with the deterministic policy.
-/// Success is counted at the last step, as gymnasium-robotics evaluations do.
-pub fn evaluate(
+/// Evaluates `agent` over `episodes` episodes (seeds `seed_base + i`, each in a fresh environment from
+/// `make_env`) with the deterministic policy. Success is counted at the last step, as gymnasium-robotics
+/// evaluations do.
+pub fn evaluate<E: HerEnv>(
     agent: &GoalAgent,
-    kind: TaskKind,
-    physics: &FetchPhysics,
+    make_env: &dyn Fn() -> E,
     episodes: usize,
     threads: usize,
     seed_base: u64,
 ) -> Evaluation {
-    let mut envs: Vec<(FetchEnv, GoalObservation, EvalEpisode)> = (0..episodes)
+    let mut envs: Vec<(E, GoalObservation, EvalEpisode)> = (0..episodes)
         .map(|i| {
-            let mut env = FetchEnv::with_physics(FetchTask::new(kind), physics.clone());
+            let mut env = make_env();
             let obs = env.reset(Some(seed_base + i as u64));
-            let goal_height = if env.task().has_object { obs.desired_goal[2] - env.height_offset() } else { 0.0 };
+            let goal_height = env.goal_height(&obs);
             (env, obs, EvalEpisode { success: false, episode_return: 0.0, goal_height, start_value: 0.0 })
         })
         .collect();
@@ -249,7 +309,7 @@ pub fn evaluate(
         } else {
             agent.act(&observations)
         };
-        parallel::for_each_mut(&mut envs, threads > 1, |i, (env, obs, outcome)| {
+        parallel::for_each_mut(&mut envs, threads > 1 && E::STEPS_IN_PARALLEL, |i, (env, obs, outcome)| {
             let step = env.step(&actions[i * ACTION_DIM..(i + 1) * ACTION_DIM]);
             outcome.episode_return += step.reward as f64;
             outcome.success = step.info.is_success;
@@ -306,14 +366,17 @@ fn timed<T>(slot: &mut f64, f: impl FnOnce() -> T) -> T {
     out
 }
 
-/// Mutable state of a training run: everything a checkpoint restores.
-pub struct HerTrainer {
+/// Makes the environments of a run: one per worker, and one per evaluation episode.
+pub type MakeEnv<E> = std::sync::Arc<dyn Fn() -> E + Send + Sync>;
+
+/// Mutable state of a training run: everything a checkpoint restores. It trains on rapier's Fetch tasks
+/// unless made [`HerTrainer::with_env`].
+pub struct HerTrainer<E: HerEnv = FetchEnv> {
     config: TrainConfig,
-    kind: TaskKind,
-    physics: FetchPhysics,
+    make_env: MakeEnv<E>,
     agent: GoalAgent,
     buffer: HerBuffer,
-    workers: Vec<Worker>,
+    workers: Vec<Worker<E>>,
     /// Replay sampling, update noise and normaliser relabelling.
     rng: Xoshiro256PlusPlus,
     env_steps: u64,
@@ -346,21 +409,42 @@ fn episode_seed(seed: u64, index: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-impl HerTrainer {
-    /// A fresh run.
+impl HerTrainer<FetchEnv> {
+    /// A fresh run on the config's Fetch task, in the config's physics.
     pub fn new(config: TrainConfig) -> Result<Self> {
         let kind = config
             .task
             .fetch()
             .ok_or_else(|| Error("the HER trainer trains the goal tasks, not half-cheetah".into()))?;
         let physics = config.fetch_physics();
+        Self::with_env(
+            config,
+            std::sync::Arc::new(move || FetchEnv::with_physics(FetchTask::new(kind), physics.clone())),
+        )
+    }
+}
+
+impl<E: HerEnv> HerTrainer<E> {
+    /// A fresh run on the environments of `make_env` (the config's task gives the settings only).
+    pub fn with_env(config: TrainConfig, make_env: MakeEnv<E>) -> Result<Self> {
+        if !config.task.has_goals() {
+            return Err(Error("the HER trainer trains the goal tasks, not half-cheetah".into()));
+        }
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(config.seed);
-        let probe = FetchEnv::with_physics(FetchTask::new(kind), physics.clone());
+        let probe = make_env();
         let (obs_dim, action_dim, horizon) = (probe.observation_dim(), probe.action_dim(), probe.max_episode_steps());
+        if action_dim != ACTION_DIM {
+            let message =
+                format!("the HER trainer acts in {ACTION_DIM}-D actions; this environment's are {action_dim}-D");
+            return Err(Error(message));
+        }
+        if config.grasped_starts > 0.0 && !E::HAS_GRASPED_START {
+            return Err(Error("--grasped-starts needs a task with grasped starts; this environment has none".into()));
+        }
         let agent = GoalAgent::new(&config, obs_dim, action_dim, &mut rng);
         let workers = (0..config.envs)
             .map(|i| {
-                let mut env = FetchEnv::with_physics(FetchTask::new(kind), physics.clone());
+                let mut env = make_env();
                 let obs = env.reset(Some(episode_seed(config.seed, i as u64)));
                 Worker {
                     env,
@@ -375,8 +459,7 @@ impl HerTrainer {
             .collect();
         Ok(HerTrainer {
             buffer: HerBuffer::new(obs_dim, action_dim, horizon, config.buffer_size),
-            kind,
-            physics,
+            make_env,
             agent,
             workers,
             rng,
@@ -409,7 +492,8 @@ impl HerTrainer {
         let horizon = self.workers[0].env.max_episode_steps();
         let physics_start = Instant::now();
         let (run_seed, first_episode, grasped_starts) = (self.config.seed, self.episodes, self.config.grasped_starts);
-        parallel::for_each_mut(&mut self.workers, self.config.threads > 1, |i, w| {
+        let in_parallel = self.config.threads > 1 && E::STEPS_IN_PARALLEL;
+        parallel::for_each_mut(&mut self.workers, in_parallel, |i, w| {
             // Each episode's start and exploration come from its index alone, so a resumed run
             // continues exactly and the thread count does not matter.
             let seed = episode_seed(run_seed, first_episode + i as u64);
@@ -419,7 +503,8 @@ impl HerTrainer {
             // Drawn only when the option is on, so runs without it keep their exploration streams.
             w.grasped = grasped_starts > 0.0 && w.rng.random::<f32>() < grasped_starts;
             if w.grasped {
-                w.obs = grasp_start(&mut w.env, w.obs.clone());
+                // HAS_GRASPED_START was checked when the run was made.
+                w.obs = w.env.grasped_start(&w.obs).unwrap_or_else(|| w.obs.clone());
             }
             w.episode.clear();
             w.blown_up_at = None;
@@ -434,7 +519,7 @@ impl HerTrainer {
                 let observations: Vec<GoalObservation> = self.workers.iter().map(|w| w.obs.clone()).collect();
                 timed(&mut policy_time, || self.agent.act(&observations))
             };
-            parallel::for_each_mut(&mut self.workers, self.config.threads > 1, |i, w| {
+            parallel::for_each_mut(&mut self.workers, in_parallel, |i, w| {
                 // Algorithm 1 line 6 (a = clip(pi(s) + N(0, sigma))), or with probability
                 // `random_action_prob` a uniform action, as baselines' HER explores.
                 let uniform = random || (random_prob > 0.0 && w.rng.random::<f32>() < random_prob);
@@ -491,19 +576,17 @@ impl HerTrainer {
     /// Writes a blown-up episode's actions into the run folder; returns the line that says how to replay it.
     fn report_blown_up(&self, run: &RunDir, episode: &BlownUpEpisode) -> Result<String> {
         let path = episode.write_actions(&run.path().join(BLOWN_UP_DIR))?;
-        let physics = &self.physics;
-        let mut line = format!(
-            "episode {} blew up in step {} and was dropped; replay it with `agent rollout --env {} --seed {} \
-             --physics {} --contacts {} --substeps {} --actions {} --out trace.csv`",
-            episode.index,
-            episode.actions.len() / ACTION_DIM,
-            self.config.task,
-            episode.seed,
-            self.config.physics.name(),
-            physics.contacts.name(),
-            physics.substeps,
-            path.display()
-        );
+        let (index, steps, seed) = (episode.index, episode.actions.len() / ACTION_DIM, episode.seed);
+        let mut line = match self.workers[0].env.replay_command(&self.config, seed, &path) {
+            Some(command) => {
+                format!("episode {index} blew up in step {steps} and was dropped; replay it with `{command}`")
+            }
+            None => format!(
+                "episode {index} blew up in step {steps} and was dropped; its actions from the reset with seed {seed} \
+                 are in {}",
+                path.display()
+            ),
+        };
         if episode.grasped {
             line.push_str(" (it began from a grasped start, which the reset alone does not reach)");
         }
@@ -617,7 +700,7 @@ impl HerTrainer {
             }
             let evaluation = timed(&mut self.profile.evaluation, || {
                 let (threads, episodes) = (self.config.threads, self.config.eval_episodes);
-                evaluate(&self.agent, self.kind, &self.physics, episodes, threads, EVAL_SEED_BASE)
+                evaluate(&self.agent, &*self.make_env, episodes, threads, EVAL_SEED_BASE)
             });
             let (success, mean_return) = (evaluation.success_rate(), evaluation.mean_return());
             self.epoch += 1;

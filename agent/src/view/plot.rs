@@ -95,6 +95,9 @@ fn flatten_settings(config: &serde_json::Value, out: &mut BTreeMap<String, Strin
             out.insert(format!("--{}", arg.get_long().unwrap_or(id)), value);
         }
     }
+    // Not a flag: the env a run stepped in place of rapier's task (`fetch_rapier.train(env=...)`).
+    let env = config.get("env").and_then(|e| e.as_str()).unwrap_or("rapier");
+    out.insert("env".into(), env.into());
 }
 
 /// Settings named in a legend entry before the rest are counted ("+4 more"), so that runs of two presets
@@ -702,7 +705,11 @@ mod tests {
         let mut settings = BTreeMap::new();
         flatten_settings(&config, &mut settings);
         let got: Vec<(&str, &str)> = settings.iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();
-        assert_eq!(got, [("--algo", "ddpg"), ("--hidden", "256,256"), ("--rarity-priority", "1")]);
+        assert_eq!(got, [("--algo", "ddpg"), ("--hidden", "256,256"), ("--rarity-priority", "1"), ("env", "rapier")]);
+        // A run on another env (fetch_rapier.train(env=...)) groups apart from rapier's.
+        let mut settings = BTreeMap::new();
+        flatten_settings(&serde_json::json!({"task": "push", "env": "FetchPush-v4"}), &mut settings);
+        assert_eq!(settings.get("env").map(String::as_str), Some("FetchPush-v4"));
     }
 
     #[test]

@@ -27,7 +27,7 @@ import gymnasium as gym  # noqa: E402
 from . import _core  # noqa: E402
 from .envs import FETCH_TASKS, GYM_IDS, FetchRapierEnv, HalfCheetahRapierEnv  # noqa: E402
 from .policy import Policy, load_policy, pretrained  # noqa: E402
-from .train import train  # noqa: E402
+from .train import TASKS, train  # noqa: E402
 from .vector import FetchRapierVectorEnv, HalfCheetahRapierVectorEnv  # noqa: E402
 
 __version__ = _core.__version__
@@ -77,6 +77,7 @@ __all__ = [
     "HalfCheetahRapierEnv",
     "HalfCheetahRapierVectorEnv",
     "Policy",
+    "TASKS",
     "load_policy",
     "pretrained",
     "train",
