@@ -24,10 +24,6 @@ import fetch_rapier
 
 gym.register_envs(gymnasium_robotics)
 
-#: gymnasium-robotics' id of each goal task.
-MUJOCO_IDS = {"reach": "FetchReach-v4", "push": "FetchPush-v4", "pick-place": "FetchPickAndPlace-v4", "slide": "FetchSlide-v4"}
-
-
 def success_by_epoch(run: pathlib.Path) -> list[float]:
     """The ``success_rate`` column of a run's ``progress.csv``."""
     with open(run / "progress.csv", newline="") as f:
@@ -38,7 +34,7 @@ def compare(task: str, seeds: list[int], out: pathlib.Path, settings: dict) -> d
     """Trains each seed in both simulators; returns each one's success curves, one per seed."""
     curves: dict[str, list[list[float]]] = {"rapier": [], "mujoco": []}
     for seed in seeds:
-        for simulator, env in (("rapier", None), ("mujoco", MUJOCO_IDS[task])):
+        for simulator, env in (("rapier", None), ("mujoco", fetch_rapier.GYM_IDS[task])):
             run = fetch_rapier.train(task, env=env, seed=seed, out=out / simulator / f"seed-{seed}", **settings)
             curves[simulator].append(success_by_epoch(run))
     return curves
@@ -60,7 +56,7 @@ def table(curves: dict[str, list[list[float]]], seeds: list[int]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("task", choices=sorted(MUJOCO_IDS))
+    parser.add_argument("task", choices=sorted(fetch_rapier.GYM_IDS))
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--out", type=pathlib.Path, required=True, help="folder for the run folders")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="a setting of train()")

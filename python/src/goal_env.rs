@@ -6,6 +6,7 @@
 //! [`PyEnvs::failure`] and raises the run's stop signal (the run stops at the next episode, as on
 //! Ctrl-C), and the env answers with an unstable step, which the trainer never learns from.
 
+use agent::replay::GOAL_DIM;
 use agent::train::StopSignal;
 use agent::train::goal::HerEnv;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
@@ -13,9 +14,6 @@ use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use sim::{Env, GoalEnv, GoalObservation, Info, Step};
 use std::sync::{Arc, Mutex};
-
-/// Length of a goal: the trainer's, and the adapter checks the env's.
-const GOAL_DIM: usize = 3;
 
 /// What every env of one run shares: the Python function that makes an adapter, the adapters not in use
 /// (so that the evaluation's envs are made once, not every epoch), the first error and the stop signal.
@@ -51,25 +49,29 @@ impl PyEnvs {
         self.stop.stop();
     }
 
-    fn observation(&self, flat: &[f32]) -> GoalObservation {
-        let o = self.obs_dim;
-        let goal = |from: usize| std::array::from_fn(|i| flat[from + i]);
-        GoalObservation { observation: flat[..o].to_vec(), achieved_goal: goal(o), desired_goal: goal(o + GOAL_DIM) }
-    }
-
     /// The observation of a failed call: zeros, never learned from (its step is unstable).
     fn no_observation(&self) -> GoalObservation {
-        GoalObservation { observation: vec![0.0; self.obs_dim], achieved_goal: [0.0; 3], desired_goal: [0.0; 3] }
+        GoalObservation {
+            observation: vec![0.0; self.obs_dim],
+            achieved_goal: [0.0; GOAL_DIM],
+            desired_goal: [0.0; GOAL_DIM],
+        }
     }
 
+    /// The adapter's `[observation, achieved_goal, desired_goal]` array as a goal observation.
     fn flat_observation(&self, array: PyReadonlyArray1<'_, f32>) -> PyResult<GoalObservation> {
-        let flat = array.as_slice()?;
-        if flat.len() != self.obs_dim + 2 * GOAL_DIM {
-            let (first, now) = (self.obs_dim + 2 * GOAL_DIM, flat.len());
-            let message = format!("the env's observation and goals changed length from {first} to {now}");
+        let (flat, o) = (array.as_slice()?, self.obs_dim);
+        if flat.len() != o + 2 * GOAL_DIM {
+            let message =
+                format!("the env's observation and goals changed length from {} to {}", o + 2 * GOAL_DIM, flat.len());
             return Err(PyRuntimeError::new_err(message));
         }
-        Ok(self.observation(flat))
+        let goal = |from: usize| std::array::from_fn(|i| flat[from + i]);
+        Ok(GoalObservation {
+            observation: flat[..o].to_vec(),
+            achieved_goal: goal(o),
+            desired_goal: goal(o + GOAL_DIM),
+        })
     }
 }
 

@@ -409,13 +409,15 @@ fn episode_seed(seed: u64, index: u64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// What the HER trainer answers a config of the half-cheetah.
+fn not_a_goal_task() -> Error {
+    Error("the HER trainer trains the goal tasks, not half-cheetah".into())
+}
+
 impl HerTrainer<FetchEnv> {
     /// A fresh run on the config's Fetch task, in the config's physics.
     pub fn new(config: TrainConfig) -> Result<Self> {
-        let kind = config
-            .task
-            .fetch()
-            .ok_or_else(|| Error("the HER trainer trains the goal tasks, not half-cheetah".into()))?;
+        let kind = config.task.fetch().ok_or_else(not_a_goal_task)?;
         let physics = config.fetch_physics();
         Self::with_env(
             config,
@@ -428,7 +430,7 @@ impl<E: HerEnv> HerTrainer<E> {
     /// A fresh run on the environments of `make_env` (the config's task gives the settings only).
     pub fn with_env(config: TrainConfig, make_env: MakeEnv<E>) -> Result<Self> {
         if !config.task.has_goals() {
-            return Err(Error("the HER trainer trains the goal tasks, not half-cheetah".into()));
+            return Err(not_a_goal_task());
         }
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(config.seed);
         let probe = make_env();
@@ -577,16 +579,11 @@ impl<E: HerEnv> HerTrainer<E> {
     fn report_blown_up(&self, run: &RunDir, episode: &BlownUpEpisode) -> Result<String> {
         let path = episode.write_actions(&run.path().join(BLOWN_UP_DIR))?;
         let (index, steps, seed) = (episode.index, episode.actions.len() / ACTION_DIM, episode.seed);
-        let mut line = match self.workers[0].env.replay_command(&self.config, seed, &path) {
-            Some(command) => {
-                format!("episode {index} blew up in step {steps} and was dropped; replay it with `{command}`")
-            }
-            None => format!(
-                "episode {index} blew up in step {steps} and was dropped; its actions from the reset with seed {seed} \
-                 are in {}",
-                path.display()
-            ),
+        let replay = match self.workers[0].env.replay_command(&self.config, seed, &path) {
+            Some(command) => format!("replay it with `{command}`"),
+            None => format!("its actions from the reset with seed {seed} are in {}", path.display()),
         };
+        let mut line = format!("episode {index} blew up in step {steps} and was dropped; {replay}");
         if episode.grasped {
             line.push_str(" (it began from a grasped start, which the reset alone does not reach)");
         }

@@ -147,10 +147,6 @@ def train(
     args = [task]
     for name, value in settings.items():
         args += _flag(name, value)
-    envs = None
-    if env is not None:
-        if task == "half-cheetah":
-            raise ValueError("env: only the goal tasks (reach, push, pick-place, slide) train on another env")
-        envs = _goal_envs(env)
+    envs = None if env is None else _goal_envs(env)
     runs = [pathlib.Path(r) for r in _core.train(args, callback, envs)]
     return runs if "seeds" in settings else runs[0]
